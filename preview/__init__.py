@@ -1,0 +1,20 @@
+"""mot-preview: decode, pose and render Okami ``.mot`` skeletal animations headlessly.
+
+The pipeline, one module per arrow::
+
+    bytes ──mot.read_mot──▶ Motion ──sample.sample_channels──▶ Channels (F × C)
+          ──pose.pose_channels──▶ (F, B, 9) ──pose.world_matrices──▶ (F, B, 4, 4)
+          ──figure / render──▶ pixels (F, H, W, 3) ──write──▶ .gif / .png
+
+Nothing here imports OpenGL, pyrender or trimesh until rendering is asked for.
+"""
+
+from .errors import MotFormatError, OutputError, PreviewError, SkeletonError, UsageError
+from .mot import Curve, Motion, read_mot, write_mot
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Curve", "Motion", "MotFormatError", "OutputError", "PreviewError", "SkeletonError",
+    "UsageError", "read_mot", "write_mot", "__version__",
+]

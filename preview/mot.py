@@ -1,0 +1,481 @@
+"""Read and write Okami ``.mot`` motion files.
+
+    bytes ──read_mot──▶ Motion ──write_mot──▶ bytes
+
+The layout follows ``mot-format.md``: an 8-byte header, 8-byte curve records
+ending with a terminator record, then one data block per animated curve. Each
+table of the spec is one numpy structured dtype below, and each curve family is
+one row of :data:`FAMILIES`; reader and writer share them, so they cannot
+drift apart.
+
+Choices the spec leaves open (marked [guess] there) live here as named
+constants: the pghalf extremes (:func:`pghalf_to_float`), what a missing
+terminator does (:data:`MISSING_TERMINATOR`), and the writer's block alignment
+(:data:`DATA_ALIGN`).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import MotFormatError
+
+MAGIC = b"mtb3"
+FPS = 30
+
+HEADER = np.dtype([("magic", "S4"), ("frame_count", "<u2"), ("records", "u1"), ("loop", "u1")])
+RECORD = np.dtype([("bone", "i1"), ("code", "u1"), ("keys", "<u2"), ("data", "<u4")])
+RECORD_SINGLE = np.dtype([("bone", "i1"), ("code", "u1"), ("keys", "<u2"), ("value", "<f4")])
+TERMINATOR = bytes.fromhex("7FFFFFFF00000000")
+TERMINATOR_CODE = 0xFF
+
+_PARAMS = ("p_base", "p_step", "m0_base", "m0_step", "m1_base", "m1_step")
+QUANTIZED_HEADER = np.dtype([(name, "<u2") for name in _PARAMS])  # pghalf each
+QUANTIZED_KEY = np.dtype([("frame", "u1"), ("qp", "u1"), ("qm0", "u1"), ("qm1", "u1")])
+SEMI_HEADER = np.dtype([(name, "<f4") for name in _PARAMS])
+SEMI_KEY = np.dtype([("frame", "<u2"), ("qp", "<u2"), ("qm0", "<u2"), ("qm1", "<u2")])
+FULL_KEY = np.dtype([("frame", "<u2"), ("pad", "<u2"), ("p", "<f4"), ("m0", "<f4"), ("m1", "<f4")])
+
+CHANNEL_NAMES = (
+    "position.x", "position.y", "position.z",
+    "rotation.x", "rotation.y", "rotation.z",
+    "scale.x", "scale.y", "scale.z",
+)
+
+# A file whose record list has no terminator is read with a warning, every
+# record counted by the header taken as a curve. Exporters in the wild forget
+# it; the curves before are still good. ``read_mot(..., strict=True)`` makes it
+# an error instead.
+MISSING_TERMINATOR = "warn"
+
+# The writer starts every data block at a multiple of this [guess: the game's
+# own files have not been seen; 16 is what the PlatinumGames kin use].
+DATA_ALIGN = 16
+
+
+@dataclass(frozen=True)
+class Family:
+    """One row of the spec's family table."""
+
+    name: str
+    base: int  # property code of channel 0
+    header: np.dtype | None  # data-block header, None when there is none
+    key: np.dtype | None  # one key, None for single pose (value in the record)
+    deltas: bool  # key frames stored as deltas from the previous key
+    levels: int  # quantization levels of qp/qm0/qm1, 0 for unquantized
+
+
+FAMILIES = (
+    Family("single", 0, None, None, False, 0),
+    Family("quantized", 16, QUANTIZED_HEADER, QUANTIZED_KEY, True, 255),
+    Family("semi", 50, SEMI_HEADER, SEMI_KEY, False, 65535),
+    Family("full", 80, None, FULL_KEY, False, 0),
+)
+FAMILY_BY_NAME = {f.name: f for f in FAMILIES}
+
+
+def family_of(code: int) -> Family | None:
+    """The family a property code belongs to, or None for an unknown code."""
+    for fam in FAMILIES:
+        if fam.base <= code < fam.base + 9:
+            return fam
+    return None
+
+
+# --------------------------------------------------------------------------
+# pghalf: 1 sign bit, 6 exponent bits, 9 mantissa bits, bias 47.
+
+PGHALF_BIAS = 47
+
+
+def pghalf_to_float(h) -> np.ndarray:
+    """Decode pghalf bit patterns (any shape of uint16) to float64.
+
+    e = 0 is subnormal (``2^-46 · m/512``) and e = 63 is inf (m = 0) or NaN,
+    following the PlatinumGames rule [guess, see mot-format.md]; everywhere
+    else ``(-1)^s · 2^(e-47) · (1 + m/512)``.
+    """
+    h = np.asarray(h, dtype=np.uint16).astype(np.int64)
+    sign = np.where(h >> 15, -1.0, 1.0)
+    e = (h >> 9) & 0x3F
+    m = (h & 0x1FF).astype(np.float64)
+    normal = np.ldexp(1.0 + m / 512.0, e - PGHALF_BIAS)
+    subnormal = np.ldexp(m / 512.0, 1 - PGHALF_BIAS)
+    special = np.where(m == 0, np.inf, np.nan)
+    mag = np.where(e == 0, subnormal, np.where(e == 63, special, normal))
+    return sign * mag
+
+
+_PGHALF_MAX_CODE = (62 << 9) | 0x1FF
+
+
+def _pghalf_table() -> np.ndarray:
+    global _PGHALF_TABLE
+    if _PGHALF_TABLE is None:
+        _PGHALF_TABLE = pghalf_to_float(np.arange(_PGHALF_MAX_CODE + 1, dtype=np.uint16))
+    return _PGHALF_TABLE
+
+
+_PGHALF_TABLE = None
+
+
+def float_to_pghalf(x) -> np.ndarray:
+    """Encode floats as the nearest pghalf (uint16). Raises ValueError past ±65472."""
+    x = np.asarray(x, dtype=np.float64)
+    if not np.all(np.isfinite(x)):
+        raise ValueError("pghalf cannot store non-finite values")
+    mag = np.abs(x)
+    # Magnitudes are monotone in the 15 low bits, so search the table of all
+    # positive finite codes for the nearest one.
+    table = _pghalf_table()
+    if np.any(mag > table[-1]):
+        raise ValueError(f"value {x.flat[np.argmax(mag)]} is beyond the pghalf range ±{table[-1]}")
+    hi = np.clip(np.searchsorted(table, mag, side="left"), 0, len(table) - 1)
+    lo = np.clip(hi - 1, 0, None)
+    code = np.where(np.abs(table[lo] - mag) <= np.abs(table[hi] - mag), lo, hi)
+    return (code | np.where(np.signbit(x) & (code > 0), 0x8000, 0)).astype(np.uint16)
+
+
+def _pghalf_round(x: float, direction: int) -> int:
+    """The pghalf code nearest to x that is <= x (direction -1) or >= x (+1)."""
+    code = int(float_to_pghalf(x))
+    # Value is monotone in this signed ordinal: +mag for positive codes, -mag for negative.
+    ordinal = -(code & 0x7FFF) if code & 0x8000 else code
+    while True:
+        code = ordinal if ordinal >= 0 else 0x8000 | -ordinal
+        value = float(pghalf_to_float(code))
+        if (value <= x) if direction < 0 else (value >= x):
+            return code
+        ordinal += direction
+
+
+# --------------------------------------------------------------------------
+# The data model.
+
+
+@dataclass(eq=False)
+class Curve:
+    """One animated property of one bone.
+
+    ``frames``: (K,) int64 key frames, strictly increasing.
+    ``values``, ``tangent_in`` (m0), ``tangent_out`` (m1): (K,) float64, in the
+    channel's unit (position: model units; rotation: radians; scale: factor);
+    tangents are per unit of the Hermite parameter t, not per frame.
+    A single-pose curve has K = 1 and zero tangents. An unknown property code
+    has K = 0 and keeps its raw record in ``keys``/``data``.
+    """
+
+    bone: int
+    code: int
+    frames: np.ndarray
+    values: np.ndarray
+    tangent_in: np.ndarray
+    tangent_out: np.ndarray
+    keys: int = 0  # the record's key count (meaningful for unknown codes)
+    data: int = 0  # the record's raw data field (offset), for unknown codes
+    offset: int | None = None  # byte offset of the data block, when read from a file
+
+    @property
+    def family(self) -> str:
+        fam = family_of(self.code)
+        return fam.name if fam else "unknown"
+
+    @property
+    def channel(self) -> int | None:
+        """0–8 (position x/y/z, rotation x/y/z, scale x/y/z), None when unknown."""
+        fam = family_of(self.code)
+        return None if fam is None else self.code - fam.base
+
+    @property
+    def channel_name(self) -> str | None:
+        ch = self.channel
+        return None if ch is None else CHANNEL_NAMES[ch]
+
+    @classmethod
+    def make(cls, bone: int, family: str, channel: int | str, frames, values,
+             tangent_in=None, tangent_out=None) -> "Curve":
+        """Build a curve from plain lists. ``channel`` is 0–8 or a name like ``"rotation.y"``."""
+        if isinstance(channel, str):
+            channel = CHANNEL_NAMES.index(channel)
+        frames = np.atleast_1d(np.asarray(frames, dtype=np.int64))
+        values = np.atleast_1d(np.asarray(values, dtype=np.float64))
+        zeros = np.zeros_like(values)
+        t_in = zeros if tangent_in is None else np.atleast_1d(np.asarray(tangent_in, dtype=np.float64))
+        t_out = zeros if tangent_out is None else np.atleast_1d(np.asarray(tangent_out, dtype=np.float64))
+        return cls(bone, FAMILY_BY_NAME[family].base + channel, frames, values, t_in, t_out,
+                   keys=len(frames))
+
+
+@dataclass(eq=False)
+class Motion:
+    """A decoded ``.mot``: ``frame_count`` frames at :data:`FPS`, ``loop``, curves in file order.
+
+    ``warnings``: things the reader tolerated (missing terminator, keys past the
+    last frame, non-finite values), each naming its byte offset.
+    """
+
+    frame_count: int
+    loop: bool
+    curves: list[Curve] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    magic: bytes = MAGIC
+
+    @property
+    def known(self) -> list[Curve]:
+        return [c for c in self.curves if c.channel is not None]
+
+    @property
+    def unknown(self) -> list[Curve]:
+        return [c for c in self.curves if c.channel is None]
+
+
+# --------------------------------------------------------------------------
+# Reading.
+
+
+def read_mot(source, *, any_magic: bool = False, strict: bool = False,
+             name: str | None = None) -> Motion:
+    """Decode a ``.mot`` from a path or from bytes.
+
+    ``any_magic``: read a file whose magic is not ``mtb3`` anyway.
+    ``strict``: make tolerated problems (see ``Motion.warnings``) errors.
+    Raises :class:`MotFormatError` (with the byte offset) on structural damage
+    and ``OSError`` when a path cannot be read.
+    """
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        buf = bytes(source)
+        name = name or "<bytes>"
+    else:
+        name = name or os.fspath(source)
+        with open(source, "rb") as fh:
+            buf = fh.read()
+    return _Reader(buf, name, any_magic=any_magic, strict=strict).read()
+
+
+class _Reader:
+    def __init__(self, buf: bytes, name: str, *, any_magic: bool, strict: bool):
+        self.buf = buf
+        self.name = name
+        self.any_magic = any_magic
+        self.strict = strict
+        self.warnings: list[str] = []
+
+    def fail(self, offset: int, message: str):
+        raise MotFormatError(message, offset=offset, file=self.name)
+
+    def warn(self, offset: int, message: str):
+        if self.strict:
+            self.fail(offset, message)
+        self.warnings.append(f"byte {offset}: {message}")
+
+    def read(self) -> Motion:
+        buf = self.buf
+        if len(buf) < HEADER.itemsize:
+            self.fail(0, f"truncated header: expected {HEADER.itemsize} bytes, the file has {len(buf)}")
+        head = np.frombuffer(buf, HEADER, count=1)[0]
+        magic = bytes(head["magic"]).ljust(4, b"\0")
+        if magic != MAGIC and not self.any_magic:
+            self.fail(0, f"expected magic {MAGIC!r}, found {magic!r} (pass --any-magic to read it anyway)")
+        frame_count = int(head["frame_count"])
+        count = int(head["records"])
+        loop = int(head["loop"])
+        if loop not in (0, 1):
+            self.warn(7, f"loop flag is {loop}, expected 0 or 1; taken as looping")
+
+        end_records = HEADER.itemsize + RECORD.itemsize * count
+        if end_records > len(buf):
+            first_missing = HEADER.itemsize + RECORD.itemsize * ((len(buf) - HEADER.itemsize) // RECORD.itemsize)
+            self.fail(first_missing, f"record count {count} runs past the end of the file: "
+                      f"{count} records need bytes 8–{end_records}, the file has {len(buf)}")
+        records = np.frombuffer(buf, RECORD, count=count, offset=HEADER.itemsize)
+        singles = np.frombuffer(buf, RECORD_SINGLE, count=count, offset=HEADER.itemsize)
+
+        term = np.flatnonzero(records["code"] == TERMINATOR_CODE)
+        if len(term) == 0:
+            if MISSING_TERMINATOR == "error":
+                self.fail(end_records, "missing terminator record (property 0xFF)")
+            self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
+            n_curves = count
+        else:
+            n_curves = int(term[0])
+            if n_curves != count - 1:
+                self.warn(HEADER.itemsize + RECORD.itemsize * n_curves,
+                          f"terminator is record {n_curves} but the header counts {count} records "
+                          f"(terminator included); the records after it are ignored")
+
+        curves = [self.read_curve(i, records[i], singles[i], end_records, frame_count)
+                  for i in range(n_curves)]
+        return Motion(frame_count, bool(loop), curves, self.warnings, magic)
+
+    def read_curve(self, i, rec, single, end_records, frame_count) -> Curve:
+        at = HEADER.itemsize + RECORD.itemsize * i
+        bone, code, keys, data = int(rec["bone"]), int(rec["code"]), int(rec["keys"]), int(rec["data"])
+        fam = family_of(code)
+        empty = np.zeros(0)
+        if fam is None:
+            return Curve(bone, code, empty.astype(np.int64), empty, empty, empty, keys=keys, data=data)
+        if fam.key is None:  # single pose: the value is in the record
+            if keys != 1:
+                self.warn(at + 2, f"single-pose curve has keyframe count {keys}, expected 1")
+            value = np.array([float(single["value"])])
+            self.check_finite(value, at + 4)
+            return Curve(bone, code, np.zeros(1, np.int64), value, np.zeros(1), np.zeros(1), keys=keys, data=data)
+
+        if keys == 0:
+            self.fail(at + 2, f"keyframe count 0 for a {fam.name} curve (bone {bone}, code {code}); expected at least 1")
+        if data < end_records:
+            self.fail(at + 4, f"data offset {data} points inside the header/records, which end at byte {end_records}")
+        if data >= len(self.buf):
+            self.fail(at + 4, f"data offset {data} is outside the file ({len(self.buf)} bytes)")
+        header_size = fam.header.itemsize if fam.header is not None else 0
+        need = header_size + keys * fam.key.itemsize
+        if data + need > len(self.buf):
+            self.fail(data, f"{fam.name} key data truncated: {keys} keys need {need} bytes from byte {data}, "
+                      f"the file has {len(self.buf) - data}")
+
+        raw = np.frombuffer(self.buf, fam.key, count=keys, offset=data + header_size)
+        frames = raw["frame"].astype(np.int64)
+        if fam.deltas:
+            frames = np.cumsum(frames)
+        if fam.name == "full":
+            p, m0, m1 = (raw[n].astype(np.float64) for n in ("p", "m0", "m1"))
+        else:
+            head = np.frombuffer(self.buf, fam.header, count=1, offset=data)[0]
+            params = np.array([head[n] for n in _PARAMS])
+            if fam.name == "quantized":
+                params = pghalf_to_float(params.astype(np.uint16))
+            else:
+                params = params.astype(np.float64)
+            self.check_finite(params, data)
+            p, m0, m1 = (params[2 * j] + params[2 * j + 1] * raw[q].astype(np.float64)
+                         for j, q in enumerate(("qp", "qm0", "qm1")))
+
+        bad = np.flatnonzero(np.diff(frames) <= 0)
+        if len(bad):
+            k = int(bad[0]) + 1
+            self.fail(data + header_size + k * fam.key.itemsize,
+                      f"key {k} is at frame {frames[k]}, not after key {k - 1} at frame {frames[k - 1]}; "
+                      f"key frames must increase")
+        if frames[-1] >= max(frame_count, 1):
+            self.warn(data + header_size + (keys - 1) * fam.key.itemsize,
+                      f"last key at frame {frames[-1]} is past the last frame {frame_count - 1}")
+        for arr in (p, m0, m1):
+            self.check_finite(arr, data)
+        return Curve(bone, code, frames, p, m0, m1, keys=keys, data=data, offset=data)
+
+    def check_finite(self, arr, offset):
+        if not np.all(np.isfinite(arr)):
+            self.warn(offset, "non-finite value (NaN or infinity) in curve data; "
+                      "posing uses the skeleton's rest value where it occurs")
+
+
+# --------------------------------------------------------------------------
+# Writing.
+
+
+def write_mot(motion: Motion, *, magic: bytes | None = None) -> bytes:
+    """Encode a Motion as ``.mot`` bytes.
+
+    Quantized and semi-precision curves are quantized here: each of p, m0 and
+    m1 gets ``base`` = its minimum (rounded down to the stored precision) and
+    ``step`` = range / levels (rounded up), so every value is within half a
+    step of the original. Full precision stores float32. Raises ValueError for
+    what the format cannot hold (more than 254 curves, a quantized key gap
+    over 255 frames, frames beyond 65535).
+    """
+    curves = motion.curves
+    if len(curves) > 254:
+        raise ValueError(f"{len(curves)} curves: a .mot holds at most 254 (record count is a u8)")
+    if not 0 <= motion.frame_count <= 0xFFFF:
+        raise ValueError(f"frame count {motion.frame_count} does not fit in a u16")
+    count = len(curves) + 1
+    out = bytearray()
+    head = np.zeros(1, HEADER)
+    head[0] = (magic or motion.magic or MAGIC, motion.frame_count, count, int(bool(motion.loop)))
+    out += head.tobytes()
+    out += bytes(RECORD.itemsize * count)
+    records = np.zeros(count, RECORD)
+    for i, curve in enumerate(curves):
+        fam = family_of(curve.code)
+        if fam is None:
+            records[i] = (curve.bone, curve.code, curve.keys, curve.data)
+            continue
+        if fam.key is None:
+            single = np.zeros(1, RECORD_SINGLE)
+            single[0] = (curve.bone, curve.code, 1, curve.values[0])
+            records[i] = single.view(RECORD)[0]
+            continue
+        block = _encode_block(fam, curve)
+        out += bytes(-len(out) % DATA_ALIGN)
+        records[i] = (curve.bone, curve.code, len(curve.frames), len(out))
+        out += block
+    out[HEADER.itemsize:HEADER.itemsize + RECORD.itemsize * count] = records.tobytes()
+    out[HEADER.itemsize + RECORD.itemsize * len(curves):HEADER.itemsize + RECORD.itemsize * count] = TERMINATOR
+    return bytes(out)
+
+
+def _encode_block(fam: Family, curve: Curve) -> bytes:
+    frames = np.asarray(curve.frames, dtype=np.int64)
+    if len(frames) == 0 or len(frames) > 0xFFFF:
+        raise ValueError(f"a {fam.name} curve needs 1 to 65535 keys, got {len(frames)}")
+    if np.any(np.diff(frames) <= 0) or frames[0] < 0 or frames[-1] > 0xFFFF:
+        raise ValueError("key frames must be increasing integers in 0..65535")
+    keys = np.zeros(len(frames), fam.key)
+    if fam.deltas:
+        deltas = np.diff(frames, prepend=0)
+        if np.any(deltas > 0xFF):
+            raise ValueError("quantized curves cannot have a key gap over 255 frames")
+        keys["frame"] = deltas
+    else:
+        keys["frame"] = frames
+    columns = (curve.values, curve.tangent_in, curve.tangent_out)
+    if fam.name == "full":
+        keys["pad"] = 0xFFFF
+        for name, col in zip(("p", "m0", "m1"), columns):
+            keys[name] = col
+        return keys.tobytes()
+    header = np.zeros(1, fam.header)
+    for j, (q, col) in enumerate(zip(("qp", "qm0", "qm1"), columns)):
+        base_code, step_code, base, step = _quantizer(fam, np.asarray(col, dtype=np.float64))
+        header[0][_PARAMS[2 * j]] = base_code
+        header[0][_PARAMS[2 * j + 1]] = step_code
+        levels = np.zeros_like(col) if step == 0 else np.rint((col - base) / step)
+        keys[q] = np.clip(levels, 0, fam.levels)
+    return header.tobytes() + keys.tobytes()
+
+
+def _quantizer(fam: Family, col: np.ndarray):
+    """(stored base, stored step, decoded base, decoded step) covering ``col``."""
+    if not np.all(np.isfinite(col)):
+        raise ValueError("cannot quantize non-finite values")
+    lo, hi = float(col.min()), float(col.max())
+    if fam.name == "quantized":
+        base_code = _pghalf_round(lo, -1)
+        base = float(pghalf_to_float(base_code))
+        span = (hi - base) / fam.levels
+        step_code = _pghalf_round(span, +1) if span > 0 else 0
+        return base_code, step_code, base, float(pghalf_to_float(step_code))
+    base32 = np.float32(lo)
+    if float(base32) > lo:
+        base32 = np.nextafter(base32, np.float32(-np.inf))
+    span = (hi - float(base32)) / fam.levels
+    step32 = np.float32(span)
+    if float(step32) < span:
+        step32 = np.nextafter(step32, np.float32(np.inf))
+    return base32, step32, float(base32), float(step32)
+
+
+def quantum(curve: Curve) -> np.ndarray:
+    """Half a quantization step for (p, m0, m1) of a curve as :func:`write_mot` would store it.
+
+    The largest round-trip error per column; 0 for full precision and single
+    pose apart from float32 rounding. Shape (3,).
+    """
+    fam = family_of(curve.code)
+    if fam is None or fam.levels == 0:
+        return np.zeros(3)
+    cols = (curve.values, curve.tangent_in, curve.tangent_out)
+    return np.array([_quantizer(fam, np.asarray(c, np.float64))[3] / 2 for c in cols])
