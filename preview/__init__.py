@@ -9,12 +9,12 @@ The pipeline, one module per arrow::
 Nothing here imports OpenGL, pyrender or trimesh until rendering is asked for.
 """
 
-from .errors import MotFormatError, OutputError, PreviewError, SkeletonError, UsageError
+from .errors import MotFormatError, OutputError, PreviewError, RenderError, SkeletonError, UsageError
 from .mot import Curve, Motion, read_mot, write_mot
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Curve", "Motion", "MotFormatError", "OutputError", "PreviewError", "SkeletonError",
+    "Curve", "Motion", "MotFormatError", "OutputError", "PreviewError", "RenderError", "SkeletonError",
     "UsageError", "read_mot", "write_mot", "__version__",
 ]

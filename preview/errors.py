@@ -51,3 +51,7 @@ class OutputError(PreviewError):
 
 class UsageError(PreviewError):
     """Command-line options that do not make sense together or are out of range."""
+
+
+class RenderError(PreviewError):
+    """Rendering cannot start: no OSMesa/EGL library, an absurd picture size, a GL failure."""
