@@ -196,7 +196,7 @@ class Curve:
 
     @classmethod
     def make(cls, bone: int, family: str, channel: int | str, frames, values,
-             tangent_in=None, tangent_out=None) -> "Curve":
+             tangent_in=None, tangent_out=None) -> Curve:
         """Build a curve from plain lists. ``channel`` is 0–8 or a name like ``"rotation.y"``."""
         if isinstance(channel, str):
             channel = CHANNEL_NAMES.index(channel)
@@ -286,25 +286,28 @@ class _Reader:
             self.warn(7, f"loop flag is {loop}, expected 0 or 1; taken as looping")
 
         end_records = HEADER.itemsize + RECORD.itemsize * count
-        if end_records > len(buf):
-            first_missing = HEADER.itemsize + RECORD.itemsize * ((len(buf) - HEADER.itemsize) // RECORD.itemsize)
-            self.fail(first_missing, f"record count {count} runs past the end of the file: "
-                      f"{count} records need bytes 8–{end_records}, the file has {len(buf)}")
-        records = np.frombuffer(buf, RECORD, count=count, offset=HEADER.itemsize)
-        singles = np.frombuffer(buf, RECORD_SINGLE, count=count, offset=HEADER.itemsize)
+        available = min(count, (len(buf) - HEADER.itemsize) // RECORD.itemsize)
+        records = np.frombuffer(buf, RECORD, count=available, offset=HEADER.itemsize)
+        singles = np.frombuffer(buf, RECORD_SINGLE, count=available, offset=HEADER.itemsize)
 
+        # The list ends at the first terminator; records the header counts past
+        # it need not be in the file.
         term = np.flatnonzero(records["code"] == TERMINATOR_CODE)
-        if len(term) == 0:
-            if MISSING_TERMINATOR == "error":
-                self.fail(end_records, "missing terminator record (property 0xFF)")
-            self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
-            n_curves = count
-        else:
+        if len(term):
             n_curves = int(term[0])
             if n_curves != count - 1:
                 self.warn(HEADER.itemsize + RECORD.itemsize * n_curves,
                           f"terminator is record {n_curves} but the header counts {count} records "
                           f"(terminator included); the records after it are ignored")
+        elif available < count:
+            self.fail(HEADER.itemsize + RECORD.itemsize * available,
+                      f"record count {count} runs past the end of the file: "
+                      f"{count} records need bytes 8–{end_records}, the file has {len(buf)}")
+        else:
+            if MISSING_TERMINATOR == "error":
+                self.fail(end_records, "missing terminator record (property 0xFF)")
+            self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
+            n_curves = count
 
         curves = [self.read_curve(i, records[i], singles[i], end_records, frame_count)
                   for i in range(n_curves)]
@@ -325,7 +328,8 @@ class _Reader:
             return Curve(bone, code, np.zeros(1, np.int64), value, np.zeros(1), np.zeros(1), keys=keys, data=data)
 
         if keys == 0:
-            self.fail(at + 2, f"keyframe count 0 for a {fam.name} curve (bone {bone}, code {code}); expected at least 1")
+            self.fail(at + 2, f"keyframe count 0 for a {fam.name} curve (bone {bone}, code {code}); "
+                      "expected at least 1")
         if data < end_records:
             self.fail(at + 4, f"data offset {data} points inside the header/records, which end at byte {end_records}")
         if data >= len(self.buf):

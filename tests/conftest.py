@@ -1,0 +1,59 @@
+"""Shared helpers: hand-built .mot bytes straight from the spec tables, and a CLI runner."""
+
+from __future__ import annotations
+
+import os
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def header(frame_count: int, records: int, loop: int = 1, magic: bytes = b"mtb3") -> bytes:
+    """mot-format.md "Header": magic, u16 frame count, u8 record count (terminator included), u8 loop."""
+    return magic + struct.pack("<HBB", frame_count, records, loop)
+
+
+def record(bone: int, code: int, keys: int, data: int) -> bytes:
+    """mot-format.md "Curve records": i8 bone, u8 code, u16 keys, u32 offset."""
+    return struct.pack("<bBHI", bone, code, keys, data)
+
+
+def single_record(bone: int, code: int, value: float) -> bytes:
+    """A single-pose record: the f32 value sits where the offset would be."""
+    return struct.pack("<bBHf", bone, code, 1, value)
+
+
+TERMINATOR = bytes([0x7F, 0xFF, 0xFF, 0xFF, 0, 0, 0, 0])
+
+
+def run_cli(*args, cwd=None, input=None, timeout=120) -> subprocess.CompletedProcess:
+    """Run ``python -m preview ARGS`` in a subprocess, as a user would."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-m", "preview", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, input=input, timeout=timeout, env=env)
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
+    """Exit 2, no traceback, exactly one stderr line starting 'mot-preview:' containing every needle."""
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("mot-preview: "), lines[0]
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+
+
+@pytest.fixture
+def write_file(tmp_path):
+    def write(name: str, data: bytes) -> Path:
+        path = tmp_path / name
+        path.write_bytes(data)
+        return path
+    return write
