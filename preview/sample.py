@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mot import CHANNEL_NAMES, Curve, Motion
+from .mot import CHANNEL_NAMES, FPS, Curve, Motion
 
 
 def hermite(key_frames, p, m0, m1, frames) -> np.ndarray:
@@ -83,3 +83,32 @@ def sample_channels(motion: Motion, frames=None) -> Channels:
     for c, curve in enumerate(curves):
         values[:, c] = sample_curve(curve, frames)
     return Channels(frames, [(c.bone, c.channel) for c in curves], values, curves)
+
+
+MAX_OUTPUT_FRAMES = 100_000
+
+
+def frame_times(frame_count: int, *, start: float = 0.0, end: float | None = None,
+                fps: float = FPS, speed: float = 1.0) -> np.ndarray:
+    """The motion frames (float64, (N,)) that the output frames show.
+
+    Output frame i shows motion frame ``start + i · speed · 30 / fps``, up to
+    ``end`` inclusive (default: the last frame, ``frame_count − 1``). With
+    ``fps`` other than 30 the curves are resampled (they are continuous);
+    ``speed`` 2 plays twice as fast. Raises ValueError for an empty or absurd
+    range.
+    """
+    last = max(frame_count - 1, 0) if end is None else float(end)
+    if not (np.isfinite(start) and np.isfinite(last)):
+        raise ValueError("start and end must be finite")
+    if not (fps > 0 and np.isfinite(fps)):
+        raise ValueError(f"fps must be positive, got {fps}")
+    if not (speed > 0 and np.isfinite(speed)):
+        raise ValueError(f"speed must be positive, got {speed}")
+    if last < start:
+        raise ValueError(f"end frame {last:g} is before start frame {start:g}")
+    step = speed * FPS / fps
+    count = int(np.floor((last - start) / step + 1e-9)) + 1
+    if count > MAX_OUTPUT_FRAMES:
+        raise ValueError(f"{count} output frames is more than the limit of {MAX_OUTPUT_FRAMES}")
+    return start + step * np.arange(count, dtype=np.float64)

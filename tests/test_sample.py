@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from preview.mot import Curve, Motion
-from preview.sample import hermite, sample_channels, sample_curve
+from preview.sample import frame_times, hermite, sample_channels, sample_curve
 
 
 def direct(t, p0, m1_0, p1, m0_1):
@@ -66,3 +66,23 @@ def test_sample_channels_skips_unknown_codes_and_keeps_order():
     assert np.all(ch.values[:, 1] == 0.3)
     half = sample_channels(motion, [0.5, 1.5])
     assert half.values.shape == (2, 2)
+
+
+def test_frame_times_default_is_every_frame_once():
+    assert frame_times(5).tolist() == [0, 1, 2, 3, 4]
+    assert frame_times(0).tolist() == [0]
+
+
+def test_frame_times_range_fps_and_speed():
+    assert frame_times(100, start=10, end=14).tolist() == [10, 11, 12, 13, 14]
+    assert frame_times(7, fps=60).tolist() == [i / 2 for i in range(13)]  # resampled between frames
+    assert frame_times(7, fps=15).tolist() == [0, 2, 4, 6]
+    assert frame_times(9, speed=2).tolist() == [0, 2, 4, 6, 8]
+    assert frame_times(9, speed=0.5, fps=15).tolist() == list(range(9))
+
+
+@pytest.mark.parametrize("kwargs", [dict(start=5, end=2), dict(fps=0), dict(speed=-1), dict(fps=1e9),
+                                    dict(start=float("nan"))])
+def test_frame_times_refuses_bad_ranges(kwargs):
+    with pytest.raises(ValueError):
+        frame_times(30, **kwargs)

@@ -1,0 +1,164 @@
+"""Compare rendered frames with expected ones and report the differences.
+
+    pixels, pixels ──compare_sequences──▶ Comparison ──write_report──▶ expected/actual/diff PNGs + summary
+
+A frame passes when few pixels differ by more than a per-channel tolerance
+and the structural similarity (SSIM, scikit-image) stays high. The defaults
+absorb what llvmpipe does differently between machines — a few levels per
+channel along anti-aliased edges — and catch what a person would call a
+different picture: a bone a few degrees off, a joint in another colour.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+# Defaults, chosen with the golden tests (tests/test_golden.py): llvmpipe
+# rounding differs by 1–3 levels on edge pixels between CPUs and Mesa versions;
+# a bone rotated by 3° at 128×128 changes well over 0.1 % of the pixels by more
+# than 40 levels.
+DEFAULT_TOLERANCE = 16  # levels per channel (0–255) that count as "the same"
+DEFAULT_MAX_SHARE = 0.0005  # share of pixels allowed beyond the tolerance (0.05 %)
+DEFAULT_MIN_SSIM = 0.99
+
+
+@dataclass
+class FrameResult:
+    """How one frame compares. ``share``: pixels beyond ``tolerance`` / all pixels."""
+
+    index: int
+    share: float
+    max_diff: int
+    ssim: float
+    passed: bool
+    changed_pixels: int = 0
+    files: dict = field(default_factory=dict)
+
+
+@dataclass
+class Comparison:
+    """A whole sequence: ``passed`` only when counts and sizes match and every frame passes."""
+
+    passed: bool
+    frames: list[FrameResult]
+    problem: str | None = None  # a count or size mismatch, said in words
+    tolerance: int = DEFAULT_TOLERANCE
+    max_share: float = DEFAULT_MAX_SHARE
+    min_ssim: float = DEFAULT_MIN_SSIM
+
+    @property
+    def failed(self) -> list[FrameResult]:
+        return [f for f in self.frames if not f.passed]
+
+
+def _rgb(image) -> np.ndarray:
+    a = np.asarray(image)
+    if a.ndim == 2:
+        a = np.repeat(a[..., None], 3, axis=2)
+    return a[..., :3].astype(np.uint8, copy=False)
+
+
+def compare_images(expected, actual, *, index: int = 0, tolerance: int = DEFAULT_TOLERANCE,
+                   max_share: float = DEFAULT_MAX_SHARE, min_ssim: float = DEFAULT_MIN_SSIM) -> FrameResult:
+    """Compare two (H, W, 3) uint8 pictures of the same size."""
+    from skimage.metrics import structural_similarity
+
+    e, a = _rgb(expected), _rgb(actual)
+    diff = np.abs(e.astype(np.int16) - a.astype(np.int16)).max(axis=2)
+    changed = int(np.count_nonzero(diff > tolerance))
+    share = changed / diff.size
+    # SSIM needs a 7×7 window; tiny pictures fall back to exact-within-tolerance.
+    ssim = (float(structural_similarity(e, a, channel_axis=2, data_range=255))
+            if min(e.shape[:2]) >= 7 else float(changed == 0))
+    passed = share <= max_share and ssim >= min_ssim
+    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed)
+
+
+def compare_sequences(expected: list, actual: list, **options) -> Comparison:
+    """Compare frame by frame. A count or size mismatch fails with ``problem`` set, never raises."""
+    settings = {k: options.get(k, d) for k, d in
+                (("tolerance", DEFAULT_TOLERANCE), ("max_share", DEFAULT_MAX_SHARE), ("min_ssim", DEFAULT_MIN_SSIM))}
+    if len(expected) != len(actual):
+        return Comparison(False, [], f"expected {len(expected)} frames, got {len(actual)}", **settings)
+    results = []
+    for i, (e, a) in enumerate(zip(expected, actual)):
+        if np.shape(e)[:2] != np.shape(a)[:2]:
+            return Comparison(False, results, f"frame {i}: expected size {np.shape(e)[1]}×{np.shape(e)[0]}, "
+                                              f"got {np.shape(a)[1]}×{np.shape(a)[0]}", **settings)
+        results.append(compare_images(e, a, index=i, **settings))
+    return Comparison(all(r.passed for r in results), results, None, **settings)
+
+
+def diff_image(expected, actual, tolerance: int = DEFAULT_TOLERANCE) -> np.ndarray:
+    """A picture of what changed: the expected frame faded to grey, changed pixels in magenta.
+
+    Pixels beyond ``tolerance`` are full magenta; smaller differences are a
+    faint tint, so drift is visible without hiding the real change.
+    """
+    e, a = _rgb(expected).astype(np.float32), _rgb(actual).astype(np.float32)
+    diff = np.abs(e - a).max(axis=2)
+    grey = e.mean(axis=2, keepdims=True) * 0.25 + 191
+    out = np.repeat(grey, 3, axis=2)
+    magenta = np.array([255, 0, 255], np.float32)
+    faint = (diff > 0) & (diff <= tolerance)
+    out[faint] = out[faint] * 0.6 + magenta * 0.4
+    out[diff > tolerance] = magenta
+    return out.astype(np.uint8)
+
+
+def write_report(comparison: Comparison, expected: list, actual: list, report_dir: str,
+                 labels: list | None = None) -> dict:
+    """Write expected/actual/diff PNGs of each failing frame and ``summary.txt``/``summary.json``.
+
+    ``labels``: a name per frame for the files (default: the frame index).
+    Returns the summary dict (also what ``summary.json`` holds).
+    """
+    from PIL import Image
+
+    os.makedirs(report_dir, exist_ok=True)
+    for result in comparison.failed:
+        label = labels[result.index] if labels else result.index
+        stem = os.path.join(report_dir, f"frame_{label}")
+        e, a = _rgb(expected[result.index]), _rgb(actual[result.index])
+        for kind, picture in (("expected", e), ("actual", a), ("diff", diff_image(e, a, comparison.tolerance))):
+            path = f"{stem}_{kind}.png"
+            Image.fromarray(picture).save(path)
+            result.files[kind] = path
+    summary = summary_dict(comparison, labels)
+    with open(os.path.join(report_dir, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    with open(os.path.join(report_dir, "summary.txt"), "w") as fh:
+        fh.write("\n".join(verdict_lines(comparison, labels)) + "\n")
+    return summary
+
+
+def summary_dict(comparison: Comparison, labels: list | None = None) -> dict:
+    frames = []
+    for r in comparison.frames:
+        d = asdict(r)
+        if labels:
+            d["label"] = labels[r.index]
+        frames.append(d)
+    return {"passed": comparison.passed, "problem": comparison.problem,
+            "tolerance": comparison.tolerance, "max_share": comparison.max_share, "min_ssim": comparison.min_ssim,
+            "frames_compared": len(comparison.frames), "frames_failed": len(comparison.failed), "frames": frames}
+
+
+def verdict_lines(comparison: Comparison, labels: list | None = None) -> list[str]:
+    """One line per failing frame (or the mismatch), then a one-line total."""
+    lines = []
+    if comparison.problem:
+        lines.append(f"FAIL {comparison.problem}")
+    for r in comparison.failed:
+        label = labels[r.index] if labels else r.index
+        where = f" — diff {r.files['diff']}" if "diff" in r.files else ""
+        lines.append(f"FAIL frame {label}: {r.share:.3%} of pixels differ by more than {comparison.tolerance} "
+                     f"(max {r.max_diff}), SSIM {r.ssim:.4f}{where}")
+    verdict = "match" if comparison.passed else "MISMATCH"
+    lines.append(f"{verdict}: {len(comparison.frames) - len(comparison.failed)}/{len(comparison.frames)} frames "
+                 f"within tolerance")
+    return lines
