@@ -14,8 +14,10 @@ import math
 import os
 import sys
 
+import numpy as np
+
 from . import __version__
-from .errors import MotFormatError, PreviewError
+from .errors import MotFormatError, PreviewError, UsageError
 from .mot import FPS, Motion, read_mot
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -136,7 +138,9 @@ def dump_document(motion: Motion, skeleton=None) -> dict:
         "unknown": [{"bone": c.bone, "code": c.code, "keys": c.keys} for c in motion.unknown],
     }
     if skeleton is not None:
-        positions = joint_positions_for(motion, skeleton, channels)
+        from .pipeline import pose_motion
+
+        positions = pose_motion(motion, skeleton, channels=channels, warn=warn)
         doc["joints"] = [
             {"name": name, "index": _index_or_none(skeleton, b),
              "positions": [_rounded(p) for p in positions[:, b]]}
@@ -149,20 +153,6 @@ def _index_or_none(skeleton, b: int):
 
     index = int(skeleton.indices[b])
     return None if index == NO_INDEX else index
-
-
-def joint_positions_for(motion: Motion, skeleton, channels=None, frames=None):
-    """World joint positions (F, B, 3) of ``skeleton`` posed by ``motion``; reports missing bones once."""
-    from .pose import joint_positions, local_matrices, pose_channels, world_matrices
-    from .sample import sample_channels
-
-    if channels is None:
-        channels = sample_channels(motion, frames)
-    pose, missing = pose_channels(skeleton, channels.keys, channels.values)
-    if missing:
-        warn(f"the skeleton has no bone with .mot index {', '.join(map(str, missing))}; "
-             f"curves for {'it' if len(missing) == 1 else 'them'} are ignored")
-    return joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
 
 
 def cmd_dump(args) -> int:
@@ -197,6 +187,140 @@ def load_skeleton_arg(path: str):
 
 
 # --------------------------------------------------------------------------
+# render
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"640x480"`` → (640, 480); checked against the renderer's limits before anything is allocated."""
+    from .render import check_size
+
+    try:
+        w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
+    except ValueError:
+        raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x480") from None
+    check_size(w, h)
+    return w, h
+
+
+def render_options(args):
+    """RenderOptions from the command line (camera, size, backend, ground)."""
+    from .render import RenderOptions
+
+    return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
+                         distance=args.distance, zoom=args.zoom, follow=args.follow,
+                         backend=args.backend, ground=not args.no_ground)
+
+
+def selected_times(motion: Motion, args):
+    """The motion frames the output shows, from --start/--end/--fps/--speed."""
+    from .sample import frame_times
+
+    try:
+        return frame_times(motion.frame_count, start=args.start, end=args.end, fps=args.fps, speed=args.speed)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def spread(n: int, k: int) -> list[int]:
+    """k indices spread evenly over range(n) (fewer when n < k)."""
+    return sorted({int(round(i)) for i in np.linspace(0, n - 1, min(n, k))})
+
+
+def progress(iterable, total: int, quiet: bool, label: str):
+    """A progress bar on stderr, only when stderr is a terminal and not --quiet."""
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, unit="frame", desc=label, file=sys.stderr, leave=False,
+                disable=quiet or not sys.stderr.isatty())
+
+
+def cmd_render(args) -> int:
+    from .pipeline import pose_motion
+    from .render import FigureRenderer
+    from .write import check_output_path, open_writer, output_kind, write_frames
+
+    if not args.skeleton:
+        raise UsageError("rendering needs --skeleton JSON (the bone hierarchy)")
+    if not args.output:
+        raise UsageError("rendering needs -o OUTPUT (.gif, .png, a %04d.png pattern or a directory)")
+    kind = output_kind(args.output, args.format)
+    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton])
+    options = render_options(args)
+    motion = load_motion(args.motion, args)
+    skeleton = load_skeleton_arg(args.skeleton)
+    times = selected_times(motion, args)
+    positions = pose_motion(motion, skeleton, times, warn=warn)
+    loop = motion.loop if args.loop is None else args.loop
+    with FigureRenderer(positions, skeleton.parents, skeleton.colors, skeleton.radii, options) as renderer:
+        palette_frames = [renderer.render(i) for i in spread(len(times), 8)] if kind == "gif" else None
+        writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames)
+        count = write_frames(progress(renderer.frames(), len(times), args.quiet, args.output), writer)
+    if not args.quiet:
+        w, h = options.size
+        print(f"{PROG}: wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
+              + (", loops" if loop and kind == "gif" else ""), file=sys.stderr)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------
+# check
+
+# Options that change the picture: with `check` they come from the golden set,
+# so giving one without --update would be silently ignored. Refuse instead.
+PICTURE_OPTIONS = ("--size", "--azimuth", "--elevation", "--distance", "--zoom", "--follow", "--no-ground",
+                   "--backend", "--start", "--end", "--fps", "--speed", "--frames")
+
+
+def parse_frames(text: str) -> list[float]:
+    try:
+        times = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageError(f"--frames {text!r}: expected comma-separated frame numbers, e.g. 0,10,20.5") from None
+    if not times or not all(math.isfinite(t) for t in times):
+        raise UsageError(f"--frames {text!r}: expected at least one finite frame number")
+    return times
+
+
+def cmd_check(args) -> int:
+    from .compare import compare_sequences, verdict_lines, write_report
+    from .golden import load_frames, load_meta, options_from_settings, save_golden
+    from .pipeline import pose_motion, render_positions
+
+    if not args.skeleton:
+        raise UsageError("check needs --skeleton JSON")
+    motion = load_motion(args.motion, args)
+    skeleton = load_skeleton_arg(args.skeleton)
+    if args.update:
+        options = render_options(args)
+        times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
+        positions = pose_motion(motion, skeleton, times, warn=warn)
+        frames = list(render_positions(positions, skeleton, options))
+        save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton)
+        print(f"updated golden set {args.golden}: {len(frames)} frames")
+        return EXIT_OK
+    given = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in args.argv)]
+    if given:
+        raise UsageError(f"{', '.join(given)}: the picture settings of a check come from "
+                         f"{os.path.join(args.golden, 'golden.json')}; give them with --update to change them")
+    meta = load_meta(args.golden)
+    options = options_from_settings(meta["render"])
+    times = [entry["time"] for entry in meta["frames"]]
+    expected = load_frames(args.golden, meta)
+    positions = pose_motion(motion, skeleton, times, warn=warn)
+    actual = list(render_positions(positions, skeleton, options))
+    comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
+                                   min_ssim=args.min_ssim)
+    labels = [f"{t:g}" for t in times]
+    if not comparison.passed:
+        write_report(comparison, expected, actual, args.report, labels)
+    for line in verdict_lines(comparison, labels):
+        print(f"{args.motion}: {line}")
+    if not comparison.passed:
+        print(f"{args.motion}: report in {args.report}")
+    return EXIT_OK if comparison.passed else EXIT_MISMATCH
+
+
+# --------------------------------------------------------------------------
 
 
 SUBCOMMANDS = {}
@@ -218,11 +342,65 @@ def build_parser() -> argparse.ArgumentParser:
         SUBCOMMANDS[name] = p
         return p
 
+    def output_args(p, required=False):
+        p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy (JSON, see the README)")
+        p.add_argument("-o", "--output", metavar="PATH",
+                       help="out.gif, out.png (one frame), out_%%04d.png, or a directory for numbered PNGs")
+        p.add_argument("--format", choices=["gif", "png-dir", "png-pattern", "png"],
+                       help="override the format the output's extension implies")
+        camera_args(p)
+        p.add_argument("--loop", dest="loop", action="store_true", default=None,
+                       help="GIF loops forever (default: the motion's loop flag)")
+        p.add_argument("--no-loop", dest="loop", action="store_false", help="GIF plays once")
+        p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")
+
+    def camera_args(p):
+        g = p.add_argument_group("picture and camera")
+        g.add_argument("--size", default="480x480", metavar="WxH", help="picture size in pixels (default 480x480)")
+        g.add_argument("--azimuth", type=float, default=0.0, metavar="DEG",
+                       help="turn the camera about the vertical axis; 0 looks from +Z, 90 from +X (default 0)")
+        g.add_argument("--elevation", type=float, default=15.0, metavar="DEG",
+                       help="look down from above by this angle (default 15)")
+        g.add_argument("--distance", type=float, metavar="M", help="camera distance (default: fitted to the motion)")
+        g.add_argument("--zoom", type=float, default=1.0, help="magnify the fitted view (default 1)")
+        g.add_argument("--follow", action="store_true", help="the camera tracks the root bone")
+        g.add_argument("--no-ground", action="store_true", help="no ground grid")
+        g.add_argument("--backend", choices=["osmesa", "egl"], default="osmesa",
+                       help="offscreen GL: osmesa (CPU, default) or egl")
+        t = p.add_argument_group("frames")
+        t.add_argument("--start", type=float, default=0.0, metavar="FRAME", help="first motion frame (default 0)")
+        t.add_argument("--end", type=float, metavar="FRAME", help="last motion frame, inclusive (default: the last)")
+        t.add_argument("--fps", type=float, default=30.0,
+                       help="output frames per second; other than 30 resamples the curves (default 30)")
+        t.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
+
     def motion_args(p):
         p.add_argument("motion", help="the .mot file")
         p.add_argument("--any-magic", action="store_true", help="read a file whose magic is not 'mtb3' anyway")
         p.add_argument("--strict", action="store_true",
                        help="treat tolerated problems (missing terminator, keys past the end, NaN) as errors")
+
+    p = command("render", cmd_render, "render a motion to a GIF or PNG frames (the default command)")
+    motion_args(p)
+    output_args(p)
+
+    p = command("check", cmd_check, "render and compare against a golden frame set (exit 1 on mismatch)")
+    motion_args(p)
+    p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy")
+    p.add_argument("--golden", required=True, metavar="DIR", help="the golden set: golden.json and PNG frames")
+    p.add_argument("--update", action="store_true",
+                   help="write or rewrite the golden set with the picture options given here")
+    p.add_argument("--report", default="check-report", metavar="DIR",
+                   help="where failing frames' expected/actual/diff PNGs and a summary go (default check-report)")
+    p.add_argument("--frames", metavar="LIST", help="with --update: the motion frames to keep, e.g. 0,15,30")
+    from .compare import DEFAULT_MAX_SHARE, DEFAULT_MIN_SSIM, DEFAULT_TOLERANCE
+    p.add_argument("--tolerance", type=int, default=DEFAULT_TOLERANCE, metavar="LEVELS",
+                   help=f"per-channel difference (0-255) that still counts as equal (default {DEFAULT_TOLERANCE})")
+    p.add_argument("--max-share", type=float, default=DEFAULT_MAX_SHARE, metavar="FRACTION",
+                   help=f"share of pixels allowed beyond the tolerance (default {DEFAULT_MAX_SHARE})")
+    p.add_argument("--min-ssim", type=float, default=DEFAULT_MIN_SSIM, metavar="SSIM",
+                   help=f"lowest structural similarity that passes (default {DEFAULT_MIN_SSIM})")
+    camera_args(p)
 
     p = command("info", cmd_info, "print the header and a table of curves")
     motion_args(p)
@@ -243,6 +421,7 @@ def main(argv=None) -> int:
         argv.insert(0, "render")
     try:
         args = parser.parse_args(argv)
+        args.argv = argv
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return EXIT_USAGE
