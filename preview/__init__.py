@@ -11,10 +11,11 @@ Nothing here imports OpenGL, pyrender or trimesh until rendering is asked for.
 
 from .errors import MotFormatError, OutputError, PreviewError, RenderError, SkeletonError, UsageError
 from .mot import Curve, Motion, read_mot, write_mot
+from .skeleton import Skeleton, load_skeleton, parse_skeleton
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "Curve", "Motion", "MotFormatError", "OutputError", "PreviewError", "RenderError", "SkeletonError",
-    "UsageError", "read_mot", "write_mot", "__version__",
+    "Curve", "Motion", "MotFormatError", "OutputError", "PreviewError", "RenderError", "Skeleton",
+    "SkeletonError", "UsageError", "load_skeleton", "parse_skeleton", "read_mot", "write_mot", "__version__",
 ]
