@@ -1,0 +1,112 @@
+"""Posing: sampled channels on a skeleton, to world matrices.
+
+    channels (F, C) ──pose_channels──▶ pose (F, B, 9) ──local_matrices──▶ (F, B, 4, 4)
+          ──world_matrices──▶ (F, B, 4, 4) ──joint_positions──▶ (F, B, 3)
+
+A pose row holds one bone's nine ``.mot`` channels (``mot.CHANNEL_NAMES``):
+translation x y z relative to the parent (model units), Euler rotation x y z
+(radians, applied X then Y then Z about fixed axes, R = Rz·Ry·Rx), scale
+x y z. Everything is vectorised over frames; only forward kinematics walks
+the bones, parents first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+CHANNELS = 9
+
+
+def pose_channels(skeleton, keys, values) -> tuple[np.ndarray, list[int]]:
+    """Put sampled channels on a skeleton's rest pose.
+
+    ``skeleton``: a :class:`~preview.skeleton.Skeleton` with B bones.
+    ``keys``: C pairs ``(mot bone index, channel 0..8)``, one per column of
+    ``values``. ``values``: (F, C) float64 channel values in the channel's
+    unit.
+
+    Returns ``(pose, missing)``: ``pose`` (F, B, 9) float64, the rest pose
+    in every frame with each sampled channel replacing that channel of that
+    bone (``mot-format.md``, "What a channel value means for a bone"), and
+    ``missing``, the sorted ``.mot`` bone indices of columns that no skeleton
+    bone has; those columns are ignored (the caller reports them once).
+
+    A non-finite sample (NaN, ±inf) is replaced by the bone's rest value for
+    that channel, so one bad key cannot blank a whole figure. When two columns
+    address the same bone and channel, the later one wins, as a later curve
+    overwrites the value in the game.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    keys = np.asarray(keys, dtype=np.int64).reshape(-1, 2)
+    if values.ndim != 2 or values.shape[1] != len(keys):
+        raise ValueError(f"values must be (frames, {len(keys)}) for {len(keys)} keys, got {values.shape}")
+    if np.any((keys[:, 1] < 0) | (keys[:, 1] >= CHANNELS)):
+        raise ValueError(f"channels must be 0..{CHANNELS - 1}, got {sorted(set(keys[:, 1].tolist()))}")
+
+    bones = skeleton.bones_for_indices(keys[:, 0])
+    missing = sorted(set(keys[bones < 0, 0].tolist()))
+    pose = np.repeat(np.asarray(skeleton.rest, dtype=np.float64)[None], len(values), axis=0)
+
+    columns = np.flatnonzero(bones >= 0)
+    # Keep only the last column of each (bone, channel): numpy does not
+    # promise which of repeated fancy-index assignments lands.
+    slot = bones[columns] * CHANNELS + keys[columns, 1]
+    _, last = np.unique(slot[::-1], return_index=True)
+    columns = columns[len(columns) - 1 - last]
+    bone, channel = bones[columns], keys[columns, 1]
+    sampled = values[:, columns]
+    pose[:, bone, channel] = np.where(np.isfinite(sampled), sampled, pose[:, bone, channel])
+    return pose, missing
+
+
+def local_matrices(pose: np.ndarray) -> np.ndarray:
+    """Each bone's transform relative to its parent: T · R · S.
+
+    ``pose``: (..., 9) float64 channel values, typically (F, B, 9). Returns
+    (..., 4, 4) float64 that maps the bone's own frame into its parent's: a
+    point is scaled first, then rotated (R = Rz·Ry·Rx, scipy's
+    ``from_euler("xyz")``), then offset by the translation. Zero and
+    negative scale factors are kept as given.
+    """
+    pose = np.asarray(pose, dtype=np.float64)
+    if pose.shape[-1] != CHANNELS:
+        raise ValueError(f"pose must end in {CHANNELS} channels, got shape {pose.shape}")
+    flat = pose.reshape(-1, CHANNELS)
+    out = np.zeros((len(flat), 4, 4))
+    if len(flat):
+        # R @ diag(s) scales R's columns.
+        out[:, :3, :3] = Rotation.from_euler("xyz", flat[:, 3:6]).as_matrix() * flat[:, None, 6:9]
+    out[:, :3, 3] = flat[:, 0:3]
+    out[:, 3, 3] = 1.0
+    return out.reshape(*pose.shape[:-1], 4, 4)
+
+
+def world_matrices(local: np.ndarray, parents: np.ndarray) -> np.ndarray:
+    """Forward kinematics: world = world(parent) · local, for all frames at once.
+
+    ``local``: (F, B, 4, 4) from :func:`local_matrices`. ``parents``: (B,)
+    int, the parent's position, −1 for a root, parents first
+    (``parents[i] < i``, as :class:`~preview.skeleton.Skeleton` keeps them).
+    Returns (F, B, 4, 4) float64 mapping each bone's frame to the world.
+
+    Scale is inherited as the plain matrix product: a parent's scale scales
+    its children's offsets and their own scale, and a non-uniform scale under
+    a rotated child shears it (no segment-scale compensation).
+    """
+    local = np.asarray(local, dtype=np.float64)
+    parents = np.asarray(parents, dtype=np.int64)
+    if local.ndim != 4 or local.shape[1:] != (len(parents), 4, 4):
+        raise ValueError(f"local must be (frames, {len(parents)}, 4, 4), got {local.shape}")
+    if np.any((parents < -1) | (parents >= np.arange(len(parents)))):
+        raise ValueError("parents must come first: need -1 <= parents[i] < i")
+    world = local.copy()
+    for bone, parent in enumerate(parents.tolist()):
+        if parent >= 0:
+            world[:, bone] = world[:, parent] @ local[:, bone]
+    return world
+
+
+def joint_positions(world: np.ndarray) -> np.ndarray:
+    """Where each bone's origin lies: (..., 4, 4) world matrices -> (..., 3) float64, model units."""
+    return np.ascontiguousarray(np.asarray(world)[..., :3, 3])
