@@ -27,6 +27,7 @@ from preview.skeleton import (
 
 ROOT = Path(__file__).resolve().parent.parent
 SCHEMA = ROOT / "preview" / "skeleton.schema.json"
+ASSETS = ROOT / "assets" / "skeletons"
 
 EXAMPLE = """{"name": "wolf",
  "bones": [
@@ -445,10 +446,55 @@ def test_oversized_file_is_refused_without_reading_it(tmp_path):
 
 
 # --------------------------------------------------------------------------
-# The schema file.
+# The schema file and the bundled skeletons.
 
 
 def test_schema_is_a_valid_draft_2020_12_schema():
     schema = json.loads(SCHEMA.read_text())
     assert schema["$schema"] == "https://json-schema.org/draft/2020-12/schema"
     jsonschema.Draft202012Validator.check_schema(schema)
+
+
+@pytest.mark.parametrize("name", ["wolf", "humanoid"])
+def test_bundled_skeleton_is_valid_by_the_schema_file_itself(name):
+    # The loader inlines the schema's $refs for speed; this checks the file as written.
+    schema = json.loads(SCHEMA.read_text())
+    jsonschema.Draft202012Validator(schema).validate(json.loads((ASSETS / f"{name}.json").read_text()))
+
+
+@pytest.mark.parametrize("name, left_axis, left_sign", [("wolf", 2, -1), ("humanoid", 0, +1)])
+def test_bundled_skeleton_stands_on_the_ground_with_matching_sides(name, left_axis, left_sign):
+    s = load_skeleton(ASSETS / f"{name}.json")
+    joints = rest_positions(s)
+    sides = np.array(s.sides)
+
+    # .mot indices: the root is -1, the others 0..N-1 without gaps.
+    indexed = sorted(s.indices[s.indices != NO_INDEX].tolist())
+    assert indexed == list(range(-1, len(indexed) - 1))
+    assert s.indices[0] == -1 and s.parents[0] == -1
+
+    # Standing: the lowest joint of every leg is on the ground, nothing below it.
+    toes = [i for i, n in enumerate(s.names) if "toe" in n]
+    assert len(toes) == (4 if name == "wolf" else 2)
+    np.testing.assert_allclose(joints[toes, 1], 0.0, atol=0.01)
+    assert joints[:, 1].min() > -0.01
+
+    # Sides: as many left as right bones, and the left ones on the figure's left.
+    assert (sides == "left").sum() == (sides == "right").sum() > 0
+    assert (left_sign * joints[sides == "left", left_axis] > 0).all()
+    assert (left_sign * joints[sides == "right", left_axis] < 0).all()
+
+
+def test_wolf_proportions_and_facing():
+    s = load_skeleton(ASSETS / "wolf.json")
+    at = dict(zip(s.names, rest_positions(s)))
+    assert 0.8 < at["snout"][0] - at["pelvis"][0] < 1.2  # body about 1 m, facing +X
+    assert 0.7 < max(p[1] for p in at.values()) < 0.9
+    assert at["tail_tip"][0] < at["pelvis"][0]
+
+
+def test_humanoid_proportions_and_facing():
+    s = load_skeleton(ASSETS / "humanoid.json")
+    at = dict(zip(s.names, rest_positions(s)))
+    assert 1.6 < at["head_top"][1] < 1.8
+    assert at["l_toe"][2] > at["l_foot"][2]  # toes point forward: facing +Z
