@@ -484,8 +484,9 @@ def _describe(error: jsonschema.ValidationError) -> str:
     if kw == "type":
         types = error.validator_value if isinstance(error.validator_value, list) else [error.validator_value]
         return f"expected {' or '.join(_TYPE_WORDS[t] for t in types)}, found {_kind(value)}"
-    if kw == "anyOf":
-        types = [branch.get("type") for branch in error.validator_value]
+    if kw == "anyOf" and all(isinstance(branch.get("type"), str) for branch in error.validator_value):
+        # best_match left the anyOf itself: the value fits none of the branches' types.
+        types = [branch["type"] for branch in error.validator_value]
         return f"expected {' or '.join(_TYPE_WORDS[t] for t in types)}, found {_kind(value)}"
     if kw == "required":
         missing = [k for k in error.validator_value if k not in value]
