@@ -23,7 +23,10 @@ import numpy as np
 # than 40 levels.
 DEFAULT_TOLERANCE = 16  # levels per channel (0–255) that count as "the same"
 DEFAULT_MAX_SHARE = 0.0005  # share of pixels allowed beyond the tolerance (0.05 %)
-DEFAULT_MIN_SSIM = 0.99
+# SSIM punishes faint noise in flat areas (±3 levels everywhere gives 0.94)
+# and barely notices a small moved limb, so it only guards against pictures
+# that changed as a whole; the changed share is what catches a moved bone.
+DEFAULT_MIN_SSIM = 0.90
 
 
 @dataclass
