@@ -1,0 +1,171 @@
+"""Camera placement: fit one view to a whole motion.
+
+    world positions (F, B, 3) ──fit_camera──▶ camera pose (4, 4)
+                              ──follow_camera──▶ camera poses (F, 4, 4)
+
+Pure numpy, no GL. A pose is a camera-to-world matrix in the OpenGL/pyrender
+convention: the camera looks down its local -Z, local +X is the picture's
+right and local +Y its up.
+
+Orientation (metres, world Y up):
+
+* azimuth 0, elevation 0 is a front view: the camera is on the +Z side looking
+  towards -Z, world +X is to the right of the picture, +Y up;
+* positive elevation lifts the camera and looks down on the figure;
+* positive azimuth turns the camera counter-clockwise about +Y seen from
+  above (right-handed): at azimuth 90 it is on the +X side looking towards
+  -X, and world -Z is to the right of the picture.
+
+The fit is done once over all joints of all frames, so the camera never
+jitters and every joint stays inside the picture in every frame.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Share of the picture's half-width kept free at the tightest edge.
+DEFAULT_MARGIN = 0.08
+#: Metres; the closest a fitted camera gets to the middle of the figure.
+MIN_DISTANCE = 0.01
+
+
+def camera_axes(azimuth_deg: float = 0.0, elevation_deg: float = 15.0) -> np.ndarray:
+    """Camera orientation (3, 3): columns are the picture's right, up, and the
+    camera's back axis (from the figure towards the camera), in world coordinates."""
+    az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
+    back = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
+    right = np.array([math.cos(az), 0.0, -math.sin(az)])
+    up = np.cross(back, right)
+    return np.stack([right, up, back], axis=1)
+
+
+def _pose(axes: np.ndarray, position: np.ndarray) -> np.ndarray:
+    pose = np.eye(4)
+    pose[:3, :3] = axes
+    pose[:3, 3] = position
+    return pose
+
+
+def _fit(points: np.ndarray, axes: np.ndarray, *, yfov: float, aspect: float, distance, zoom: float,
+         margin: float, pad: float) -> np.ndarray:
+    """Camera position (3,) that frames ``points`` (n, 3) seen along ``axes``.
+
+    In camera axes a point is (u, v, w) (right, up, back). For a camera at
+    (cu, cv, cw) the point is inside the horizontal field of view when
+    ``|u - cu| <= t (cw - w)`` with ``t = tan(xfov / 2)``, i.e.
+    ``cw >= w + |u - cu| / t``. The smallest such ``cw`` over all points is
+    ``max(A - cu/t, B + cu/t)`` with ``A = max(w + u/t)``, ``B = max(w - u/t)``,
+    least at ``cu = t (A - B) / 2`` where it is ``(A + B) / 2``: the tightest
+    camera that still sees every point, centred on the extreme ones. The same
+    holds vertically; the camera takes the farther of the two.
+    """
+    if not (0.0 < yfov < math.pi):
+        raise ValueError(f"yfov must be in (0, pi) radians, got {yfov}")
+    if not aspect > 0:
+        raise ValueError(f"aspect must be positive, got {aspect}")
+    if not zoom > 0:
+        raise ValueError(f"zoom must be positive, got {zoom}")
+    if not 0.0 <= margin < 1.0:
+        raise ValueError(f"margin must be in [0, 1), got {margin}")
+    local = points.reshape(-1, 3) @ axes                 # (n, 3): u, v, w
+    u, v, w = local[:, 0], local[:, 1], local[:, 2]
+    ty = math.tan(yfov / 2.0) * (1.0 - margin)
+    tx = ty * aspect
+    ax, bx = (w + u / tx).max(), (w - u / tx).max()
+    ay, by = (w + v / ty).max(), (w - v / ty).max()
+    cu, cv = tx * (ax - bx) / 2.0, ty * (ay - by) / 2.0
+    # A joint sphere of radius pad at depth d needs roughly pad·(1 + 1/t) more distance.
+    cw = max((ax + bx) / 2.0 + pad * (1.0 + 1.0 / tx), (ay + by) / 2.0 + pad * (1.0 + 1.0 / ty))
+    target_w = (w.min() + w.max()) / 2.0                  # middle of the figure in depth
+    if distance is None:
+        reach = max(cw - target_w, MIN_DISTANCE)         # a motion that is a single point still gets a view
+    elif not float(distance) > 0:
+        raise ValueError(f"distance must be positive, got {distance}")
+    else:
+        reach = float(distance)
+    cw = target_w + reach / zoom
+    return axes @ np.array([cu, cv, cw])
+
+
+def fit_camera(positions, *, azimuth_deg: float = 0.0, elevation_deg: float = 15.0, distance: float | None = None,
+               zoom: float = 1.0, yfov: float, aspect: float, margin: float = DEFAULT_MARGIN,
+               pad: float = 0.0) -> np.ndarray:
+    """A fixed camera pose (4, 4) that keeps every joint of every frame in the picture.
+
+    ``positions``: (F, B, 3) world joint positions in metres (any (..., 3)
+    array of points works). ``yfov``: vertical field of view in radians;
+    ``aspect``: width / height of the picture. ``margin``: share of the
+    half-picture kept free at the tightest edge. ``pad``: metres added around
+    each joint (its sphere's radius). ``distance``: metres from the camera to
+    the middle of the figure along the viewing axis, instead of the fitted
+    one; ``zoom`` divides the distance either way (2 = twice as large).
+    Orientation conventions are in the module docstring.
+    """
+    axes = camera_axes(azimuth_deg, elevation_deg)
+    points = np.asarray(positions, dtype=np.float64)
+    position = _fit(points, axes, yfov=yfov, aspect=aspect, distance=distance, zoom=zoom, margin=margin, pad=pad)
+    return _pose(axes, position)
+
+
+def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevation_deg: float = 15.0,
+                  distance: float | None = None, zoom: float = 1.0, yfov: float, aspect: float,
+                  margin: float = DEFAULT_MARGIN, pad: float = 0.0) -> np.ndarray:
+    """Camera poses (F, 4, 4) that travel with the root joint's horizontal position.
+
+    Orientation and distance are the same in every frame, fitted (as in
+    :func:`fit_camera`) to the largest extent of the figure relative to the
+    root over all frames; only the X and Z of the camera change, following
+    ``positions[:, root]``. Height does not follow, so a jump still reads as one.
+    """
+    points = np.asarray(positions, dtype=np.float64)
+    anchor = np.zeros((points.shape[0], 1, 3))
+    anchor[:, 0, [0, 2]] = points[:, root, [0, 2]]
+    axes = camera_axes(azimuth_deg, elevation_deg)
+    offset = _fit(points - anchor, axes, yfov=yfov, aspect=aspect, distance=distance, zoom=zoom,
+                  margin=margin, pad=pad)
+    poses = np.broadcast_to(_pose(axes, offset), (points.shape[0], 4, 4)).copy()
+    poses[:, :3, 3] += anchor[:, 0]
+    return poses
+
+
+def clip_planes(poses, points, *, pad: float = 0.0) -> tuple[float, float]:
+    """Near and far distances (metres) that keep ``points`` (..., 3) between them
+    for every pose in ``poses`` ((4, 4) or (F, 4, 4)).
+
+    Points behind a camera are ignored for the near plane (the ground may reach
+    past the camera); the near plane never comes closer than 1/1000 of the far
+    one, which keeps depth precision.
+    """
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+    # Depth in front of each camera: -(R^T (p - t)).z = -(p - t) · back.
+    back, origin = poses[:, :3, 2], poses[:, :3, 3]
+    depth = -(np.einsum("nk,fk->fn", pts, back) - np.einsum("fk,fk->f", origin, back)[:, None])
+    far = float(depth.max()) + pad
+    ahead = depth[depth > 0]
+    near = float(ahead.min()) - pad if ahead.size else far * 1e-3
+    near = max(near * 0.9, far * 1e-3)
+    return near, max(far * 1.05, near * 2.0)
+
+
+def perspective(yfov: float, aspect: float, znear: float, zfar: float) -> np.ndarray:
+    """OpenGL projection matrix (4, 4), the one pyrender's PerspectiveCamera builds."""
+    f = 1.0 / math.tan(yfov / 2.0)
+    return np.array([
+        [f / aspect, 0.0, 0.0, 0.0],
+        [0.0, f, 0.0, 0.0],
+        [0.0, 0.0, (zfar + znear) / (znear - zfar), 2.0 * zfar * znear / (znear - zfar)],
+        [0.0, 0.0, -1.0, 0.0],
+    ])
+
+
+def project(points, pose, projection) -> np.ndarray:
+    """Normalised device coordinates (..., 3) of world ``points`` (..., 3):
+    x right, y up, each in [-1, 1] inside the picture, z in [-1, 1] between the clip planes."""
+    pts = np.asarray(points, dtype=np.float64)
+    homo = np.concatenate([pts, np.ones(pts.shape[:-1] + (1,))], axis=-1)
+    clip = homo @ (projection @ np.linalg.inv(pose)).T
+    return clip[..., :3] / clip[..., 3:4]
