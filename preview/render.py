@@ -1,0 +1,679 @@
+"""Render a stick figure to pixels, headless (OSMesa or EGL, through pyrender).
+
+    world positions (F, B, 3) ──FigureRenderer.render(frame)──▶ pixels (H, W, 3) uint8
+
+The only module that touches GL. pyrender, and with it PyOpenGL, is imported
+lazily by :func:`load_pyrender`, because ``PYOPENGL_PLATFORM`` has to be set
+before the first import of OpenGL and the backend is an option of the call.
+
+How a frame is drawn (:class:`FigureRenderer`, the fast path):
+
+* the whole figure (joints, bones, shadow) is one pyrender primitive and the
+  ground another. A frame rewrites the figure's vertex buffer in place with
+  ``glBufferSubData`` from :class:`preview.figure.StickFigure`'s preallocated
+  vertex array: no GL object is made after the first frame, and what pyrender
+  does per frame is per primitive, so it does not grow with the bone count;
+* lighting (one directional key light from the camera side plus ambient) is
+  computed per vertex in numpy and drawn with pyrender's flat shader. On
+  llvmpipe pyrender's PBR fragment shader costs about 25 ms a frame at 480²
+  once a floor covers half the picture; per-vertex Lambert is exact on the
+  flat-shaded bones and floor and looks the same on joints a few pixels wide;
+* only the colour buffer is read back (pyrender also reads depth and converts
+  it to metres on the CPU);
+* one GL context, one renderer, one scene for all frames.
+
+:class:`NodeRenderer` is the straightforward way: one scene node per joint
+and per bone, node poses set each frame, pyrender's lights and its stock
+offscreen renderer. It is the benchmark's baseline and a cross-check of the
+fast path's pictures.
+
+:func:`apply_shader_cache_fix` patches pyrender once when rendering starts;
+without it memory grows without bound under OSMesa.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import sys
+import types
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from . import camera as cam
+from .errors import RenderError
+from .figure import (BONE_WIDTH_OF_RADIUS, VERTEX, StickFigure, bone_template, bone_transforms, default_radii,
+                     ground_grid, ground_y, sphere_template)
+
+BACKENDS = ("osmesa", "egl")
+#: What a Debian/Ubuntu system needs for each backend (EGL: the glvnd loader,
+#: Mesa's EGL vendor library, the llvmpipe driver, and the GL dispatch library).
+INSTALL_HINT = {
+    "osmesa": "apt-get install libosmesa6",
+    "egl": "apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri libopengl0",
+}
+MIN_SIDE, MAX_SIDE = 16, 8192
+
+
+@dataclass
+class RenderOptions:
+    """How to draw. Angles in degrees, distances in metres.
+
+    ``size``: (width, height) in pixels, 16..8192 each. ``azimuth``,
+    ``elevation``, ``distance``, ``zoom``: the camera, see
+    :func:`preview.camera.fit_camera` (``distance=None`` fits it; positive
+    azimuth turns the camera counter-clockwise seen from above, positive
+    elevation looks from above). ``follow``: the camera travels with joint
+    ``root`` horizontally. ``backend``: ``"osmesa"`` or ``"egl"``.
+    ``ground``: a checkerboard floor under the lowest point of the motion;
+    ``shadow``: the figure's shadow on it. ``background``: display RGB in
+    0..1. ``yfov``: vertical field of view. ``antialias``: 4× multisampling,
+    about twice the cost of a frame on llvmpipe and more colours for a GIF
+    palette to fit, so off by default (EGL always multisamples: pyrender's
+    offscreen framebuffer is the only one it has).
+    """
+
+    size: tuple[int, int] = (480, 480)
+    azimuth: float = 0.0
+    elevation: float = 15.0
+    distance: float | None = None
+    zoom: float = 1.0
+    follow: bool = False
+    root: int = 0
+    backend: str = "osmesa"
+    ground: bool = True
+    shadow: bool = True
+    background: tuple[float, float, float] = (0.97, 0.97, 0.97)
+    yfov: float = 35.0
+    antialias: bool = False
+
+
+def check_size(size) -> tuple[int, int]:
+    """``(width, height)`` as ints, or RenderError if either side is outside 16..8192 pixels."""
+    try:
+        width, height = (int(s) for s in size)
+        if (width, height) != tuple(size):
+            raise ValueError
+    except (TypeError, ValueError):
+        raise RenderError(f"picture size must be two whole numbers of pixels, got {size!r}") from None
+    for name, side in (("width", width), ("height", height)):
+        if not MIN_SIDE <= side <= MAX_SIDE:
+            raise RenderError(f"picture {name} {side} px is outside {MIN_SIDE}..{MAX_SIDE}")
+    return width, height
+
+
+# --------------------------------------------------------------------------- loading
+
+
+def _active_platform() -> str | None:
+    """Which platform PyOpenGL has loaded in this process (``"osmesa"``, ``"egl"``, ...), None if not yet."""
+    platform = sys.modules.get("OpenGL.platform")
+    if platform is None or getattr(platform, "PLATFORM", None) is None:
+        return None
+    return type(platform.PLATFORM).__module__.rsplit(".", 1)[-1]    # "OpenGL.platform.osmesa" -> "osmesa"
+
+
+def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
+    """Import pyrender for ``backend`` and return it, with :func:`apply_shader_cache_fix` applied.
+
+    PyOpenGL picks its platform once per process, from ``PYOPENGL_PLATFORM``
+    at its first import. So: an already-set variable is kept if it names this
+    backend and overridden otherwise (the option is what the caller asked
+    for); if PyOpenGL is already loaded for another platform, the process
+    cannot switch and this raises RenderError. A missing system library also
+    raises RenderError, with the package to install.
+    """
+    if backend not in BACKENDS:
+        raise RenderError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}")
+    active = _active_platform()
+    if active is not None and active != backend:
+        raise RenderError(f"OpenGL is already loaded for {active} in this process; "
+                          f"the {backend} backend needs a new process")
+    if os.environ.get("PYOPENGL_PLATFORM") != backend:
+        os.environ["PYOPENGL_PLATFORM"] = backend
+    _probe_libraries(backend)
+    try:
+        import pyrender
+        if backend == "egl":
+            import pyrender.platforms.egl  # noqa: F401  (loads libEGL)
+        else:
+            import pyrender.platforms.osmesa  # noqa: F401
+            from OpenGL import osmesa
+            osmesa.OSMesaCreateContextAttribs  # noqa: B018  (PyOpenGL < 3.1.9 lacks it)
+    except (ImportError, OSError, AttributeError, RuntimeError) as exc:
+        raise _library_error(backend, exc) from None
+    apply_shader_cache_fix(pyrender)
+    return pyrender
+
+
+#: The shared libraries each backend loads, by PyOpenGL's short names (libNAME.so*).
+#: For EGL, GL's entry points come from glvnd's libOpenGL, or libGL if that is missing.
+LIBRARIES = {"osmesa": (("OSMesa",),), "egl": (("EGL",), ("OpenGL", "GL"))}
+
+
+def _probe_libraries(backend: str) -> None:
+    """Load ``backend``'s libraries the way PyOpenGL will, so a missing one is
+    reported as such and not as whatever PyOpenGL trips over next."""
+    from OpenGL.platform import ctypesloader   # OpenGL.platform reads PYOPENGL_PLATFORM now
+    for alternatives in LIBRARIES[backend]:
+        found = False
+        for name in alternatives:
+            try:
+                # On Linux PyOpenGL's loader returns None when no libNAME.so* loads.
+                found = ctypesloader.loadLibrary(ctypes.cdll, name, mode=ctypes.RTLD_GLOBAL) is not None
+            except OSError:
+                found = False
+            if found:
+                break
+        if not found:
+            names = " or ".join(f"lib{name}.so" for name in alternatives)
+            raise RenderError(f"cannot load {names}; install it: {INSTALL_HINT[backend]}")
+
+
+def _library_error(backend: str, exc: BaseException) -> RenderError:
+    text = " ".join(str(a) for a in getattr(exc, "args", ()) if a).replace("\n", " ") or type(exc).__name__
+    if "OSMesaCreateContextAttribs" in text:
+        return RenderError(f"PyOpenGL is too old for OSMesa ({text}); PyOpenGL >= 3.1.9 is needed")
+    return RenderError(f"cannot load OpenGL for {backend} ({text}); install: {INSTALL_HINT[backend]}")
+
+
+def _context_key(original):
+    def key():
+        ctx = original()
+        if isinstance(ctx, int):
+            return ctx
+        return ctypes.cast(ctx, ctypes.c_void_p).value   # same context, same integer
+    key.stable_context_key = True
+    return key
+
+
+def apply_shader_cache_fix(pyrender: types.ModuleType) -> None:
+    """Make pyrender's shader-program cache hit again under OSMesa. Idempotent.
+
+    ``pyrender.shader_program.ShaderProgramCache.get_program`` keys its cache
+    on ``OpenGL.contextdata.getContext()``. Under OSMesa, PyOpenGL returns a
+    new ctypes pointer object for the same context on every call (equal hash,
+    unequal ``==``), so every lookup misses and every primitive of every
+    frame compiles and keeps a new GL program: memory grows by megabytes per
+    frame. The fix hands that module a ``getContext`` that returns the
+    context's integer address instead (EGL already returns an int), by
+    replacing the module's ``OpenGL`` name with a namespace holding only that
+    function; ``getContext`` is the only thing the module reaches through it.
+    """
+    module = pyrender.shader_program
+    current = getattr(getattr(module.OpenGL, "contextdata", None), "getContext", None)
+    if getattr(current, "stable_context_key", False):
+        return
+    import OpenGL.contextdata
+    module.OpenGL = types.SimpleNamespace(
+        contextdata=types.SimpleNamespace(getContext=_context_key(OpenGL.contextdata.getContext)))
+
+
+def program_count(renderer) -> int:
+    """Number of GL programs a ``pyrender.Renderer`` has compiled and keeps."""
+    return len(renderer._program_cache._program_cache)
+
+
+# --------------------------------------------------------------------------- GL context
+
+
+def _gl_failure(backend: str, exc: BaseException) -> RenderError:
+    return RenderError(f"cannot create a {backend} GL context ({type(exc).__name__}: {exc}); "
+                       f"check the drivers: {INSTALL_HINT[backend]}")
+
+
+class _Context:
+    """One GL context (OSMesa or EGL) and one pyrender Renderer drawing into it.
+
+    ``multisample``: draw into pyrender's 4× multisampled offscreen
+    framebuffer (EGL has no other); otherwise into OSMesa's own buffer.
+    """
+
+    def __init__(self, pyrender, backend: str, width: int, height: int, *, multisample: bool):
+        self.pyrender = pyrender
+        self.width, self.height = width, height
+        self.renderer = None
+        try:
+            if backend == "egl":
+                from pyrender.platforms import egl
+                device = egl.get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0")))
+                self.platform = egl.EGLPlatform(width, height, device=device)
+            else:
+                from pyrender.platforms.osmesa import OSMesaPlatform
+                self.platform = OSMesaPlatform(width, height)
+            self.platform.init_context()
+            if backend == "osmesa" and not self.platform._context:
+                raise RuntimeError("OSMesaCreateContextAttribs returned no context")
+            self.platform.make_current()
+            self.renderer = pyrender.Renderer(width, height)
+        except Exception as exc:  # noqa: BLE001  (any failure here means: no usable GL)
+            raise _gl_failure(backend, exc) from None
+        self.multisample = multisample or backend == "egl"
+        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
+        flags = pyrender.RenderFlags
+        self.flags = flags.FLAT | (flags.OFFSCREEN if self.multisample else 0)
+        if self.multisample:
+            # pyrender's offscreen read-out also reads depth; ours reads colour only.
+            self.renderer._read_main_framebuffer = types.MethodType(_read_multisampled(self._pixels), self.renderer)
+
+    def render(self, scene) -> np.ndarray:
+        """Draw ``scene``; the (H, W, 3) uint8 picture, top row first, a new array."""
+        from OpenGL import GL
+        self.platform.make_current()
+        if self.multisample:
+            return self.renderer.render(scene, self.flags)
+        self.renderer.render(scene, self.flags)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
+        GL.glReadBuffer(GL.GL_FRONT)                 # OSMesa's buffer is single-buffered
+        return _read_pixels(self._pixels)
+
+    def close(self):
+        if self.renderer is not None:
+            self.platform.make_current()
+            self.renderer.delete()
+            self.platform.delete_context()
+            self.renderer = None
+
+
+def _read_pixels(out: np.ndarray) -> np.ndarray:
+    """Read the bound read framebuffer into ``out`` (H, W, 3) uint8; return it flipped, as a new array."""
+    from OpenGL import GL
+    height, width = out.shape[:2]
+    GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)        # rows of odd widths are not padded to 4 bytes
+    GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, out)
+    return out[::-1].copy()                          # GL's first row is the bottom one
+
+
+def _read_multisampled(out: np.ndarray):
+    """A stand-in for ``pyrender.Renderer._read_main_framebuffer`` that reads colour only.
+
+    pyrender's version also resolves and reads the depth buffer and converts
+    it to metres with numpy; a preview needs colour only.
+    """
+    from OpenGL import GL
+
+    def read(self, scene, flags):
+        width, height = self._main_fb_dims
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb_ms)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+        GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
+        return _read_pixels(out)
+
+    return read
+
+
+# --------------------------------------------------------------------------- look
+
+#: Background and ground are given in display (sRGB) values; lighting is done
+#: in linear light and encoded back with gamma 2.2, as pyrender's shader does.
+GAMMA = 2.2
+KEY_LIGHT = 0.72                  # diffuse strength of the key light: facing surfaces show their colour
+AMBIENT = 0.30
+#: The key light comes from behind the camera's left shoulder: this many degrees above and to the side.
+KEY_LIGHT_ABOVE, KEY_LIGHT_LEFT = 35.0, 25.0
+
+
+def key_light_axes(azimuth: float, elevation: float) -> np.ndarray:
+    """Orientation (3, 3) of the key light for a camera at ``azimuth``, ``elevation`` (degrees),
+    as :func:`preview.camera.camera_axes`: it shines along minus its third column."""
+    return cam.camera_axes(azimuth - KEY_LIGHT_LEFT, min(elevation + KEY_LIGHT_ABOVE, 89.0))
+
+
+def shade(normals: np.ndarray, base: np.ndarray, light: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Lambert shading: display colours (n, 3) in 0..1 of surfaces with unit
+    ``normals`` (n, 3) and linear-light colours ``base`` (n, 3), lit by ambient
+    plus a directional light towards ``light`` (3,)."""
+    lambert = np.clip(normals @ light, 0.0, None)
+    lit = base * (AMBIENT + KEY_LIGHT * lambert)[:, None]
+    return np.power(np.clip(lit, 0.0, 1.0), 1.0 / GAMMA, out=out)
+
+
+def _to_linear(rgb) -> np.ndarray:
+    return np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0) ** GAMMA
+
+
+@dataclass
+class _View:
+    """What both renderers decide before GL starts: camera, clip planes, joint sizes, ground."""
+
+    width: int
+    height: int
+    poses: np.ndarray            # (F, 4, 4) or (1, 4, 4) camera-to-world
+    yfov: float                  # radians
+    znear: float
+    zfar: float
+    radii: np.ndarray            # (B,) joint radii, metres
+    ground: tuple | None         # (vertices, faces) of preview.figure.ground_grid, or None
+    ground_y: float | None
+    sphere_subdivisions: int
+    light: np.ndarray            # (3,) towards the key light
+
+
+def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
+    width, height = check_size(options.size)
+    positions = np.asarray(positions, dtype=np.float64)
+    parents = np.asarray(parents)
+    if positions.ndim != 3 or positions.shape[-1] != 3 or positions.shape[0] == 0:
+        raise RenderError(f"positions must be (F, B, 3) with F >= 1, got {positions.shape}")
+    if parents.shape != (positions.shape[1],):
+        raise RenderError(f"parents must be ({positions.shape[1]},), got {parents.shape}")
+    if not np.isfinite(positions).all():
+        raise RenderError("positions contain NaN or infinity")
+    joints = positions.shape[1]
+    if np.any((parents < -1) | (parents >= joints) | (parents == np.arange(joints))):
+        raise RenderError(f"parents must be -1 or another joint's index 0..{joints - 1}")
+    if np.shape(colors) != (joints, 3):
+        raise RenderError(f"colors must be ({joints}, 3), got {np.shape(colors)}")
+    if radii is not None and np.shape(radii) != (joints,):
+        raise RenderError(f"radii must be ({joints},), got {np.shape(radii)}")
+    if options.follow and not 0 <= options.root < positions.shape[1]:
+        raise RenderError(f"root joint {options.root} out of range 0..{positions.shape[1] - 1}")
+    radii = default_radii(positions, parents, radii)
+    yfov = math.radians(options.yfov)
+    pad = float(radii.max(initial=0.0))
+    fit = dict(azimuth_deg=options.azimuth, elevation_deg=options.elevation, distance=options.distance,
+               zoom=options.zoom, yfov=yfov, aspect=width / height, pad=pad)
+    try:
+        if options.follow:
+            poses = cam.follow_camera(positions, root=options.root, **fit)
+        else:
+            poses = cam.fit_camera(positions, **fit)[None]
+    except ValueError as exc:
+        raise RenderError(f"camera: {exc}") from None
+    ground = gy = None
+    clip_points = positions.reshape(-1, 3)
+    if options.ground:
+        gy = ground_y(positions, radii)
+        ground = ground_grid(positions, gy)
+        clip_points = np.concatenate([clip_points, ground[0]["position"]])
+    znear, zfar = cam.clip_planes(poses, clip_points, pad=pad)
+    # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
+    dist = float(np.linalg.norm(poses[0, :3, 3] - positions[0].mean(axis=0)))
+    radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
+    level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
+    light = key_light_axes(options.azimuth, options.elevation)[:, 2]
+    return _View(width, height, poses, yfov, znear, zfar, radii, ground, gy, level, light)
+
+
+def _primitive(pyrender, vertices, faces, colors=None):
+    # Vertex colours carry everything; the material only has to pass them through.
+    material = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
+                                                  roughnessFactor=0.9)
+    return pyrender.Primitive(positions=vertices["position"], normals=vertices["normal"],
+                              color_0=vertices["color"] if colors is None else colors, indices=faces,
+                              material=material)
+
+
+def _scene(pyrender, view: _View, options: RenderOptions):
+    """Scene with background, camera and lights; returns (scene, camera node).
+
+    The lights only matter to :class:`NodeRenderer`, which lets pyrender's PBR
+    shader light each pixel; their strengths are chosen so that it matches
+    :func:`shade` (the shader divides diffuse light by pi and keeps 96 % of it).
+    """
+    bg = tuple(float(c) for c in options.background) + (1.0,)
+    scene = pyrender.Scene(bg_color=bg, ambient_light=np.full(3, AMBIENT))
+    camera = pyrender.PerspectiveCamera(yfov=view.yfov, aspectRatio=view.width / view.height,
+                                        znear=view.znear, zfar=view.zfar)
+    camera_node = scene.add(camera, pose=view.poses[0])
+    light_pose = np.eye(4)
+    light_pose[:3, :3] = key_light_axes(options.azimuth, options.elevation)
+    scene.add(pyrender.DirectionalLight(color=np.ones(3), intensity=KEY_LIGHT * math.pi / 0.96), pose=light_pose)
+    return scene, camera_node
+
+
+class _Renderer:
+    """What both renderers share: input checks, view, scene, frame loop, context manager."""
+
+    def __init__(self, positions, parents, colors, radii=None, options: RenderOptions | None = None):
+        self.options = options = options if options is not None else RenderOptions()
+        self.view = _plan(positions, parents, colors, radii, options)     # refuses bad input before any GL
+        self.positions = np.asarray(positions, dtype=np.float64)
+        self.parents = np.asarray(parents, dtype=np.int64)
+        self.colors = np.clip(np.asarray(colors, dtype=np.float64).reshape(len(self.parents), 3), 0.0, 1.0)
+        self.frame_count = self.positions.shape[0]
+        self._closed = True
+        self._pyrender = load_pyrender(options.backend)
+        self._start()
+        self._closed = False
+        try:
+            self.scene, self._camera_node = _scene(self._pyrender, self.view, options)
+            self._build()
+            self.render(0)  # uploads everything and compiles the programs now, not in the first frame
+        except BaseException:
+            self.close()
+            raise
+
+    @property
+    def program_count(self) -> int:
+        """GL programs compiled so far; constant after the first frame."""
+        return program_count(self._gl_renderer)
+
+    def _check_frame(self, frame: int) -> int:
+        if self._closed:
+            raise RenderError("the renderer is closed")
+        frame = int(frame)
+        if not 0 <= frame < self.frame_count:
+            raise IndexError(f"frame {frame} out of range 0..{self.frame_count - 1}")
+        return frame
+
+    def _place_camera(self, frame: int):
+        if len(self.view.poses) > 1:
+            self.scene.set_pose(self._camera_node, self.view.poses[frame])
+
+    def _ground_mesh(self, colors):
+        vertices, faces = self.view.ground
+        return self._pyrender.Mesh([_primitive(self._pyrender, vertices, faces, colors)])
+
+    def frames(self, indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
+        """Pictures (H, W, 3) uint8 of ``indices`` (default: every frame, in order)."""
+        for frame in range(self.frame_count) if indices is None else indices:
+            yield self.render(frame)
+
+    def close(self):
+        """Free the GL context. Safe to call more than once."""
+        if not self._closed:
+            self._closed = True
+            self._stop()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001  (interpreter shutdown: GL may be gone already)
+            pass
+
+
+class FigureRenderer(_Renderer):
+    """Renders one motion's stick figure frame by frame, with one GL context and one scene.
+
+    ``positions``: (F, B, 3) world joint positions, metres, Y up. ``parents``:
+    (B,) int, -1 for roots, parents before children. ``colors``: (B, 3) in
+    0..1 per bone (joint b and the bone from its parent to b). ``radii``:
+    (B,) joint radii in metres, NaN for the default (scaled to the figure).
+    ``options``: :class:`RenderOptions`.
+
+    Raises RenderError before any GL work for bad sizes or input, and when no
+    GL context can be made. Use as a context manager, or call :meth:`close`.
+    """
+
+    def _start(self):
+        options, view = self.options, self.view
+        self._gl = _Context(self._pyrender, options.backend, view.width, view.height,
+                            multisample=options.antialias)
+        self._gl_renderer = self._gl.renderer
+
+    def _stop(self):
+        self._gl.close()
+
+    def _build(self):
+        pyrender, view, options = self._pyrender, self.view, self.options
+        shadow_y = view.ground_y + _shadow_lift(view) if (options.ground and options.shadow) else None
+        fig = self.figure = StickFigure(self.positions, self.parents, _to_linear(self.colors), view.radii,
+                                        sphere_subdivisions=view.sphere_subdivisions,
+                                        roll_reference=-view.poses[0, :3, 2], shadow_y=shadow_y)
+        v = fig.vertices
+        # Lit colours of everything that does not turn (joints, shadow) are final now;
+        # the bones' are redone per frame from their base colours.
+        if shadow_y is not None:
+            v["color"][fig.shadow_vertices, :3] = SHADOW_COLOR
+        lit = v["color"][:, :3]
+        self._bone_base = lit[fig.bone_vertices].astype(np.float64)
+        shade(v["normal"][fig.joint_vertices], lit[fig.joint_vertices].astype(np.float64), view.light,
+              out=lit[fig.joint_vertices])
+        self._bone_normals = v["normal"][fig.bone_vertices]
+        self._bone_colors = lit[fig.bone_vertices]
+        self._shade_bones()
+        self._primitive = _primitive(pyrender, v, fig.faces)
+        self.scene.add(pyrender.Mesh([self._primitive]))
+        if view.ground is not None:
+            g = view.ground[0]
+            rgba = g["color"].copy()
+            rgba[:, :3] = shade(g["normal"], _to_linear(g["color"][:, :3]) / _ground_gain(view), view.light)
+            self.scene.add(self._ground_mesh(rgba))
+        self._vbo = None
+        self._vertex_floats = v.view(np.float32).reshape(-1)      # what goes to GL; shares memory with v
+
+    def _shade_bones(self):
+        shade(self._bone_normals, self._bone_base, self.view.light, out=self._bone_colors)
+
+    def render(self, frame: int) -> np.ndarray:
+        """Picture of frame ``frame``: (H, W, 3) uint8, top row first."""
+        frame = self._check_frame(frame)
+        self.figure.update(frame)
+        self._shade_bones()
+        self._gl.platform.make_current()
+        if self._vbo is not None:
+            from OpenGL import GL
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, self._vbo)
+            GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, self._vertex_floats.nbytes, self._vertex_floats)
+            GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+        self._place_camera(frame)
+        pixels = self._gl.render(self.scene)
+        if self._vbo is None:        # the first render put the primitive in the context
+            self._vbo = _vertex_buffer(self._primitive, self._vertex_floats.nbytes)
+        return pixels
+
+
+#: Display colour of the shadow, and what the floor is lit to (its given colours are what it shows).
+SHADOW_COLOR = (0.42, 0.42, 0.44)
+
+
+def _ground_gain(view: _View) -> float:
+    """The key light and ambient on an upward floor, so the floor shows its given colours."""
+    return AMBIENT + KEY_LIGHT * max(float(view.light[1]), 0.0)
+
+
+def _shadow_lift(view: _View) -> float:
+    """How far above the floor the shadow floats (metres): enough for the depth
+    buffer to keep it in front of the floor from this camera, too little to see."""
+    return 2e-4 * view.zfar
+
+
+def _vertex_buffer(primitive, nbytes: int) -> int:
+    """The GL name of ``primitive``'s interleaved vertex buffer, checked against what we write.
+
+    pyrender (0.1.45 and pyrender2) puts a primitive's positions, normals and
+    colours, interleaved, in its first buffer object; if that ever changes this
+    fails loudly instead of drawing garbage.
+    """
+    from OpenGL import GL
+    from pyrender.constants import BufFlags
+    expected = BufFlags.POSITION | BufFlags.NORMAL | BufFlags.COLOR_0
+    buffers = getattr(primitive, "_buffers", None)
+    if primitive.buf_flags != expected or not buffers:
+        raise RenderError("this pyrender lays out vertex buffers differently; cannot update them in place")
+    vbo = int(buffers[0])
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, vbo)
+    size = int(GL.glGetBufferParameteriv(GL.GL_ARRAY_BUFFER, GL.GL_BUFFER_SIZE))
+    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+    if size != nbytes:
+        raise RenderError(f"pyrender's vertex buffer is {size} bytes, expected {nbytes}; cannot update it in place")
+    return vbo
+
+
+class NodeRenderer(_Renderer):
+    """The straightforward renderer, for comparison: one scene node per joint and per bone.
+
+    Same camera, light, colours and ground as :class:`FigureRenderer` (no
+    shadow), drawn the way pyrender is usually driven: every frame sets every
+    node's pose, pyrender lights each pixel with its PBR shader and draws each
+    node on its own, and ``pyrender.OffscreenRenderer.render`` reads back
+    colour and depth. Arguments as for :class:`FigureRenderer`.
+    """
+
+    def _start(self):
+        view = self.view
+        try:
+            self._offscreen = self._pyrender.OffscreenRenderer(view.width, view.height)
+        except Exception as exc:  # noqa: BLE001
+            raise _gl_failure(self.options.backend, exc) from None
+        self._gl_renderer = self._offscreen._renderer
+
+    def _stop(self):
+        self._offscreen.delete()
+
+    def _build(self):
+        pyrender, view = self._pyrender, self.view
+        s_v, s_n, s_f = sphere_template(view.sphere_subdivisions)
+        b_v, b_n, b_f = bone_template()
+        template = {"sphere": np.zeros(len(s_v), VERTEX), "bone": np.zeros(len(b_v), VERTEX)}
+        template["sphere"]["position"], template["sphere"]["normal"] = s_v, s_n
+        template["bone"]["position"], template["bone"]["normal"] = b_v, b_n
+        linear = _to_linear(self.colors)
+        self._bones = np.flatnonzero(self.parents >= 0)
+        self._joint_nodes, self._bone_nodes = [], []
+        for b in range(len(self.parents)):
+            rgba = np.tile(np.append(linear[b], 1.0), (len(s_v), 1))
+            self._joint_nodes.append(self.scene.add(pyrender.Mesh([_primitive(pyrender, template["sphere"], s_f, rgba)])))
+        for b in self._bones:
+            rgba = np.tile(np.append(linear[b], 1.0), (len(b_v), 1))
+            self._bone_nodes.append(self.scene.add(pyrender.Mesh([_primitive(pyrender, template["bone"], b_f, rgba)])))
+        if view.ground is not None:
+            g = view.ground[0]
+            rgba = g["color"].copy()
+            rgba[:, :3] = _to_linear(rgba[:, :3]) / _ground_gain(view)
+            self.scene.add(self._ground_mesh(rgba))
+        self._width = BONE_WIDTH_OF_RADIUS * view.radii[self._bones]
+        self._roll_reference = -view.poses[0, :3, 2]
+
+    def render(self, frame: int) -> np.ndarray:
+        """Picture of frame ``frame``: (H, W, 3) uint8, top row first."""
+        frame = self._check_frame(frame)
+        p = self.positions[frame]
+        head = p[self.parents[self._bones]]
+        transform, _ = bone_transforms(head, p[self._bones], self._width, self._roll_reference)
+        pose = np.eye(4)
+        for b, node in enumerate(self._joint_nodes):
+            pose = np.eye(4)
+            pose[:3, :3] *= self.view.radii[b]
+            pose[:3, 3] = p[b]
+            self.scene.set_pose(node, pose)
+        for k, node in enumerate(self._bone_nodes):
+            pose = np.eye(4)
+            pose[:3, :3] = transform[k]      # the shader derives normals from the whole matrix
+            pose[:3, 3] = head[k]
+            self.scene.set_pose(node, pose)
+        self._place_camera(frame)
+        color, _depth = self._offscreen.render(self.scene)
+        return np.ascontiguousarray(color)
+
+
+def render_frames(positions, parents, colors, radii=None, options: RenderOptions | None = None,
+                  indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
+    """Pictures (H, W, 3) uint8 of a motion, one per frame (or per index in ``indices``).
+
+    A generator over one :class:`FigureRenderer`, closed when the generator is
+    exhausted or closed. Arguments as for :class:`FigureRenderer`.
+    """
+    with FigureRenderer(positions, parents, colors, radii, options) as renderer:
+        yield from renderer.frames(indices)
