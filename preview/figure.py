@@ -18,6 +18,7 @@ Units are metres, Y up, like the positions that come in.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 import trimesh
@@ -316,7 +317,10 @@ def nice_step(x: float) -> float:
 
 #: Ground tiles: about a quarter of the figure's size, at most this many per side.
 MAX_TILES_PER_SIDE = 200
-GROUND_COLORS = ((0.86, 0.86, 0.86, 1.0), (0.76, 0.77, 0.78, 1.0))
+GROUND_COLORS = ((0.86, 0.86, 0.86), (0.77, 0.78, 0.79))
+#: Texels per tile of the checkerboard texture: with bilinear filtering a tile's
+#: edge is blurred over 1/16 of the tile, a few pixels on the nearest tiles.
+TEXELS_PER_TILE = 16
 
 
 def ground_y(positions: np.ndarray, radii: np.ndarray) -> float:
@@ -324,37 +328,51 @@ def ground_y(positions: np.ndarray, radii: np.ndarray) -> float:
     return float((positions[..., 1] - radii[None, :]).min())
 
 
-def ground_grid(positions: np.ndarray, height: float, *, tile: float | None = None,
-                margin: float | None = None, colors=GROUND_COLORS) -> tuple[np.ndarray, np.ndarray]:
-    """A checkerboard floor at ``y = height``: ``(vertices (4·n,) VERTEX, faces (2·n, 3) uint32)``.
+@dataclass(frozen=True)
+class Ground:
+    """A checkerboard floor: one quad and a texture that repeats every two tiles.
 
-    It covers the horizontal (X, Z) extent of every joint over the whole motion
-    plus ``margin`` (default: one figure size) on each side. Tiles are ``tile``
+    One textured quad instead of two triangles per tile: llvmpipe pays per
+    triangle for triangles that cover much of the picture (about 2 ms a
+    frame for a few hundred tiles at 480 × 480), and the filtered texture
+    softens the tiles' edges for free.
+    """
+
+    vertices: np.ndarray   # (4,) VERTEX, corners at y = height, normals +Y, colours white
+    uv: np.ndarray         # (4, 2) texture coordinates: world x, z in units of two tiles
+    faces: np.ndarray      # (2, 3) uint32, counter-clockwise seen from above
+    texture: np.ndarray    # (2·TEXELS_PER_TILE, 2·TEXELS_PER_TILE, 3) uint8: 2 × 2 tiles
+    tile: float            # metres
+    height: float          # metres
+
+
+def ground_grid(positions: np.ndarray, height: float, *, tile: float | None = None,
+                margin: float | None = None, colors=GROUND_COLORS) -> Ground:
+    """A checkerboard floor at ``y = height`` under a whole motion (:class:`Ground`).
+
+    It covers the horizontal (X, Z) extent of every joint over all frames plus
+    ``margin`` (default: one figure size) on each side. Tiles are ``tile``
     metres (default: a round number near a quarter of the figure's size) and
     sit on multiples of ``tile`` in world space, so a travelling figure can be
-    seen to move against them. Faces point up (+Y).
+    seen to move against them. ``colors``: the two tiles' display RGB in 0..1.
     """
     size = figure_size(positions)
     if tile is None:
         tile = nice_step(size / 4.0)
     if margin is None:
         margin = size
-    lo = positions[..., [0, 2]].reshape(-1, 2).min(axis=0) - margin
-    hi = positions[..., [0, 2]].reshape(-1, 2).max(axis=0) + margin
+    xz = positions[..., [0, 2]].reshape(-1, 2)
+    lo, hi = xz.min(axis=0) - margin, xz.max(axis=0) + margin
     while np.any((hi - lo) / tile > MAX_TILES_PER_SIDE):
         tile *= 2.0
-    i0, i1 = np.floor(lo / tile).astype(int), np.ceil(hi / tile).astype(int)
-    ix, iz = np.meshgrid(np.arange(i0[0], i1[0]), np.arange(i0[1], i1[1]), indexing="ij")
-    ix, iz = ix.ravel(), iz.ravel()
-    n = len(ix)
-    corners = np.array([[0, 0], [0, 1], [1, 1], [1, 0]])   # counter-clockwise seen from +Y
-    x = (ix[:, None] + corners[None, :, 0]) * tile
-    z = (iz[:, None] + corners[None, :, 1]) * tile
-    vertices = np.zeros(4 * n, dtype=VERTEX)
-    vertices["position"] = np.stack([x, np.full_like(x, height, dtype=float), z], axis=-1).reshape(-1, 3)
+    lo, hi = np.floor(lo / tile) * tile, np.ceil(hi / tile) * tile
+    corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], hi[1]], [hi[0], lo[1]]])  # ccw from +Y
+    vertices = np.zeros(4, dtype=VERTEX)
+    vertices["position"] = np.column_stack([corners[:, 0], np.full(4, height), corners[:, 1]])
     vertices["normal"] = (0.0, 1.0, 0.0)
-    parity = ((ix + iz) & 1).astype(bool)
-    vertices["color"] = np.repeat(np.where(parity[:, None], colors[1], colors[0]), 4, axis=0)
-    quad = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
-    faces = (np.arange(n, dtype=np.uint32)[:, None, None] * 4 + quad[None]).reshape(-1, 3)
-    return vertices, faces
+    vertices["color"] = 1.0
+    i = np.arange(2 * TEXELS_PER_TILE) // TEXELS_PER_TILE
+    parity = (i[:, None] + i[None, :]) % 2
+    texture = np.round(np.asarray(colors, dtype=np.float64)[parity] * 255.0).astype(np.uint8)
+    faces = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+    return Ground(vertices, corners / (2.0 * tile), faces, texture, float(tile), float(height))

@@ -45,7 +45,7 @@ import numpy as np
 
 from . import camera as cam
 from .errors import RenderError
-from .figure import (BONE_WIDTH_OF_RADIUS, VERTEX, StickFigure, bone_template, bone_transforms, default_radii,
+from .figure import (BONE_WIDTH_OF_RADIUS, VERTEX, Ground, StickFigure, bone_template, bone_transforms, default_radii,
                      ground_grid, ground_y, sphere_template)
 
 BACKENDS = ("osmesa", "egl")
@@ -347,7 +347,7 @@ class _View:
     znear: float
     zfar: float
     radii: np.ndarray            # (B,) joint radii, metres
-    ground: tuple | None         # (vertices, faces) of preview.figure.ground_grid, or None
+    ground: Ground | None
     ground_y: float | None
     sphere_subdivisions: int
     light: np.ndarray            # (3,) towards the key light
@@ -389,7 +389,7 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
     if options.ground:
         gy = ground_y(positions, radii)
         ground = ground_grid(positions, gy)
-        clip_points = np.concatenate([clip_points, ground[0]["position"]])
+        clip_points = np.concatenate([clip_points, ground.vertices["position"]])
     znear, zfar = cam.clip_planes(poses, clip_points, pad=pad)
     # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
     dist = float(np.linalg.norm(poses[0, :3, 3] - positions[0].mean(axis=0)))
@@ -465,9 +465,24 @@ class _Renderer:
         if len(self.view.poses) > 1:
             self.scene.set_pose(self._camera_node, self.view.poses[frame])
 
-    def _ground_mesh(self, colors):
-        vertices, faces = self.view.ground
-        return self._pyrender.Mesh([_primitive(self._pyrender, vertices, faces, colors)])
+    def _add_ground(self, gain: float):
+        """Add the floor, its texture's colours multiplied by ``gain`` (linear light)."""
+        ground, pyrender = self.view.ground, self._pyrender
+        if ground is None:
+            return
+        # Bilinear without mipmaps: trilinear filtering costs llvmpipe about 2 ms a frame at
+        # 480 x 480 and changes little at these sizes. The texture (2 x 2 tiles) repeats.
+        from OpenGL import GL
+        sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR)
+        texture = pyrender.Texture(source=ground.texture, source_channels="RGB", sampler=sampler)
+        material = pyrender.MetallicRoughnessMaterial(baseColorTexture=texture, metallicFactor=0.0,
+                                                      roughnessFactor=0.9)
+        rgba = np.ones((4, 4))
+        rgba[:, :3] = gain
+        v = ground.vertices
+        primitive = pyrender.Primitive(positions=v["position"], normals=v["normal"], texcoord_0=ground.uv,
+                                       color_0=rgba, indices=ground.faces, material=material)
+        self.scene.add(pyrender.Mesh([primitive]))
 
     def frames(self, indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
         """Pictures (H, W, 3) uint8 of ``indices`` (default: every frame, in order)."""
@@ -535,11 +550,7 @@ class FigureRenderer(_Renderer):
         self._shade_bones()
         self._primitive = _primitive(pyrender, v, fig.faces)
         self.scene.add(pyrender.Mesh([self._primitive]))
-        if view.ground is not None:
-            g = view.ground[0]
-            rgba = g["color"].copy()
-            rgba[:, :3] = shade(g["normal"], _to_linear(g["color"][:, :3]) / _ground_gain(view), view.light)
-            self.scene.add(self._ground_mesh(rgba))
+        self._add_ground(1.0)        # the flat shader shows the texture's colours as they are
         self._vbo = None
         self._vertex_floats = v.view(np.float32).reshape(-1)      # what goes to GL; shares memory with v
 
@@ -638,11 +649,7 @@ class NodeRenderer(_Renderer):
         for b in self._bones:
             rgba = np.tile(np.append(linear[b], 1.0), (len(b_v), 1))
             self._bone_nodes.append(self.scene.add(pyrender.Mesh([_primitive(pyrender, template["bone"], b_f, rgba)])))
-        if view.ground is not None:
-            g = view.ground[0]
-            rgba = g["color"].copy()
-            rgba[:, :3] = _to_linear(rgba[:, :3]) / _ground_gain(view)
-            self.scene.add(self._ground_mesh(rgba))
+        self._add_ground(1.0 / _ground_gain(view))   # undo the lighting, so the floor shows its colours
         self._width = BONE_WIDTH_OF_RADIUS * view.radii[self._bones]
         self._roll_reference = -view.poses[0, :3, 2]
 

@@ -1,9 +1,12 @@
 """Synthetic motions for tests, benchmarks and trying the renderer without a ``.mot`` file.
 
-    (frames, joints) ──walker──▶ positions (F, B, 3), parents (B,), colors (B, 3)
+    (frames, joints) ──walker / trotter──▶ positions (F, B, 3), parents (B,), colors (B, 3)
 
-A 1.7 m humanoid facing +Z walks towards +Z: legs and arms swing in the
-sagittal (Y-Z) plane, knees and elbows bend, the hips bob. Pure numpy.
+:func:`walker`: a 1.7 m humanoid facing +Z walks towards +Z; legs and arms
+swing in the sagittal (Y-Z) plane, knees and elbows bend, the hips bob.
+:func:`trotter`: a 26-joint, 1 m wolf-like quadruped facing +X trots towards
++X, diagonal legs together. Pure numpy; FK is a loop over joints, vectorised
+over frames.
 """
 
 from __future__ import annotations
@@ -37,14 +40,30 @@ _BODY = [
 SIDE_COLORS = {-1: (0.20, 0.45, 0.85), 0: (0.35, 0.62, 0.35), 1: (0.90, 0.40, 0.20)}
 
 
-def _rot_x(angle: np.ndarray) -> np.ndarray:
-    """(F,) radians -> (F, 3, 3) rotations about +X."""
+def _rot(angle: np.ndarray, axis: int) -> np.ndarray:
+    """(...,) radians -> (..., 3, 3) right-handed rotations about world axis 0 (X), 1 (Y) or 2 (Z)."""
     c, s = np.cos(angle), np.sin(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
     r = np.zeros(angle.shape + (3, 3))
-    r[..., 0, 0] = 1.0
-    r[..., 1, 1], r[..., 1, 2] = c, -s
-    r[..., 2, 1], r[..., 2, 2] = s, c
+    r[..., axis, axis] = 1.0
+    r[..., i, i], r[..., i, j] = c, -s
+    r[..., j, i], r[..., j, j] = s, c
     return r
+
+
+def _forward_kinematics(parents, offsets, rot, root):
+    """World positions (F, B, 3) from local rotations (F, B, 3, 3), rest offsets (B, 3), root path (F, 3)."""
+    frames = rot.shape[0]
+    world_rot = np.empty_like(rot)
+    positions = np.empty((frames, len(parents), 3))
+    for b, parent in enumerate(parents):                   # parents come first
+        if parent < 0:
+            world_rot[:, b] = rot[:, b]
+            positions[:, b] = root
+        else:
+            world_rot[:, b] = world_rot[:, parent] @ rot[:, b]
+            positions[:, b] = positions[:, parent] + np.einsum("fij,j->fi", world_rot[:, parent], offsets[b])
+    return positions
 
 
 def walker(frames: int = 60, joints: int = 21, *, speed: float = 1.2, fps: float = 30.0, steps_per_s: float = 1.8):
@@ -108,18 +127,64 @@ def walker(frames: int = 60, joints: int = 21, *, speed: float = 1.2, fps: float
     angle[:, names.index("l_ankle")] = -0.3 * np.clip(np.cos(phase), 0.0, None)   # toes up in the swing
     angle[:, names.index("r_ankle")] = -0.3 * np.clip(np.cos(phase + np.pi), 0.0, None)
     angle[:, names.index("spine")] = 0.06
-    rot = _rot_x(angle)                                    # (F, B, 3, 3) local rotations
-    world_rot = np.empty_like(rot)
-    positions = np.empty((frames, len(parents), 3))
     root = np.zeros((frames, 3))
     root[:, 1] = offsets[0, 1] + 0.03 * np.cos(2.0 * phase)
     root[:, 2] = speed * t
-    for b, parent in enumerate(parents):                   # parents come first
-        if parent < 0:
-            world_rot[:, b] = rot[:, b]
-            positions[:, b] = root
-        else:
-            world_rot[:, b] = world_rot[:, parent] @ rot[:, b]
-            positions[:, b] = positions[:, parent] + np.einsum("fij,j->fi", world_rot[:, parent], offsets[b])
+    positions = _forward_kinematics(parents, offsets, _rot(angle, 0), root)
+    colors = np.array([SIDE_COLORS[s] for s in sides])
+    return positions, parents, colors
+
+
+# name, parent, rest offset from the parent (metres), side. Facing +X with Y up, the animal's
+# left is -Z (left = up x forward).
+_QUADRUPED = [
+    ("pelvis", -1, (0.0, 0.55, 0.0), 0),
+    ("spine", 0, (0.18, 0.02, 0.0), 0),
+    ("spine2", 1, (0.18, 0.01, 0.0), 0),
+    ("chest", 2, (0.16, 0.0, 0.0), 0),
+    ("neck", 3, (0.12, 0.12, 0.0), 0),
+    ("head", 4, (0.10, 0.08, 0.0), 0),
+    ("snout", 5, (0.16, -0.04, 0.0), 0),
+    ("tail", 0, (-0.10, 0.02, 0.0), 0),
+    ("tail2", 7, (-0.14, -0.04, 0.0), 0),
+    ("tail3", 8, (-0.14, -0.07, 0.0), 0),
+]
+for _side, _z in ((-1, -0.09), (1, 0.09)):
+    for _end, _parent in (("front", 3), ("hind", 0)):
+        _i = len(_QUADRUPED)
+        _QUADRUPED += [
+            (f"{_end}_upper_{_side}", _parent, (0.0, -0.04, _z), _side),
+            (f"{_end}_lower_{_side}", _i, (0.03 if _end == "hind" else -0.02, -0.22, 0.0), _side),
+            (f"{_end}_paw_{_side}", _i + 1, (-0.04 if _end == "hind" else 0.02, -0.22, 0.0), _side),
+            (f"{_end}_toe_{_side}", _i + 2, (0.06, -0.05, 0.0), _side),
+        ]
+
+
+def trotter(frames: int = 60, *, speed: float = 1.5, fps: float = 30.0, strides_per_s: float = 2.2):
+    """A trotting quadruped: ``(positions (F, 26, 3) metres, parents (26,) int64, colors (26, 3))``.
+
+    About 1 m from snout to tail, facing and moving along +X at ``speed``
+    metres per second; diagonal legs swing together in the X-Y plane.
+    """
+    names = [q[0] for q in _QUADRUPED]
+    parents = np.array([q[1] for q in _QUADRUPED], dtype=np.int64)
+    offsets = np.array([q[2] for q in _QUADRUPED], dtype=np.float64)
+    sides = [q[3] for q in _QUADRUPED]
+    t = np.arange(frames) / fps
+    phase = 2.0 * np.pi * strides_per_s * t
+    angle = np.zeros((frames, len(parents)))
+    # Rotations about +Z: a leg hanging down swings forward (+X) for a positive angle.
+    for side, shift in ((-1, 0.0), (1, np.pi)):
+        front, hind = np.sin(phase + shift), np.sin(phase + shift + np.pi)   # diagonal pairs in phase
+        angle[:, names.index(f"front_upper_{side}")] = 0.45 * front
+        angle[:, names.index(f"front_lower_{side}")] = -0.5 * np.clip(np.cos(phase + shift), 0, None)
+        angle[:, names.index(f"hind_upper_{side}")] = 0.45 * hind
+        angle[:, names.index(f"hind_lower_{side}")] = 0.5 * np.clip(np.cos(phase + shift + np.pi), 0, None)
+    angle[:, names.index("tail")] = 0.15 * np.sin(2 * phase)
+    angle[:, names.index("neck")] = 0.05 * np.sin(2 * phase)
+    root = np.zeros((frames, 3))
+    root[:, 0] = speed * t
+    root[:, 1] = offsets[0, 1] + 0.02 * np.cos(2.0 * phase)
+    positions = _forward_kinematics(parents, offsets, _rot(angle, 2), root)
     colors = np.array([SIDE_COLORS[s] for s in sides])
     return positions, parents, colors

@@ -177,15 +177,29 @@ def test_ground_lies_under_the_lowest_point_and_covers_the_motion():
     radii = default_radii(positions, parents)
     height = ground_y(positions, radii)
     assert height == pytest.approx((positions[..., 1] - radii).min())
-    vertices, faces = ground_grid(positions, height, margin=0.5)
-    p = vertices["position"]
+    ground = ground_grid(positions, height, margin=0.5)
+    p = ground.vertices["position"]
     assert np.all(p[:, 1] == np.float32(height))
     lo, hi = positions[..., [0, 2]].reshape(-1, 2).min(0), positions[..., [0, 2]].reshape(-1, 2).max(0)
     assert np.all(p[:, [0, 2]].min(0) <= lo - 0.5 + 1e-6) and np.all(p[:, [0, 2]].max(0) >= hi + 0.5 - 1e-6)
-    tri = p[faces]
+    tri = p[ground.faces]
     up = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])[:, 1]
     assert np.all(up > 0), "ground faces must face up so back-face culling keeps them"
-    assert len(np.unique(vertices["color"], axis=0)) == 2        # a checkerboard
+
+
+def test_ground_tiles_sit_on_world_multiples_of_the_tile():
+    positions, parents, colors = walker(30, 21)
+    ground = ground_grid(positions, 0.0, tile=0.25)
+    # one texture repeat is two tiles; corners fall on tile boundaries
+    np.testing.assert_allclose(ground.uv * 2 * ground.tile, ground.vertices["position"][:, [0, 2]], rtol=1e-6)
+    corners_in_tiles = ground.vertices["position"][:, [0, 2]] / ground.tile
+    np.testing.assert_allclose(corners_in_tiles, np.round(corners_in_tiles), atol=1e-4)
+    tex = ground.texture
+    half = tex.shape[0] // 2
+    assert tex.shape[0] == tex.shape[1] and tex.dtype == np.uint8
+    assert len(np.unique(tex.reshape(-1, 3), axis=0)) == 2              # a checkerboard
+    np.testing.assert_array_equal(tex[:half, :half], tex[half:, half:])
+    assert not np.array_equal(tex[:half, :half], tex[:half, half:])
 
 
 def test_nice_step():
