@@ -197,7 +197,7 @@ class StickFigure:
         about its own axis so facets do not flicker from frame to frame.
     shadow_y : float or None
         If given, the figure is also drawn flattened onto the plane
-        ``y = shadow_y`` in :attr:`shadow_color`: a shadow from a light
+        ``y = shadow_y`` in ``shadow_color`` (RGB): a shadow from a light
         straight above, which shows when feet touch the ground.
 
     Attributes
@@ -210,10 +210,9 @@ class StickFigure:
         Which rows of ``vertices`` belong to what.
     """
 
-    shadow_color = (0.30, 0.30, 0.32, 1.0)
-
     def __init__(self, positions, parents, colors, radii=None, *, sphere_subdivisions: int = 1,
-                 roll_reference=(0.0, 0.0, -1.0), shadow_y: float | None = None):
+                 roll_reference=(0.0, 0.0, -1.0), shadow_y: float | None = None,
+                 shadow_color=(0.42, 0.42, 0.44)):
         positions = np.ascontiguousarray(positions, dtype=np.float64)
         parents = np.asarray(parents, dtype=np.int64)
         if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(parents):
@@ -260,7 +259,7 @@ class StickFigure:
         v["color"][self.bone_vertices] = np.repeat(rgba[self.bones], len(b_v), axis=0)
         if ns:
             v["normal"][self.shadow_vertices] = (0.0, 1.0, 0.0)
-            v["color"][self.shadow_vertices] = self.shadow_color
+            v["color"][self.shadow_vertices] = (*shadow_color, 1.0)
 
         joint_faces = (np.arange(B, dtype=np.uint32)[:, None, None] * len(s_v) + s_f[None]).reshape(-1, 3)
         bone_faces = (nj + np.arange(K, dtype=np.uint32)[:, None, None] * len(b_v) + b_f[None]).reshape(-1, 3)

@@ -45,7 +45,7 @@ import numpy as np
 
 from . import camera as cam
 from .errors import RenderError
-from .figure import (BONE_WIDTH_OF_RADIUS, VERTEX, Ground, StickFigure, bone_template, bone_transforms, default_radii,
+from .figure import (BONE_WIDTH_OF_RADIUS, Ground, StickFigure, bone_template, bone_transforms, default_radii,
                      ground_grid, ground_y, sphere_template)
 
 BACKENDS = ("osmesa", "egl")
@@ -234,7 +234,6 @@ class _Context:
 
     def __init__(self, pyrender, backend: str, width: int, height: int, *, multisample: bool):
         self.pyrender = pyrender
-        self.width, self.height = width, height
         self.renderer = None
         try:
             if backend == "egl":
@@ -399,13 +398,17 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
     return _View(width, height, poses, yfov, znear, zfar, radii, ground, gy, level, light)
 
 
-def _primitive(pyrender, vertices, faces, colors=None):
-    # Vertex colours carry everything; the material only has to pass them through.
-    material = pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
-                                                  roughnessFactor=0.9)
+def _material(pyrender):
+    # Vertex colours carry the colour; the material only has to pass them through
+    # (and, for NodeRenderer's PBR shader, be a rough dielectric: no metal, little gloss).
+    return pyrender.MetallicRoughnessMaterial(baseColorFactor=(1.0, 1.0, 1.0, 1.0), metallicFactor=0.0,
+                                              roughnessFactor=0.9)
+
+
+def _primitive(pyrender, vertices, faces):
+    """A pyrender primitive over a VERTEX array (positions, normals, colours) and its triangles."""
     return pyrender.Primitive(positions=vertices["position"], normals=vertices["normal"],
-                              color_0=vertices["color"] if colors is None else colors, indices=faces,
-                              material=material)
+                              color_0=vertices["color"], indices=faces, material=_material(pyrender))
 
 
 def _scene(pyrender, view: _View, options: RenderOptions):
@@ -475,8 +478,8 @@ class _Renderer:
         from OpenGL import GL
         sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR)
         texture = pyrender.Texture(source=ground.texture, source_channels="RGB", sampler=sampler)
-        material = pyrender.MetallicRoughnessMaterial(baseColorTexture=texture, metallicFactor=0.0,
-                                                      roughnessFactor=0.9)
+        material = _material(pyrender)
+        material.baseColorTexture = texture
         rgba = np.ones((4, 4))
         rgba[:, :3] = gain
         v = ground.vertices
@@ -535,12 +538,11 @@ class FigureRenderer(_Renderer):
         shadow_y = view.ground_y + _shadow_lift(view) if (options.ground and options.shadow) else None
         fig = self.figure = StickFigure(self.positions, self.parents, _to_linear(self.colors), view.radii,
                                         sphere_subdivisions=view.sphere_subdivisions,
-                                        roll_reference=-view.poses[0, :3, 2], shadow_y=shadow_y)
+                                        roll_reference=-view.poses[0, :3, 2], shadow_y=shadow_y,
+                                        shadow_color=SHADOW_COLOR)
         v = fig.vertices
-        # Lit colours of everything that does not turn (joints, shadow) are final now;
-        # the bones' are redone per frame from their base colours.
-        if shadow_y is not None:
-            v["color"][fig.shadow_vertices, :3] = SHADOW_COLOR
+        # Colours of what does not turn (joints; the shadow is unlit) are final now;
+        # the bones' are lit again every frame from their base colours.
         lit = v["color"][:, :3]
         self._bone_base = lit[fig.bone_vertices].astype(np.float64)
         shade(v["normal"][fig.joint_vertices], lit[fig.joint_vertices].astype(np.float64), view.light,
@@ -575,7 +577,7 @@ class FigureRenderer(_Renderer):
         return pixels
 
 
-#: Display colour of the shadow, and what the floor is lit to (its given colours are what it shows).
+#: Display colour of the shadow (unlit, like the floor, which shows its given colours).
 SHADOW_COLOR = (0.42, 0.42, 0.44)
 
 
@@ -635,20 +637,18 @@ class NodeRenderer(_Renderer):
 
     def _build(self):
         pyrender, view = self._pyrender, self.view
-        s_v, s_n, s_f = sphere_template(view.sphere_subdivisions)
-        b_v, b_n, b_f = bone_template()
-        template = {"sphere": np.zeros(len(s_v), VERTEX), "bone": np.zeros(len(b_v), VERTEX)}
-        template["sphere"]["position"], template["sphere"]["normal"] = s_v, s_n
-        template["bone"]["position"], template["bone"]["normal"] = b_v, b_n
         linear = _to_linear(self.colors)
+
+        def mesh(template, rgb):
+            vertices, normals, faces = template
+            rgba = np.tile(np.append(rgb, 1.0), (len(vertices), 1))
+            return pyrender.Mesh([pyrender.Primitive(positions=vertices, normals=normals, color_0=rgba,
+                                                     indices=faces, material=_material(pyrender))])
+
+        sphere, bone = sphere_template(view.sphere_subdivisions), bone_template()
         self._bones = np.flatnonzero(self.parents >= 0)
-        self._joint_nodes, self._bone_nodes = [], []
-        for b in range(len(self.parents)):
-            rgba = np.tile(np.append(linear[b], 1.0), (len(s_v), 1))
-            self._joint_nodes.append(self.scene.add(pyrender.Mesh([_primitive(pyrender, template["sphere"], s_f, rgba)])))
-        for b in self._bones:
-            rgba = np.tile(np.append(linear[b], 1.0), (len(b_v), 1))
-            self._bone_nodes.append(self.scene.add(pyrender.Mesh([_primitive(pyrender, template["bone"], b_f, rgba)])))
+        self._joint_nodes = [self.scene.add(mesh(sphere, linear[b])) for b in range(len(self.parents))]
+        self._bone_nodes = [self.scene.add(mesh(bone, linear[b])) for b in self._bones]
         self._add_ground(1.0 / _ground_gain(view))   # undo the lighting, so the floor shows its colours
         self._width = BONE_WIDTH_OF_RADIUS * view.radii[self._bones]
         self._roll_reference = -view.poses[0, :3, 2]
@@ -659,7 +659,6 @@ class NodeRenderer(_Renderer):
         p = self.positions[frame]
         head = p[self.parents[self._bones]]
         transform, _ = bone_transforms(head, p[self._bones], self._width, self._roll_reference)
-        pose = np.eye(4)
         for b, node in enumerate(self._joint_nodes):
             pose = np.eye(4)
             pose[:3, :3] *= self.view.radii[b]
