@@ -131,19 +131,32 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     return poses
 
 
-def clip_planes(poses, points, *, pad: float = 0.0) -> tuple[float, float]:
-    """Near and far distances (metres) that keep ``points`` (..., 3) between them
-    for every pose in ``poses`` ((4, 4) or (F, 4, 4)).
+def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
+    """Near and far distances (metres) that keep every point between them.
+
+    ``poses``: (4, 4) or (F, 4, 4). Each of ``point_sets`` is either (n, 3),
+    seen from every pose (the ground), or (F, n, 3), one set per pose (each
+    frame's joints: a travelling figure is only ever seen by its own frame's
+    camera, and this keeps the cost at O(F n), not O(F² n)).
 
     Points behind a camera are ignored for the near plane (the ground may reach
     past the camera); the near plane never comes closer than 1/1000 of the far
     one, which keeps depth precision.
     """
     poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    # Depth in front of each camera: -(R^T (p - t)).z = -(p - t) · back.
     back, origin = poses[:, :3, 2], poses[:, :3, 3]
-    depth = -(np.einsum("nk,fk->fn", pts, back) - np.einsum("fk,fk->f", origin, back)[:, None])
+    origin_depth = np.einsum("fk,fk->f", origin, back)[:, None]
+    depths = []
+    for points in point_sets:
+        pts = np.asarray(points, dtype=np.float64)
+        # Depth in front of a camera: -(p - t) . back (the camera looks down -back).
+        if pts.ndim == 3:
+            if len(pts) != len(poses):
+                raise ValueError(f"{len(pts)} per-pose point sets for {len(poses)} poses")
+            depths.append((origin_depth - np.einsum("fnk,fk->fn", pts, back)).ravel())
+        else:
+            depths.append((origin_depth - np.einsum("nk,fk->fn", pts.reshape(-1, 3), back)).ravel())
+    depth = np.concatenate(depths)
     far = float(depth.max()) + pad
     ahead = depth[depth > 0]
     near = float(ahead.min()) - pad if ahead.size else far * 1e-3

@@ -384,12 +384,12 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
     except ValueError as exc:
         raise RenderError(f"camera: {exc}") from None
     ground = gy = None
-    clip_points = positions.reshape(-1, 3)
+    seen = [positions if options.follow else positions.reshape(-1, 3)]   # per frame when the camera moves
     if options.ground:
         gy = ground_y(positions, radii)
         ground = ground_grid(positions, gy)
-        clip_points = np.concatenate([clip_points, ground.vertices["position"]])
-    znear, zfar = cam.clip_planes(poses, clip_points, pad=pad)
+        seen.append(ground.vertices["position"])
+    znear, zfar = cam.clip_planes(poses, *seen, pad=pad)
     # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
     dist = float(np.linalg.norm(poses[0, :3, 3] - positions[0].mean(axis=0)))
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height

@@ -102,6 +102,21 @@ def test_clip_planes_enclose_points_and_ignore_those_behind():
     assert 0 < near < 4.0 and far > 8.0
 
 
+def test_clip_planes_with_points_per_pose():
+    positions, _, _ = walker(40, 21, speed=3.0)
+    poses = follow_camera(positions, yfov=YFOV, aspect=1.0)        # walking towards the camera
+    near, far = clip_planes(poses, positions)
+    proj = perspective(YFOV, 1.0, near, far)
+    for f in (0, 39):
+        z = project(positions[f], poses[f], proj)[:, 2]
+        assert np.all(np.abs(z) < 1.0)
+    # per-pose sets are tighter than letting every camera see every frame's joints
+    loose_near, loose_far = clip_planes(poses, positions.reshape(-1, 3))
+    assert near > loose_near and far < loose_far
+    with pytest.raises(ValueError):
+        clip_planes(poses, positions[:3])
+
+
 def test_a_single_point_still_gets_a_camera():
     pose = fit_camera(np.ones((3, 1, 3)), yfov=YFOV, aspect=1.0)
     assert np.isfinite(pose).all() and np.linalg.norm(pose[:3, 3] - 1.0) > 0
