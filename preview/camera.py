@@ -131,6 +131,24 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     return poses
 
 
+def depths(poses, points) -> np.ndarray:
+    """Distance (metres) in front of each camera along its view axis, negative behind it.
+
+    ``poses``: (4, 4) or (F, 4, 4); ``points``: (n, 3), seen from every pose,
+    or (F, n, 3), one set per pose. Returns (F, n).
+    """
+    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
+    back, origin = poses[:, :3, 2], poses[:, :3, 3]
+    origin_depth = np.einsum("fk,fk->f", origin, back)[:, None]
+    pts = np.asarray(points, dtype=np.float64)
+    # The camera looks down -back: depth = -(p - t) . back.
+    if pts.ndim == 3:
+        if len(pts) != len(poses):
+            raise ValueError(f"{len(pts)} per-pose point sets for {len(poses)} poses")
+        return origin_depth - np.einsum("fnk,fk->fn", pts, back)
+    return origin_depth - np.einsum("nk,fk->fn", pts.reshape(-1, 3), back)
+
+
 def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
     """Near and far distances (metres) that keep every point between them.
 
@@ -143,20 +161,7 @@ def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
     past the camera); the near plane never comes closer than 1/1000 of the far
     one, which keeps depth precision.
     """
-    poses = np.asarray(poses, dtype=np.float64).reshape(-1, 4, 4)
-    back, origin = poses[:, :3, 2], poses[:, :3, 3]
-    origin_depth = np.einsum("fk,fk->f", origin, back)[:, None]
-    depths = []
-    for points in point_sets:
-        pts = np.asarray(points, dtype=np.float64)
-        # Depth in front of a camera: -(p - t) . back (the camera looks down -back).
-        if pts.ndim == 3:
-            if len(pts) != len(poses):
-                raise ValueError(f"{len(pts)} per-pose point sets for {len(poses)} poses")
-            depths.append((origin_depth - np.einsum("fnk,fk->fn", pts, back)).ravel())
-        else:
-            depths.append((origin_depth - np.einsum("nk,fk->fn", pts.reshape(-1, 3), back)).ravel())
-    depth = np.concatenate(depths)
+    depth = np.concatenate([depths(poses, points).ravel() for points in point_sets])
     far = float(depth.max()) + pad
     ahead = depth[depth > 0]
     near = float(ahead.min()) - pad if ahead.size else far * 1e-3

@@ -345,6 +345,7 @@ class _View:
     yfov: float                  # radians
     znear: float
     zfar: float
+    figure_depth: float          # metres to the farthest joint any frame's camera sees
     radii: np.ndarray            # (B,) joint radii, metres
     ground: Ground | None
     ground_y: float | None
@@ -390,12 +391,13 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
         ground = ground_grid(positions, gy)
         seen.append(ground.vertices["position"])
     znear, zfar = cam.clip_planes(poses, *seen, pad=pad)
+    figure_depth = float(cam.depths(poses, seen[0]).max()) + pad
     # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
     dist = float(np.linalg.norm(poses[0, :3, 3] - positions[0].mean(axis=0)))
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
     level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
     light = key_light_axes(options.azimuth, options.elevation)[:, 2]
-    return _View(width, height, poses, yfov, znear, zfar, radii, ground, gy, level, light)
+    return _View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light)
 
 
 def _material(pyrender):
@@ -587,9 +589,14 @@ def _ground_gain(view: _View) -> float:
 
 
 def _shadow_lift(view: _View) -> float:
-    """How far above the floor the shadow floats (metres): enough for the depth
-    buffer to keep it in front of the floor from this camera, too little to see."""
-    return 2e-4 * view.zfar
+    """How far above the floor the shadow floats (metres): a few steps of the
+    24-bit depth buffer where the figure is, so the floor never shows through
+    it, and never less than 0.1 mm; far too little to see either way.
+
+    A depth step at distance z is about z² / (near · 2^24).
+    """
+    step = view.figure_depth ** 2 / (view.znear * 2.0 ** 24)
+    return max(8.0 * step, 1e-4)
 
 
 def _vertex_buffer(primitive, nbytes: int) -> int:
