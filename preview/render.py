@@ -72,8 +72,7 @@ class RenderOptions:
     ``shadow``: the figure's shadow on it. ``background``: display RGB in
     0..1. ``yfov``: vertical field of view. ``antialias``: 4× multisampling,
     about twice the cost of a frame on llvmpipe and more colours for a GIF
-    palette to fit, so off by default (EGL always multisamples: pyrender's
-    offscreen framebuffer is the only one it has).
+    palette to fit, so off by default.
     """
 
     size: tuple[int, int] = (480, 480)
@@ -228,8 +227,9 @@ def _gl_failure(backend: str, exc: BaseException) -> RenderError:
 class _Context:
     """One GL context (OSMesa or EGL) and one pyrender Renderer drawing into it.
 
-    ``multisample``: draw into pyrender's 4× multisampled offscreen
-    framebuffer (EGL has no other); otherwise into OSMesa's own buffer.
+    Always draws into an offscreen framebuffer (EGL has no other), which
+    pyrender makes 4× multisampled; with ``multisample=False`` a
+    single-sampled one is made instead, at about half the cost of a frame.
     """
 
     def __init__(self, pyrender, backend: str, width: int, height: int, *, multisample: bool):
@@ -250,24 +250,19 @@ class _Context:
             self.renderer = pyrender.Renderer(width, height)
         except Exception as exc:  # noqa: BLE001  (any failure here means: no usable GL)
             raise _gl_failure(backend, exc) from None
-        self.multisample = multisample or backend == "egl"
-        self._pixels = np.empty((height, width, 3), dtype=np.uint8)
-        flags = pyrender.RenderFlags
-        self.flags = flags.FLAT | (flags.OFFSCREEN if self.multisample else 0)
-        if self.multisample:
-            # pyrender's offscreen read-out also reads depth; ours reads colour only.
-            self.renderer._read_main_framebuffer = types.MethodType(_read_multisampled(self._pixels), self.renderer)
+        self.flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
+        # Two methods of this one Renderer instance are replaced (pyrender itself is
+        # untouched): the framebuffer it makes, and how it reads it back.
+        pixels = np.empty((height, width, 3), dtype=np.uint8)
+        renderer = self.renderer
+        if not multisample:
+            renderer._configure_main_framebuffer = types.MethodType(_single_sampled_framebuffer, renderer)
+        renderer._read_main_framebuffer = types.MethodType(_color_reader(pixels, multisample), renderer)
 
     def render(self, scene) -> np.ndarray:
         """Draw ``scene``; the (H, W, 3) uint8 picture, top row first, a new array."""
-        from OpenGL import GL
         self.platform.make_current()
-        if self.multisample:
-            return self.renderer.render(scene, self.flags)
-        self.renderer.render(scene, self.flags)
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
-        GL.glReadBuffer(GL.GL_FRONT)                 # OSMesa's buffer is single-buffered
-        return _read_pixels(self._pixels)
+        return self.renderer.render(scene, self.flags)
 
     def close(self):
         if self.renderer is not None:
@@ -277,30 +272,49 @@ class _Context:
             self.renderer = None
 
 
-def _read_pixels(out: np.ndarray) -> np.ndarray:
-    """Read the bound read framebuffer into ``out`` (H, W, 3) uint8; return it flipped, as a new array."""
+def _single_sampled_framebuffer(self):
+    """Stands in for ``pyrender.Renderer._configure_main_framebuffer``: one
+    single-sampled framebuffer, which is also the one pyrender draws into
+    (``_main_fb_ms``). Its ``_delete_main_framebuffer`` frees it as it is."""
     from OpenGL import GL
-    height, width = out.shape[:2]
-    GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)        # rows of odd widths are not padded to 4 bytes
-    GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, out)
-    return out[::-1].copy()                          # GL's first row is the bottom one
+    size = (self.viewport_width, self.viewport_height)
+    if self._main_fb is not None and self._main_fb_dims == size:
+        return
+    self._delete_main_framebuffer()
+    color, depth = GL.glGenRenderbuffers(2)
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, color)
+    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, *size)
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, depth)
+    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, *size)
+    framebuffer = GL.glGenFramebuffers(1)
+    GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, framebuffer)
+    GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, color)
+    GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, depth)
+    self._main_fb = self._main_fb_ms = framebuffer
+    self._main_cb = self._main_cb_ms = color
+    self._main_db = self._main_db_ms = depth
+    self._main_fb_dims = size
 
 
-def _read_multisampled(out: np.ndarray):
-    """A stand-in for ``pyrender.Renderer._read_main_framebuffer`` that reads colour only.
+def _color_reader(out: np.ndarray, multisample: bool):
+    """Stands in for ``pyrender.Renderer._read_main_framebuffer``, reading colour only.
 
     pyrender's version also resolves and reads the depth buffer and converts
-    it to metres with numpy; a preview needs colour only.
+    it to metres with numpy; a preview needs colour only. Reads into ``out``
+    (H, W, 3) uint8 and returns a flipped copy (GL's first row is the bottom one).
     """
     from OpenGL import GL
 
     def read(self, scene, flags):
         width, height = self._main_fb_dims
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb_ms)
-        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
-        GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
+        if multisample:
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb_ms)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
+            GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
-        return _read_pixels(out)
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)   # rows of odd widths are not padded to 4 bytes
+        GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, out)
+        return out[::-1].copy()
 
     return read
 

@@ -278,8 +278,6 @@ def test_egl_backend_draws_the_same_picture(tmp_path):
         pytest.skip(result.stdout.strip())
     assert result.stdout.strip() == "ok", result.stdout
     egl = np.load(tmp_path / "egl.npy")
-    # EGL draws multisampled, so compare with OSMesa multisampled.
-    options = RenderOptions(size=(96, 96), antialias=True)
-    with FigureRenderer(positions, parents, colors, options=options) as r:
+    with FigureRenderer(positions, parents, colors, options=RenderOptions(size=(96, 96))) as r:
         osmesa = r.render(2)
     assert (np.abs(egl.astype(int) - osmesa).max(axis=2) > 12).mean() < 0.01
