@@ -27,7 +27,7 @@ import math
 import numpy as np
 
 #: Share of the picture's half-width kept free at the tightest edge.
-DEFAULT_MARGIN = 0.08
+DEFAULT_MARGIN = 0.10
 #: Metres; the closest a fitted camera gets to the middle of the figure.
 MIN_DISTANCE = 0.01
 

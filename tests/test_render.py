@@ -126,6 +126,23 @@ def test_without_the_shader_fix_programs_pile_up():
     assert unfixed >= fixed + 5
 
 
+def test_shader_cache_fix_is_applied_once():
+    pyrender = load_pyrender("osmesa")
+    patched = pyrender.shader_program.OpenGL
+    render_module.apply_shader_cache_fix(pyrender)
+    assert pyrender.shader_program.OpenGL is patched
+    assert patched.contextdata.getContext.stable_context_key
+
+
+def test_lighting_shows_the_colour_where_the_light_falls():
+    base = np.array([[0.5, 0.2, 0.1]] * 3) ** 2.2
+    light = np.array([0.0, 1.0, 0.0])
+    lit, side, back = render_module.shade(np.array([[0, 1.0, 0], [1.0, 0, 0], [0, -1.0, 0]]), base, light)
+    np.testing.assert_allclose(lit, (base[0] * (render_module.AMBIENT + render_module.KEY_LIGHT)) ** (1 / 2.2))
+    np.testing.assert_allclose(side, back)                       # ambient only, whatever the way it faces
+    assert np.all(lit > side) and np.all(side > 0)
+
+
 def test_same_input_gives_identical_pixels():
     positions, parents, colors = walker(20, 30)
     options = RenderOptions(size=(160, 120))
