@@ -51,7 +51,7 @@ def sphere_template(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray, np.n
 
     Smooth shading: the normal of a vertex is its position. Subdivisions 0/1/2
     give 20/80/320 triangles; 1 is round enough up to a radius of about
-    15 pixels, which is what a joint gets in a 480-pixel picture.
+    20 pixels, more than a joint gets in a 480-pixel picture.
     """
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions, radius=1.0)
     vertices = np.asarray(sphere.vertices, dtype=np.float64)
@@ -112,7 +112,7 @@ def default_radii(positions: np.ndarray, parents: np.ndarray, radii: np.ndarray 
 
     The default is :data:`JOINT_RADIUS_OF_SIZE` of :func:`figure_size`, capped
     at :data:`JOINT_RADIUS_OF_BONE` of the longest bone touching the joint (its
-    own or one of its children's).
+    own or one of its children's); a joint that no bone touches is not capped.
     """
     parents = np.asarray(parents)
     n = len(parents)
@@ -120,6 +120,9 @@ def default_radii(positions: np.ndarray, parents: np.ndarray, radii: np.ndarray 
     local = lengths.copy()
     has_parent = parents >= 0
     np.maximum.at(local, parents[has_parent], lengths[has_parent])   # a parent sees its children's bones
+    alone = ~has_parent
+    alone[parents[has_parent]] = False
+    local[alone] = np.inf
     default = np.minimum(JOINT_RADIUS_OF_SIZE * figure_size(positions), JOINT_RADIUS_OF_BONE * local)
     if radii is None:
         return default
@@ -250,6 +253,9 @@ class StickFigure:
         self._joint_pos = v["position"][self.joint_vertices].reshape(B, len(s_v), 3)
         self._bone_pos = v["position"][self.bone_vertices].reshape(K, len(b_v), 3)
         self._bone_nrm = v["normal"][self.bone_vertices].reshape(K, len(b_v), 3)
+        # reshape copies silently when it cannot make a view; a copy would never reach the GL buffer.
+        assert all(np.shares_memory(view, v) or view.size == 0
+                   for view in (self._joint_pos, self._bone_pos, self._bone_nrm))
 
         # What never changes: sphere offsets and normals, all colours, shadow normals.
         self._joint_offsets = (self.radii[:, None, None] * s_v[None]).astype(np.float32)   # (B, Vs, 3)

@@ -172,6 +172,13 @@ def test_default_radii_scale_with_the_figure():
     assert figure_size(positions) == pytest.approx(figure_size(positions + 5.0))
 
 
+def test_a_lone_joint_is_still_drawn():
+    positions = np.array([[[0.0, 1.0, 0.0]]])
+    fig = StickFigure(positions, np.array([-1]), np.array([[1.0, 0.0, 0.0]]))
+    assert fig.radii[0] > 0 and len(fig.bones) == 0
+    assert len(fig.vertices) == fig.vertices_per_joint
+
+
 def test_ground_lies_under_the_lowest_point_and_covers_the_motion():
     positions, parents, colors = walker(60, 21)
     radii = default_radii(positions, parents)
