@@ -36,7 +36,7 @@ JOINT_RADIUS_OF_BONE = 0.35
 #: Half-width of a bone at its waist, relative to the radius of its child joint.
 BONE_WIDTH_OF_RADIUS = 1.0
 #: ... and never more than this fraction of the bone's length, which also
-#: collapses zero-length bones (helper bones sitting on their parent) to nothing.
+#: collapses zero-length bones (end or socket bones sitting on their parent) to nothing.
 BONE_WIDTH_OF_LENGTH = 0.22
 #: Where the octahedron is widest, as a fraction of the way from parent to child
 #: (Blender's octahedral bone uses 0.1; a little further reads better when the

@@ -132,7 +132,7 @@ def test_bone_normals_are_unit_and_face_outwards():
 
 def test_zero_length_bone_collapses_onto_its_joint():
     positions, parents, colors = chain(joints=4)
-    positions[:, 2] = positions[:, 1]                        # a helper bone sitting on its parent
+    positions[:, 2] = positions[:, 1]                        # a socket bone sitting on its parent
     fig = StickFigure(positions, parents, colors)
     pos = fig.vertices["position"][fig.bone_vertices].reshape(3, -1, 3)
     k = list(fig.bones).index(2)
