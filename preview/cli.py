@@ -198,8 +198,10 @@ def parse_size(text: str) -> tuple[int, int]:
         w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
     except ValueError:
         raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x480") from None
-    check_size(w, h)
-    return w, h
+    try:
+        return check_size((w, h))
+    except PreviewError as exc:
+        raise UsageError(f"--size {text}: {exc.message}") from None
 
 
 def render_options(args):
@@ -235,8 +237,7 @@ def progress(iterable, total: int, quiet: bool, label: str):
 
 
 def cmd_render(args) -> int:
-    from .pipeline import pose_motion
-    from .render import FigureRenderer
+    from .pipeline import figure_renderer, pose_motion
     from .write import check_output_path, open_writer, output_kind, write_frames
 
     if not args.skeleton:
@@ -251,7 +252,7 @@ def cmd_render(args) -> int:
     times = selected_times(motion, args)
     positions = pose_motion(motion, skeleton, times, warn=warn)
     loop = motion.loop if args.loop is None else args.loop
-    with FigureRenderer(positions, skeleton.parents, skeleton.colors, skeleton.radii, options) as renderer:
+    with figure_renderer(positions, skeleton, options) as renderer:
         palette_frames = [renderer.render(i) for i in spread(len(times), 8)] if kind == "gif" else None
         writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames)
         count = write_frames(progress(renderer.frames(), len(times), args.quiet, args.output), writer)

@@ -43,12 +43,30 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     return joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
 
 
-def render_positions(positions: np.ndarray, skeleton, options=None) -> Iterator[np.ndarray]:
-    """Render precomputed joint positions (F, B, 3) frame by frame as (H, W, 3) uint8."""
+def drawn_figure(positions: np.ndarray, skeleton):
+    """What the stick figure shows: (positions (F, D, 3), parents (D,), colors (D, 3), radii (D,)).
+
+    Bones marked ``"draw": false`` are left out; a drawn bone whose parent is
+    left out starts a new chain (no segment to it).
+    """
+    keep = np.flatnonzero(skeleton.drawn)
+    new = np.full(len(skeleton.names), -1, dtype=np.int64)
+    new[keep] = np.arange(len(keep))
+    parents = skeleton.parents[keep]
+    parents = np.where(parents >= 0, new[np.maximum(parents, 0)], -1)
+    return positions[:, keep], parents, skeleton.colors[keep], skeleton.radii[keep]
+
+
+def figure_renderer(positions: np.ndarray, skeleton, options=None):
+    """A :class:`~preview.render.FigureRenderer` for a posed skeleton (a context manager)."""
     from .render import FigureRenderer, RenderOptions
 
-    with FigureRenderer(positions, skeleton.parents, skeleton.colors, skeleton.radii,
-                        options or RenderOptions()) as renderer:
+    return FigureRenderer(*drawn_figure(positions, skeleton), options or RenderOptions())
+
+
+def render_positions(positions: np.ndarray, skeleton, options=None) -> Iterator[np.ndarray]:
+    """Render precomputed joint positions (F, B, 3) frame by frame as (H, W, 3) uint8."""
+    with figure_renderer(positions, skeleton, options) as renderer:
         yield from renderer.frames()
 
 

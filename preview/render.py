@@ -38,15 +38,24 @@ import math
 import os
 import sys
 import types
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
-from typing import Iterable, Iterator
 
 import numpy as np
 
 from . import camera as cam
 from .errors import RenderError
-from .figure import (BONE_WIDTH_OF_RADIUS, Ground, StickFigure, bone_template, bone_transforms, default_radii,
-                     ground_grid, ground_y, sphere_template)
+from .figure import (
+    BONE_WIDTH_OF_RADIUS,
+    Ground,
+    StickFigure,
+    bone_template,
+    bone_transforms,
+    default_radii,
+    ground_grid,
+    ground_y,
+    sphere_template,
+)
 
 BACKENDS = ("osmesa", "egl")
 #: What a Debian/Ubuntu system needs for each backend (EGL: the glvnd loader,
@@ -156,7 +165,7 @@ LIBRARIES = {"osmesa": (("OSMesa",),), "egl": (("EGL",), ("OpenGL", "GL"))}
 def _probe_libraries(backend: str) -> None:
     """Load ``backend``'s libraries the way PyOpenGL will, so a missing one is
     reported as such and not as whatever PyOpenGL trips over next."""
-    from OpenGL.platform import ctypesloader   # OpenGL.platform reads PYOPENGL_PLATFORM now
+    from OpenGL.platform import ctypesloader  # OpenGL.platform reads PYOPENGL_PLATFORM now
     for alternatives in LIBRARIES[backend]:
         found = False
         for name in alternatives:

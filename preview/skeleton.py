@@ -90,6 +90,9 @@ class Skeleton:
     ``sides``: (B,) ``"left"``, ``"right"`` or ``"centre"``, from the file or
     guessed from the name (:func:`guess_side`).
     ``radii``: (B,) float64 joint-size hint in model units, NaN where not given.
+    ``drawn``: (B,) bool, False for bones marked ``"draw": false`` (a
+    motion root on the ground, say): no joint is drawn for them and no bone
+    from them to their children. They still move their children.
     ``units``: the file's free-text ``"units"``, None when absent.
 
     Arrays made by :func:`parse_skeleton` are read-only.
@@ -104,6 +107,11 @@ class Skeleton:
     sides: list[str]
     radii: np.ndarray
     units: str | None = None
+    drawn: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.drawn is None:
+            object.__setattr__(self, "drawn", _frozen(np.ones(len(self.names), dtype=bool)))
 
     def __len__(self) -> int:
         return len(self.names)
@@ -151,6 +159,8 @@ class Skeleton:
                 bone["color"] = [float(v) for v in self.colors[i]]
             if not np.isnan(self.radii[i]):
                 bone["radius"] = float(self.radii[i])
+            if not self.drawn[i]:
+                bone["draw"] = False
             bones.append(bone)
         out = {"name": self.name, "up": "y"}
         if self.units is not None:
@@ -326,7 +336,8 @@ def parse_skeleton(obj, *, file: str | None = None) -> Skeleton:
                         for i in order], dtype=np.int64)
     return Skeleton(name=obj["name"], names=names, parents=_frozen(parents), indices=_frozen(indices),
                     rest=_frozen(rest[order]), colors=_frozen(colors), sides=sides, radii=_frozen(radii[order]),
-                    units=obj.get("units"))
+                    units=obj.get("units"),
+                    drawn=_frozen(np.array([bones[i].get("draw", True) for i in order], dtype=bool)))
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:

@@ -4,8 +4,17 @@ import numpy as np
 import pytest
 
 from preview.figure import (
-    BONE_WAIST, VERTEX, StickFigure, bone_template, bone_transforms, default_radii, figure_size, ground_grid,
-    ground_y, nice_step, sphere_template,
+    BONE_WAIST,
+    VERTEX,
+    StickFigure,
+    bone_template,
+    bone_transforms,
+    default_radii,
+    figure_size,
+    ground_grid,
+    ground_y,
+    nice_step,
+    sphere_template,
 )
 from preview.synthetic import walker
 

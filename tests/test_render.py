@@ -22,8 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SMALL = (128, 128)
 
 
-def figure_mask(img, background=RenderOptions().background):
-    bg = np.round(np.asarray(background) * 255)
+def figure_mask(img, background=None):
+    bg = np.round(np.asarray(RenderOptions().background if background is None else background) * 255)
     return np.abs(img.astype(int) - bg).max(axis=2) > 10
 
 
