@@ -11,6 +11,7 @@ import random
 import struct
 
 import pytest
+
 from conftest import TERMINATOR, assert_one_line_error, header, record, run_cli, single_record
 
 

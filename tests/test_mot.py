@@ -6,8 +6,8 @@ import struct
 
 import numpy as np
 import pytest
-from conftest import TERMINATOR, header, record, single_record
 
+from conftest import TERMINATOR, header, record, single_record
 from preview.errors import MotFormatError
 from preview.mot import Curve, Motion, float_to_pghalf, pghalf_to_float, quantum, read_mot, write_mot
 
