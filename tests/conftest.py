@@ -57,3 +57,13 @@ def write_file(tmp_path):
         path.write_bytes(data)
         return path
     return write
+
+
+def pytest_addoption(parser):
+    parser.addoption("--update-golden", action="store_true",
+                     help="rewrite tests/golden/ from the current renderer instead of comparing")
+
+
+@pytest.fixture
+def update_golden(request) -> bool:
+    return request.config.getoption("--update-golden")

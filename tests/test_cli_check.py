@@ -1,0 +1,72 @@
+"""`mot-preview check`: golden sets for users' own CI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from conftest import ROOT, assert_one_line_error, run_cli
+from preview.mot import read_mot, write_mot
+
+MOTION = ROOT / "assets/motions/wolf_idle.mot"
+WOLF = ROOT / "assets/skeletons/wolf.json"
+
+
+def make_golden(tmp_path):
+    golden = tmp_path / "golden"
+    proc = run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "80x64",
+                   "--frames", "0,30,45.5", "--azimuth", "20")
+    assert proc.returncode == 0, proc.stderr
+    assert "updated golden set" in proc.stdout and "3 frames" in proc.stdout
+    return golden
+
+
+def test_update_then_check_passes(tmp_path):
+    golden = make_golden(tmp_path)
+    meta = json.loads((golden / "golden.json").read_text())
+    assert [f["time"] for f in meta["frames"]] == [0, 30, 45.5]
+    assert meta["render"]["size"] == [80, 64] and meta["render"]["azimuth"] == 20
+    proc = run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "rep")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "match: 3/3" in proc.stdout
+    assert not (tmp_path / "rep").exists()
+
+
+def test_a_changed_motion_exits_1_with_a_report(tmp_path):
+    golden = make_golden(tmp_path)
+    motion = read_mot(MOTION)
+    neck = [c for c in motion.curves if c.bone == 4 and c.channel_name == "rotation.y"][0]
+    neck.values = neck.values + np.radians(25)
+    changed = tmp_path / "changed.mot"
+    changed.write_bytes(write_mot(motion))
+    report = tmp_path / "rep"
+    proc = run_cli("check", changed, "--skeleton", WOLF, "--golden", golden, "--report", report)
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    fails = [line for line in proc.stdout.splitlines() if "FAIL frame" in line]
+    assert fails and all("changed.mot: FAIL frame" in line for line in fails)
+    summary = json.loads((report / "summary.json").read_text())
+    assert summary["passed"] is False and summary["frames_failed"] == len(fails)
+    label = summary["frames"][[f["passed"] for f in summary["frames"]].index(False)]["label"]
+    assert {f"frame_{label}_{k}.png" for k in ("expected", "actual", "diff")} <= {p.name for p in report.iterdir()}
+
+
+def test_missing_golden_set_is_an_error_unless_updating(tmp_path):
+    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", tmp_path / "none"),
+                          "no golden set", "--update")
+
+
+def test_picture_options_without_update_are_refused(tmp_path):
+    golden = make_golden(tmp_path)
+    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden, "--size", "64x64"),
+                          "--size", "golden.json", "--update")
+
+
+def test_a_frame_count_mismatch_is_a_failure_not_a_crash(tmp_path):
+    golden = make_golden(tmp_path)
+    meta = json.loads((golden / "golden.json").read_text())
+    (golden / meta["frames"][0]["file"]).unlink()
+    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden), "frame_0000.png")
+    meta["frames"][0]["file"] = "frame_0001.png"
+    (golden / "golden.json").write_text("{broken")
+    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden), "golden.json")
