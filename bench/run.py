@@ -1,0 +1,237 @@
+"""Benchmark: mot-preview against the straightforward pyrender loop, measured in the same run.
+
+    python bench/run.py            # 600 frames, 60 bones, 480x480 (a few minutes)
+    python bench/run.py --quick    # 120 frames, fewer repeats (under a minute)
+
+The workload is built with the project's own writer: a 60-bone skeleton and
+a 600-frame motion whose curves use all four families. Printed, as medians
+over repeated runs:
+
+- decode + sample + FK: ``read_mot`` → ``sample_channels`` → world joints;
+- render ms/frame: ours (``FigureRenderer``) and the baseline
+  (``NodeRenderer``: one pyrender node per joint and per bone, stock
+  offscreen renderer, shader-cache fix applied) over the same poses;
+- encode ms/frame: ours (streaming GIF with one palette, PNG at
+  compress_level 1) and the baseline (imageio's default GIF and PNG writers);
+- whole-command wall time and peak resident memory: ``mot-preview`` against a
+  script doing the straightforward thing (``bench/baseline.py``);
+- last, the ratio baseline / ours per frame.
+
+Numbers only: nothing here asserts a time. The machine is shared; quote medians.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from preview.mot import Curve, Motion, read_mot, write_mot  # noqa: E402
+from preview.pipeline import drawn_figure, pose_motion  # noqa: E402
+from preview.sample import sample_channels  # noqa: E402
+from preview.skeleton import load_skeleton  # noqa: E402
+
+FAMILIES = ("quantized", "semi", "full", "single")
+
+
+def make_skeleton(bones: int = 60) -> dict:
+    """A humanoid-like tree: spine, head, four limbs, and chains of fingers/toes up to ``bones``."""
+    spec = [("root", None, (0, 0.95, 0))]
+    spine = ["spine1", "spine2", "chest", "neck", "head"]
+    parent = "root"
+    for name in spine:
+        spec.append((name, parent, (0, 0.12, 0)))
+        parent = name
+    for side, sx in (("l", 1), ("r", -1)):
+        spec += [(f"{side}_upper_arm", "chest", (0.18 * sx, 0.05, 0)), (f"{side}_lower_arm", f"{side}_upper_arm",
+                                                                         (0.28 * sx, 0, 0)),
+                 (f"{side}_hand", f"{side}_lower_arm", (0.25 * sx, 0, 0)),
+                 (f"{side}_upper_leg", "root", (0.1 * sx, -0.05, 0)), (f"{side}_lower_leg", f"{side}_upper_leg",
+                                                                        (0, -0.42, 0)),
+                 (f"{side}_foot", f"{side}_lower_leg", (0, -0.42, 0.02))]
+    k = 0
+    while len(spec) < bones:
+        side, sx = (("l", 1), ("r", -1))[k % 2]
+        finger = k // 2
+        base = f"{side}_hand"
+        for seg in range(3):
+            if len(spec) >= bones:
+                break
+            name = f"{side}_finger{finger}_{seg}"
+            spec.append((name, base, (0.04 * sx, 0, 0.02 * (finger - 2)) if seg == 0 else (0.03 * sx, 0, 0)))
+            base = name
+        k += 1
+    return {"name": "bench", "bones": [
+        {"name": n, "index": i - 1, "parent": p, "translation": list(t)} for i, (n, p, t) in enumerate(spec)]}
+
+
+def make_motion(skeleton: dict, frames: int, rng: np.random.Generator) -> Motion:
+    """Three rotation curves per bone (up to the format's 254), cycling through the four families."""
+    curves = []
+    for b, bone in enumerate(skeleton["bones"]):
+        for axis in range(3):
+            if len(curves) >= 250:
+                break
+            family = FAMILIES[(3 * b + axis) % 4]
+            if family == "single":
+                curves.append(Curve.make(bone["index"], "single", 3 + axis, [0], [rng.normal(scale=0.1)]))
+                continue
+            key_frames = np.arange(0, frames, 10)
+            values = 0.4 * np.sin(key_frames / frames * 2 * np.pi * 4 + b + axis)
+            tangents = np.gradient(values) if len(values) > 1 else np.zeros(1)
+            curves.append(Curve.make(bone["index"], family, 3 + axis, key_frames, values, tangents, tangents))
+    if skeleton["bones"]:
+        curves.append(Curve.make(-1, "full", "position.x", [0, frames - 1], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]))
+    return Motion(frames, True, curves)
+
+
+def median(xs):
+    return statistics.median(xs) if xs else float("nan")
+
+
+def run_command(argv: list[str]) -> tuple[float, float]:
+    """Wall seconds and peak resident MB of one child process (os.wait4 gives that child's own rusage)."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"{' '.join(argv)} failed:\n{err}")
+    return wall, usage.ru_maxrss / 1024.0
+
+
+def time_per_frame(fn, count: int) -> list[float]:
+    out = []
+    for i in range(count):
+        t0 = time.perf_counter()
+        fn(i)
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="120 frames, fewer repeats: under a minute")
+    ap.add_argument("--frames", type=int, help="motion length (default 600, 120 with --quick)")
+    ap.add_argument("--bones", type=int, default=60)
+    ap.add_argument("--size", type=int, default=480)
+    ap.add_argument("--repeats", type=int, help="repeats of each whole command (default 3, 1 with --quick)")
+    args = ap.parse_args(argv)
+    frames = args.frames or (120 if args.quick else 600)
+    repeats = args.repeats or (1 if args.quick else 3)
+    size = (args.size, args.size)
+
+    from preview.render import FigureRenderer, NodeRenderer, RenderOptions
+    from preview.write import GifWriter, PngWriter
+
+    work = Path(tempfile.mkdtemp(prefix="mot-preview-bench-"))
+    skeleton_json = make_skeleton(args.bones)
+    skel_path = work / "bench.json"
+    import json
+    skel_path.write_text(json.dumps(skeleton_json))
+    motion = make_motion(skeleton_json, frames, np.random.default_rng(1))
+    mot_path = work / "bench.mot"
+    mot_path.write_bytes(write_mot(motion))
+    families = sorted({c.family for c in read_mot(mot_path).curves})
+    print(f"workload: {args.bones} bones, {frames} frames, {len(motion.curves)} curves ({', '.join(families)}), "
+          f"{args.size}x{args.size}")
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
+          f"Python {platform.python_version()}, numpy {np.__version__}")
+
+    # decode + sample + FK
+    skeleton = load_skeleton(skel_path)
+    decode = []
+    for _ in range(max(5, repeats * 3)):
+        t0 = time.perf_counter()
+        m = read_mot(mot_path)
+        positions = pose_motion(m, skeleton, channels=sample_channels(m), warn=None)
+        decode.append(time.perf_counter() - t0)
+    print(f"\ndecode + sample + FK ({frames} frames): {1000 * median(decode):.1f} ms "
+          f"({1000 * median(decode) / frames:.3f} ms/frame)")
+
+    # Render and encode, frame by frame, same poses for both.
+    pos, parents, colors, radii = drawn_figure(positions, skeleton)
+    rendered = {}
+    render_ms = {}
+    for name, cls, options in (("baseline", NodeRenderer, RenderOptions(size=size, shadow=False)),
+                               ("ours", FigureRenderer, RenderOptions(size=size))):
+        with cls(pos, parents, colors, radii, options) as renderer:
+            keep = []
+            times = time_per_frame(lambda i, r=renderer, k=keep: k.append(r.render(i)), frames)
+            render_ms[name] = 1000 * median(times)
+            rendered[name] = keep
+
+    ours_frames = rendered["ours"]
+    palette = [ours_frames[i] for i in np.linspace(0, frames - 1, 8).astype(int)]
+    gif = GifWriter(str(work / "ours.gif"), 30, True, palette)
+    gif_ms = 1000 * median(time_per_frame(lambda i: gif.add(ours_frames[i]), frames))
+    gif.commit()
+    png = PngWriter(str(work / "png"), "png-dir")
+    png_ms = 1000 * median(time_per_frame(lambda i: png.add(ours_frames[i]), frames))
+    png.commit()
+
+    import imageio.v3 as iio
+    base_frames = rendered["baseline"]
+    t0 = time.perf_counter()
+    iio.imwrite(work / "baseline.gif", np.stack(base_frames), duration=1000 / 30, loop=0)
+    base_gif_ms = 1000 * (time.perf_counter() - t0) / frames
+    os.makedirs(work / "bpng", exist_ok=True)
+    base_png_ms = 1000 * median(time_per_frame(
+        lambda i: iio.imwrite(work / "bpng" / f"frame_{i:04d}.png", base_frames[i]), frames))
+    del rendered, ours_frames, base_frames
+
+    print("\nper frame (median ms)          baseline      ours")
+    print(f"  render                      {render_ms['baseline']:9.2f} {render_ms['ours']:9.2f}")
+    print(f"  encode GIF                  {base_gif_ms:9.2f} {gif_ms:9.2f}")
+    print(f"  encode PNG                  {base_png_ms:9.2f} {png_ms:9.2f}")
+
+    # Whole commands in fresh processes.
+    py = sys.executable
+    ours_gif_cmd = [py, "-m", "preview", str(mot_path), "--skeleton", str(skel_path), "-o", str(work / "c.gif"),
+                    "--size", f"{args.size}x{args.size}", "-q"]
+    ours_png_cmd = ours_gif_cmd[:-4] + [str(work / "cpng") + "/", "--size", f"{args.size}x{args.size}", "-q"]
+    base_gif_cmd = [py, str(ROOT / "bench" / "baseline.py"), str(mot_path), str(skel_path), str(work / "b.gif"),
+                    str(args.size)]
+    base_png_cmd = base_gif_cmd[:-2] + [str(work / "bpng2") + "/", str(args.size)]
+    env_note = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + env_note if env_note else "")
+    whole = {}
+    for name, cmd in (("baseline GIF", base_gif_cmd), ("ours GIF", ours_gif_cmd), ("baseline PNG", base_png_cmd),
+                      ("ours PNG", ours_png_cmd)):
+        runs = [run_command(cmd) for _ in range(repeats)]
+        whole[name] = (median([r[0] for r in runs]), max(r[1] for r in runs))
+    print(f"\nwhole command, {frames} frames (median of {repeats})   wall s   ms/frame   peak RSS MB")
+    for name, (wall, rss) in whole.items():
+        print(f"  {name:38s} {wall:7.2f} {1000 * wall / frames:9.2f} {rss:11.0f}")
+
+    ours_gif_frame = render_ms["ours"] + gif_ms
+    base_gif_frame = render_ms["baseline"] + base_gif_ms
+    print("\nratio baseline / ours, per frame")
+    print(f"  render + GIF encode          {base_gif_frame:.2f} / {ours_gif_frame:.2f} ms = "
+          f"{base_gif_frame / ours_gif_frame:.1f}x")
+    print(f"  render + PNG encode          {render_ms['baseline'] + base_png_ms:.2f} / "
+          f"{render_ms['ours'] + png_ms:.2f} ms = "
+          f"{(render_ms['baseline'] + base_png_ms) / (render_ms['ours'] + png_ms):.1f}x")
+    for kind in ("GIF", "PNG"):
+        b, o = whole[f"baseline {kind}"][0], whole[f"ours {kind}"][0]
+        print(f"  whole command, {kind}           {b:.2f} / {o:.2f} s = {b / o:.1f}x")
+    import shutil
+    shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
