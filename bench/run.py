@@ -101,16 +101,15 @@ def median(xs):
 
 
 def run_command(argv: list[str]) -> tuple[float, float]:
-    """Wall seconds and peak resident MB of one child process (os.wait4 gives that child's own rusage)."""
-    t0 = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t0
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
-        raise SystemExit(f"{' '.join(argv)} failed:\n{err}")
-    return wall, usage.ru_maxrss / 1024.0
+    """Wall seconds and peak resident MB of one command, run under bench/peak.py."""
+    with tempfile.NamedTemporaryFile(suffix=".peak") as peak:
+        t0 = time.perf_counter()
+        proc = subprocess.run([sys.executable, str(ROOT / "bench" / "peak.py"), peak.name, *argv],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise SystemExit(f"{' '.join(argv)} failed:\n{proc.stderr}")
+        return wall, int(open(peak.name).read()) / 1024.0
 
 
 def time_per_frame(fn, count: int) -> list[float]:
@@ -191,7 +190,6 @@ def main(argv=None) -> int:
     os.makedirs(work / "bpng", exist_ok=True)
     base_png_ms = 1000 * median(time_per_frame(
         lambda i: iio.imwrite(work / "bpng" / f"frame_{i:04d}.png", base_frames[i]), frames))
-    del rendered, ours_frames, base_frames
 
     print("\nper frame (median ms)          baseline      ours")
     print(f"  render                      {render_ms['baseline']:9.2f} {render_ms['ours']:9.2f}")
@@ -199,11 +197,10 @@ def main(argv=None) -> int:
     print(f"  encode PNG                  {base_png_ms:9.2f} {png_ms:9.2f}")
 
     # Whole commands in fresh processes.
-    py = sys.executable
-    ours_gif_cmd = [py, "-m", "preview", str(mot_path), "--skeleton", str(skel_path), "-o", str(work / "c.gif"),
+    ours_gif_cmd = ["-m", "preview", str(mot_path), "--skeleton", str(skel_path), "-o", str(work / "c.gif"),
                     "--size", f"{args.size}x{args.size}", "-q"]
     ours_png_cmd = ours_gif_cmd[:-4] + [str(work / "cpng") + "/", "--size", f"{args.size}x{args.size}", "-q"]
-    base_gif_cmd = [py, str(ROOT / "bench" / "baseline.py"), str(mot_path), str(skel_path), str(work / "b.gif"),
+    base_gif_cmd = [str(ROOT / "bench" / "baseline.py"), str(mot_path), str(skel_path), str(work / "b.gif"),
                     str(args.size)]
     base_png_cmd = base_gif_cmd[:-2] + [str(work / "bpng2") + "/", str(args.size)]
     env_note = os.environ.get("PYTHONPATH")

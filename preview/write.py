@@ -12,8 +12,10 @@ and is renamed into place on success, and removed on any failure or interrupt.
 from __future__ import annotations
 
 import os
+import queue
 import re
 import tempfile
+import threading
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -225,13 +227,61 @@ def open_writer(target: str, kind: str, *, fps: float, loop: bool, palette_frame
     raise OutputError(f"unknown output format {kind!r}", file=target)
 
 
-def write_frames(frames: Iterable[np.ndarray], writer) -> int:
-    """Feed every frame to ``writer`` and commit; on any failure or interrupt, abort and re-raise."""
+_END = object()
+
+
+def write_frames(frames: Iterable[np.ndarray], writer, *, background: bool = True, queue_size: int = 4) -> int:
+    """Feed every frame to ``writer`` and commit; on any failure or interrupt, abort and re-raise.
+
+    With ``background`` (the default) encoding runs in a second thread while
+    the next frame renders: zlib, LZW and Pillow's quantizer release the GIL,
+    so on two cores encoding mostly hides behind rendering. At most
+    ``queue_size`` frames wait, so memory stays flat.
+    """
+    if not background:
+        try:
+            for frame in frames:
+                writer.add(frame)
+            writer.commit()
+        except BaseException:
+            writer.abort()
+            raise
+        return writer.count
+
+    pending: queue.Queue = queue.Queue(maxsize=queue_size)
+    failure: list[BaseException] = []
+    stop = threading.Event()
+
+    def encode():
+        while True:
+            frame = pending.get()
+            if frame is _END:
+                return
+            if stop.is_set():
+                continue  # drain without work after a failure
+            try:
+                writer.add(frame)
+            except BaseException as exc:  # handed to the main thread
+                failure.append(exc)
+                stop.set()
+
+    worker = threading.Thread(target=encode, name="mot-preview-encode", daemon=True)
+    worker.start()
     try:
         for frame in frames:
-            writer.add(frame)
+            if stop.is_set():
+                break
+            pending.put(frame)
+        pending.put(_END)
+        worker.join()
+        if failure:
+            raise failure[0]
         writer.commit()
     except BaseException:
+        stop.set()
+        if worker.is_alive():
+            pending.put(_END)
+            worker.join()
         writer.abort()
         raise
     return writer.count

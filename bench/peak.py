@@ -1,0 +1,36 @@
+"""Run a Python module or script and report its own peak resident memory.
+
+    python bench/peak.py OUT.txt -m preview ARGS...
+    python bench/peak.py OUT.txt script.py ARGS...
+
+``ru_maxrss`` of a child counts the memory of the process it was forked from
+(the benchmark, holding hundreds of frames), so the peak is read here from
+/proc/self/status (VmHWM, this process's own high-water mark after exec) and
+written to OUT.txt in kB when the program ends.
+"""
+
+import atexit
+import runpy
+import sys
+
+
+def report(path):
+    with open("/proc/self/status") as fh:
+        hwm = next(line.split()[1] for line in fh if line.startswith("VmHWM:"))
+    with open(path, "w") as out:
+        out.write(hwm + "\n")
+
+
+def main():
+    out, rest = sys.argv[1], sys.argv[2:]
+    atexit.register(report, out)
+    if rest[0] == "-m":
+        sys.argv = [rest[1]] + rest[2:]
+        runpy.run_module(rest[1], run_name="__main__", alter_sys=True)
+    else:
+        sys.argv = rest
+        runpy.run_path(rest[0], run_name="__main__")
+
+
+if __name__ == "__main__":
+    main()
