@@ -121,6 +121,35 @@ def time_per_frame(fn, count: int) -> list[float]:
     return out
 
 
+def long_and_large(work: Path, skel_path: Path, skeleton_json: dict, args, repeats: int) -> None:
+    """Memory of a long GIF and PNG run, and decode + sample time of a file with many long curves."""
+    long_frames = 600 if args.quick else 1800
+    long_path = work / "long.mot"
+    long_path.write_bytes(write_mot(make_motion(skeleton_json, long_frames, np.random.default_rng(2))))
+    size = f"{args.size}x{args.size}"
+    print(f"\nlong input: {long_frames} frames, {size}            wall s   peak RSS MB")
+    for kind, out in (("GIF", str(work / "long.gif")), ("PNG", str(work / "longpng") + "/")):
+        wall, rss = run_command(["-m", "preview", str(long_path), "--skeleton", str(skel_path), "-o", out,
+                                 "--size", size, "-q"])
+        print(f"  ours {kind:33s} {wall:7.2f} {rss:11.0f}")
+
+    rng = np.random.default_rng(3)
+    curves = []
+    for i in range(250):
+        family = ("quantized", "semi", "full")[i % 3]
+        key_frames = np.arange(10_000) * (1 if family == "quantized" else 6)
+        curves.append(Curve.make(i % 100, family, i % 9, key_frames, *rng.normal(size=(3, 10_000))))
+    big = work / "big.mot"
+    big.write_bytes(write_mot(Motion(60_000, True, curves)))
+    times = []
+    for _ in range(max(3, repeats)):
+        t0 = time.perf_counter()
+        sample_channels(read_mot(big), np.arange(1800))
+        times.append(time.perf_counter() - t0)
+    print(f"  decode + sample, 250 curves x 10 000 keys ({big.stat().st_size / 1e6:.0f} MB) at 1800 frames: "
+          f"{1000 * median(times):.0f} ms")
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="120 frames, fewer repeats: under a minute")
@@ -225,6 +254,7 @@ def main(argv=None) -> int:
     for kind in ("GIF", "PNG"):
         b, o = whole[f"baseline {kind}"][0], whole[f"ours {kind}"][0]
         print(f"  whole command, {kind}           {b:.2f} / {o:.2f} s = {b / o:.1f}x")
+    long_and_large(work, skel_path, skeleton_json, args, repeats)
     import shutil
     shutil.rmtree(work, ignore_errors=True)
     return 0

@@ -12,7 +12,7 @@ import struct
 
 import pytest
 
-from conftest import TERMINATOR, assert_one_line_error, header, record, run_cli, single_record
+from conftest import ROOT, TERMINATOR, assert_one_line_error, header, record, run_cli, single_record
 
 
 def pghalf(value: float) -> int:
@@ -205,3 +205,17 @@ def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
     assert main(["info", str(sample_file(write_file))]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "walk.mot: cannot read: Permission denied" in err[0]
+
+
+def test_info_and_dump_do_not_load_the_renderer(write_file):
+    # Start-up time of the inspecting commands: no GL, pyrender, trimesh or scikit-image.
+    path = sample_file(write_file)
+    code = ("import sys; from preview.cli import main; main(['info', sys.argv[1]]); main(['dump', sys.argv[1]]);"
+            "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'pyrender', 'trimesh', 'OpenGL', 'skimage',"
+            " 'PIL', 'imageio', 'jsonschema'}); print('HEAVY', heavy, file=sys.stderr)")
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
+                          cwd=str(ROOT))
+    assert proc.returncode == 0, proc.stderr
+    assert "HEAVY []" in proc.stderr
