@@ -12,7 +12,9 @@ import csv
 import json
 import math
 import os
+import signal
 import sys
+import threading
 
 import numpy as np
 
@@ -116,7 +118,7 @@ def cmd_info(args) -> int:
 # dump
 
 
-def dump_document(motion: Motion, skeleton=None) -> dict:
+def dump_document(motion: Motion, skeleton=None, source: str | None = None) -> dict:
     """The ``dump`` JSON: one value per frame 0 … frame_count − 1 for each known curve.
 
     Shape (stable, documented in the README)::
@@ -140,7 +142,7 @@ def dump_document(motion: Motion, skeleton=None) -> dict:
     if skeleton is not None:
         from .pipeline import pose_motion
 
-        positions = pose_motion(motion, skeleton, channels=channels, warn=warn)
+        positions = pose_motion(motion, skeleton, channels=channels, warn=warn, source=source, drawable=False)
         doc["joints"] = [
             {"name": name, "index": _index_or_none(skeleton, b),
              "positions": [_rounded(p) for p in positions[:, b]]}
@@ -158,11 +160,11 @@ def _index_or_none(skeleton, b: int):
 def cmd_dump(args) -> int:
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton) if args.skeleton else None
-    doc = dump_document(motion, skeleton)
+    doc = dump_document(motion, skeleton, args.motion)
     if args.csv:
         write_csv(doc, sys.stdout)
     else:
-        json.dump(doc, sys.stdout, separators=(",", ":") if args.compact else (", ", ": "),
+        json.dump(doc, sys.stdout, separators=(",", ":") if args.compact else None,
                   indent=None if args.compact else 1)
         print()
     return EXIT_OK
@@ -250,7 +252,7 @@ def cmd_render(args) -> int:
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton)
     times = selected_times(motion, args)
-    positions = pose_motion(motion, skeleton, times, warn=warn)
+    positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
     loop = motion.loop if args.loop is None else args.loop
     with figure_renderer(positions, skeleton, options) as renderer:
         palette_frames = [renderer.render(i) for i in spread(len(times), 8)] if kind == "gif" else None
@@ -294,7 +296,7 @@ def cmd_check(args) -> int:
     if args.update:
         options = render_options(args)
         times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
-        positions = pose_motion(motion, skeleton, times, warn=warn)
+        positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
         frames = list(render_positions(positions, skeleton, options))
         save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton)
         print(f"updated golden set {args.golden}: {len(frames)} frames")
@@ -307,7 +309,7 @@ def cmd_check(args) -> int:
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
     expected = load_frames(args.golden, meta)
-    positions = pose_motion(motion, skeleton, times, warn=warn)
+    positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
     actual = list(render_positions(positions, skeleton, options))
     comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
                                    min_ssim=args.min_ssim)
@@ -415,8 +417,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _terminate(signum, frame):
+    # SIGTERM (a CI job cancelled, `kill`) cleans up like Ctrl-C does.
+    raise KeyboardInterrupt
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)
     parser = build_parser()
     if argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
         argv.insert(0, "render")
@@ -430,13 +439,19 @@ def main(argv=None) -> int:
     except PreviewError as exc:
         print(f"{PROG}: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr)
-        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader of stdout went away (e.g. `| head`): not an error of ours.
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_OK
+    except OSError as exc:
+        # A write that failed midway (full disk, a vanished directory): the writer has
+        # already removed its temporary file and left any earlier output alone.
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"{PROG}: {where}{exc.strerror or exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -14,9 +14,14 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
+from .errors import PreviewError
 from .mot import Motion
 from .pose import joint_positions, local_matrices, pose_channels, world_matrices
 from .sample import Channels, sample_channels
+
+
+class PoseError(PreviewError):
+    """A pose that cannot be drawn (joint positions that are not finite)."""
 
 
 def _stderr(message: str) -> None:
@@ -24,12 +29,16 @@ def _stderr(message: str) -> None:
 
 
 def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
-                warn: Callable[[str], None] | None = _stderr) -> np.ndarray:
+                warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                drawable: bool = True) -> np.ndarray:
     """World joint positions (F, B, 3) of ``skeleton`` posed by ``motion`` at frames ``times``.
 
     ``times``: motion frames (F,), fractions allowed; default every frame once.
     Curves for bones the skeleton lacks are reported once through ``warn``
-    and ignored.
+    and ignored; so are poses that would show little (zero or negative scale,
+    joints flung far away: :func:`pose_warnings`). With ``drawable``, joint
+    positions that are not finite or beyond :data:`MAX_DRAWABLE` raise
+    :class:`PoseError` naming ``source``.
     """
     if channels is None:
         channels = sample_channels(motion, times)
@@ -40,7 +49,50 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     non_finite = ~np.isfinite(channels.values)
     if non_finite.any() and warn:
         warn(f"{int(non_finite.sum())} sampled values are NaN or infinite; the rest pose is used there")
-    return joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
+    positions = joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
+    ok = np.isfinite(positions) & (np.abs(positions) <= MAX_DRAWABLE)
+    if drawable and not ok.all():
+        frame, bone = (int(v[0]) for v in np.nonzero(~ok.all(axis=2)))
+        raise PoseError(f"joint {skeleton.names[bone]!r} at output frame {frame} is at "
+                        f"{positions[frame, bone].tolist()}, beyond what can be drawn (±{MAX_DRAWABLE:g} units); "
+                        f"check the motion's position and scale curves", file=source)
+    if warn:
+        for message in pose_warnings(pose, positions, skeleton):
+            warn(message)
+    return positions
+
+
+# Joints farther than this from the origin (model units) make the fitted
+# picture show little but a dot: worth a word.
+FAR = 1e5
+# Beyond this GL's float32 vertices lose the figure entirely (and overflow past 3e38).
+MAX_DRAWABLE = 1e12
+
+
+def pose_warnings(pose: np.ndarray, positions: np.ndarray, skeleton) -> list[str]:
+    """What would make the picture misleading or empty, in words; [] when all is well.
+
+    ``pose`` (F, B, 9), ``positions`` (F, B, 3). Zero scale collapses the
+    bones below onto their joint; negative scale mirrors them; both are drawn
+    as given (the game would do the same), with a warning.
+    """
+    def bones(mask) -> str:
+        names = [skeleton.names[b] for b in np.flatnonzero(mask)]
+        return ", ".join(repr(n) for n in names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+
+    out = []
+    scale = pose[..., 6:9]
+    zero, negative = (scale == 0).any(axis=(0, 2)), (scale < 0).any(axis=(0, 2))
+    if zero.any():
+        out.append(f"zero scale on {bones(zero)}: the bones below collapse onto the joint")
+    if negative.any():
+        out.append(f"negative scale on {bones(negative)}: the bones below are mirrored")
+    reach = float(np.abs(positions).max(initial=0.0))
+    if reach > FAR:
+        out.append(f"joints reach {reach:.3g} units from the origin; the fitted picture will show the figure tiny")
+    elif len(positions) and np.ptp(positions.reshape(-1, 3), axis=0).max(initial=0.0) == 0:
+        out.append("every joint is at the same point in every frame: the picture shows a single dot")
+    return out
 
 
 def drawn_figure(positions: np.ndarray, skeleton):
