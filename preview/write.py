@@ -180,8 +180,11 @@ class PngWriter:
         self.target = target
         self.count = 0
         self.first_number = first_number
+        self._made_directory = None
         if kind == "png-dir":
-            os.makedirs(target, exist_ok=True)
+            if not os.path.isdir(target):
+                os.mkdir(target)
+                self._made_directory = target  # removed again if the run fails
             self.pattern = os.path.join(target, "frame_%04d.png")
         elif kind == "png":
             self.pattern = target  # a single picture
@@ -216,6 +219,11 @@ class PngWriter:
             if os.path.exists(tmp):
                 os.unlink(tmp)
         self._pending = []
+        if self._made_directory:
+            try:
+                os.rmdir(self._made_directory)
+            except OSError:
+                pass  # something else was put in it meanwhile: leave it
 
 
 def open_writer(target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0):
