@@ -113,9 +113,10 @@ class GifWriter:
         self._palette = Image.fromarray(stacked).quantize(
             colors=GIF_PALETTE_SIZE, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
         self._previous: np.ndarray | None = None
-        self._tmp = _temp_beside(target, ".gif")
-        self._fh = open(self._tmp, "wb")
-        self._header_written = False
+        # The temporary file is made by the first add(), inside write_frames'
+        # clean-up, so an interrupt can never leave it behind.
+        self._tmp: str | None = None
+        self._fh = None
 
     def _quantize(self, frame: np.ndarray):
         from PIL import Image
@@ -132,11 +133,12 @@ class GifWriter:
         end = round((self.count + 1) * 100.0 / self.fps)
         delay_cs = max(int(end - self._ends_cs), 2)
         self._ends_cs = end
-        if not self._header_written:
+        if self._fh is None:
+            self._tmp = _temp_beside(self.target, ".gif")
+            self._fh = open(self._tmp, "wb")
             info = {"loop": 0} if self.loop else {}
             header, _ = GifImagePlugin.getheader(image, info=info)
             self._fh.write(b"".join(header))
-            self._header_written = True
             box = (0, 0, indices.shape[1], indices.shape[0])
         else:
             changed = indices != self._previous
@@ -163,8 +165,9 @@ class GifWriter:
         os.replace(self._tmp, self.target)
 
     def abort(self) -> None:
-        self._fh.close()
-        if os.path.exists(self._tmp):
+        if self._fh is not None:
+            self._fh.close()
+        if self._tmp and os.path.exists(self._tmp):
             os.unlink(self._tmp)
 
 
