@@ -309,8 +309,11 @@ class _Reader:
             self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
             n_curves = count
 
-        curves = [self.read_curve(i, records[i], singles[i], end_records, frame_count)
-                  for i in range(n_curves)]
+        # Hostile values (signalling NaNs, inf × 0) would make numpy warn on
+        # stderr; check_finite reports them instead, with their byte offset.
+        with np.errstate(all="ignore"):
+            curves = [self.read_curve(i, records[i], singles[i], end_records, frame_count)
+                      for i in range(n_curves)]
         return Motion(frame_count, bool(loop), curves, self.warnings, magic)
 
     def read_curve(self, i, rec, single, end_records, frame_count) -> Curve:

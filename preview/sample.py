@@ -23,7 +23,9 @@ def hermite(key_frames, p, m0, m1, frames) -> np.ndarray:
     ``key_frames`` (K,) increasing; ``p``, ``m0`` (incoming tangent), ``m1``
     (outgoing tangent) (K,); ``frames`` any shape. Tangents are per unit of
     t = (f − f_k) / (f_{k+1} − f_k), not per frame. Returns float64 of
-    ``frames``' shape; values are held outside [f_0, f_{K-1}].
+    ``frames``' shape; values are held outside [f_0, f_{K-1}]. Non-finite keys
+    give NaN or inf where they take part, without a numpy warning: the reader
+    and :func:`preview.pipeline.pose_motion` report them in their own words.
     """
     key_frames = np.asarray(key_frames, dtype=np.float64)
     p = np.asarray(p, dtype=np.float64)
@@ -35,8 +37,9 @@ def hermite(key_frames, p, m0, m1, frames) -> np.ndarray:
     t = np.clip((f - f0) / (key_frames[k + 1] - f0), 0.0, 1.0)
     t2 = t * t
     t3 = t2 * t
-    return ((2 * t3 - 3 * t2 + 1) * p[k] + (t3 - 2 * t2 + t) * np.asarray(m1)[k]
-            + (-2 * t3 + 3 * t2) * p[k + 1] + (t3 - t2) * np.asarray(m0)[k + 1])
+    with np.errstate(invalid="ignore", over="ignore"):  # 0 · inf at a key is NaN, on purpose
+        return ((2 * t3 - 3 * t2 + 1) * p[k] + (t3 - 2 * t2 + t) * np.asarray(m1)[k]
+                + (-2 * t3 + 3 * t2) * p[k + 1] + (t3 - t2) * np.asarray(m0)[k + 1])
 
 
 def sample_curve(curve: Curve, frames) -> np.ndarray:
