@@ -10,8 +10,8 @@ drift apart.
 
 Choices the spec leaves open (marked [guess] there) live here as named
 constants: the pghalf extremes (:func:`pghalf_to_float`), what a missing
-terminator does (:data:`MISSING_TERMINATOR`), and the writer's block alignment
-(:data:`DATA_ALIGN`).
+terminator does (:data:`MISSING_TERMINATOR`), how far data blocks may overlap
+(:data:`OVERLAP_LIMIT`), and the writer's block alignment (:data:`DATA_ALIGN`).
 """
 
 from __future__ import annotations
@@ -50,6 +50,16 @@ CHANNEL_NAMES = (
 # it; the curves before are still good. ``read_mot(..., strict=True)`` makes it
 # an error instead.
 MISSING_TERMINATOR = "warn"
+
+# Records may share a data block [guess: nothing in the spec forbids it].
+# Records with the same offset, family and key count get one decode: their
+# curves hold the same arrays, made read-only so that no curve can change
+# another. Otherwise overlapping blocks are read as long as the distinct blocks
+# together need no more than this many times the bytes after the records.
+# Without a limit a 260 kB file of 254 records stepping through one quantized
+# block decodes 254 × 65535 keys, over 500 MB; with it, decoding is linear in
+# the file size. Blocks that do not overlap never need more than 1.0 times.
+OVERLAP_LIMIT = 1.0
 
 # The writer starts every data block at a multiple of this [guess: the game's
 # own files have not been seen; 16 is what the PlatinumGames kin use].
@@ -165,7 +175,9 @@ class Curve:
     channel's unit (position: model units; rotation: radians; scale: factor);
     tangents are per unit of the Hermite parameter t, not per frame.
     A single-pose curve has K = 1 and zero tangents. An unknown property code
-    has K = 0 and keeps its raw record in ``keys``/``data``.
+    has K = 0 and keeps its raw record in ``keys``/``data``. Curves read from
+    a data block hold read-only arrays, which records sharing that block share
+    (see :data:`OVERLAP_LIMIT`).
     """
 
     bone: int
@@ -309,6 +321,9 @@ class _Reader:
             self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
             n_curves = count
 
+        self.blocks: dict[tuple[int, str, int], tuple[np.ndarray, ...]] = {}
+        self.block_bytes = 0
+        self.block_room = OVERLAP_LIMIT * (len(buf) - end_records)
         # Hostile values (signalling NaNs, inf × 0) would make numpy warn on
         # stderr; check_finite reports them instead, with their byte offset.
         with np.errstate(all="ignore"):
@@ -342,7 +357,20 @@ class _Reader:
         if data + need > len(self.buf):
             self.fail(data, f"{fam.name} key data truncated: {keys} keys need {need} bytes from byte {data}, "
                       f"the file has {len(self.buf) - data}")
+        block = (data, fam.name, keys)
+        if block not in self.blocks:
+            self.block_bytes += need
+            if self.block_bytes > self.block_room:
+                self.fail(at + 4, f"data blocks overlap: with this {fam.name} block ({need} bytes from byte "
+                          f"{data}) the curves need {self.block_bytes} bytes of distinct data, more than the "
+                          f"{len(self.buf) - end_records} bytes after the records")
+            self.blocks[block] = self.read_block(fam, data, keys, frame_count)
+        frames, p, m0, m1 = self.blocks[block]
+        return Curve(bone, code, frames, p, m0, m1, keys=keys, data=data, offset=data)
 
+    def read_block(self, fam: Family, data: int, keys: int, frame_count: int) -> tuple[np.ndarray, ...]:
+        """Decode one validated data block: read-only (frames, p, m0, m1), each (keys,)."""
+        header_size = fam.header.itemsize if fam.header is not None else 0
         raw = np.frombuffer(self.buf, fam.key, count=keys, offset=data + header_size)
         frames = raw["frame"].astype(np.int64)
         if fam.deltas:
@@ -371,7 +399,9 @@ class _Reader:
                       f"last key at frame {frames[-1]} is past the last frame {frame_count - 1}")
         for arr in (p, m0, m1):
             self.check_finite(arr, data)
-        return Curve(bone, code, frames, p, m0, m1, keys=keys, data=data, offset=data)
+        for arr in (frames, p, m0, m1):
+            arr.flags.writeable = False
+        return frames, p, m0, m1
 
     def check_finite(self, arr, offset):
         if not np.all(np.isfinite(arr)):
