@@ -15,6 +15,11 @@ MotFormatErrors (with the commonest error kinds), the failures, and the time;
 it exits 1 if there was any failure. An input that runs past libFuzzer's
 ``-timeout`` (10 s here) or past ``-rss_limit_mb`` stops the run as a failure
 of its own.
+
+The process grows by about 0.8 kB per input under atheris' instrumentation
+(800 MB after a million inputs); the same oracle in a plain Python loop stays
+flat, so it is not the reader. Past ~2 million inputs, run in pieces that
+keep one ``--corpus`` rather than raising ``-rss_limit_mb``.
 """
 
 from __future__ import annotations
