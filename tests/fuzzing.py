@@ -14,8 +14,8 @@ import re
 import warnings
 
 import numpy as np
-from conftest import TERMINATOR, header, record
 
+from conftest import TERMINATOR, header, record
 from preview.errors import MotFormatError
 from preview.mot import FAMILY_BY_NAME, MAGIC, Curve, Motion, family_of
 from preview.sample import sample_channels

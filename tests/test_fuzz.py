@@ -14,12 +14,10 @@ import os
 import struct
 import subprocess
 import sys
-import time
 import tracemalloc
 
 import numpy as np
 import pytest
-from conftest import ROOT, TERMINATOR, header, record
 from fuzzing import (
     BLOCK_FAMILIES,
     FAMILY_NAMES,
@@ -31,6 +29,7 @@ from fuzzing import (
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from conftest import ROOT, TERMINATOR, header, record
 from preview.errors import MotFormatError
 from preview.mot import (
     RECORD,
@@ -344,17 +343,20 @@ def test_round_trip_keeps_bones_codes_frames_and_values_within_the_quantum(famil
 
 
 def peak_while_reading(data: bytes):
-    """(outcome, tracemalloc peak in bytes, CPU seconds) of one read."""
+    """(outcome, tracemalloc peak in bytes) of one read.
+
+    Memory, not time, is what the limit tests assert: a reader that looped
+    over claimed keys would also allocate for them. The times are in
+    bench/hostile.py.
+    """
     tracemalloc.start()
-    started = time.process_time()
     try:
         outcome = read_mot(data)
     except MotFormatError as err:
         outcome = err
-    spent = time.process_time() - started
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
-    return outcome, peak, spent
+    return outcome, peak
 
 
 def allowance(data: bytes) -> int:
@@ -369,18 +371,16 @@ def test_a_2kb_file_claiming_254_curves_of_65535_keys_fails_fast_without_allocat
     """The claim is checked against the file before anything is decoded."""
     data = claim_everything(family)
     assert len(data) < 2100
-    err, peak, spent = peak_while_reading(data)
+    err, peak = peak_while_reading(data)
     assert isinstance(err, MotFormatError) and "truncated" in err.message
     assert err.offset == 8 + 8 * 255  # the first block: nothing is decoded before the claim is checked
     assert peak < allowance(data), peak
-    # Measured well under a millisecond; a second only trips if the claim were looped over.
-    assert spent < 1.0, spent
 
 
 def test_records_sharing_one_large_block_decode_it_once():
     """254 records on one 65535-key block: one decode (it was 254, 509 MiB for a 1 MB file), all curves equal."""
     data = shared_block_file()
-    motion, peak, _ = peak_while_reading(data)
+    motion, peak = peak_while_reading(data)
     assert isinstance(motion, Motion) and len(motion.curves) == 254
     assert peak < allowance(data), f"{peak / 2**20:.0f} MiB for a {len(data) / 2**20:.1f} MiB file"
     first = motion.curves[0]
@@ -401,7 +401,7 @@ def test_records_sharing_a_block_cannot_be_changed_through_each_other():
 def test_overlapping_blocks_cannot_decode_more_than_the_file_holds(family):
     """Records stepping one key at a time through one block are refused once past the file size (OVERLAP_LIMIT)."""
     data = staircase_file(family)
-    err, peak, _ = peak_while_reading(data)
+    err, peak = peak_while_reading(data)
     assert isinstance(err, MotFormatError), err
     assert "overlap" in err.message and 0 <= err.offset <= len(data)
     assert peak < allowance(data), f"{peak / 2**20:.0f} MiB for a {len(data) / 2**10:.0f} KiB file"
@@ -458,7 +458,10 @@ def test_a_signalling_nan_is_reported_not_a_numpy_warning(family):
 @pytest.mark.fuzz
 def test_long_campaign():
     """Coverage-guided: at least 100 000 inputs through bench/fuzz.py, every one a Motion or a MotFormatError."""
-    pytest.importorskip("atheris")
+    try:
+        import atheris  # noqa: F401
+    except ImportError:
+        pytest.fail("the campaign needs atheris: pip install -e '.[fuzz]' (./tasks fuzz does)")
     runs = int(os.environ.get("MOT_FUZZ_RUNS", "100000"))
     proc = subprocess.run(["nice", "-n", "10", sys.executable, str(ROOT / "bench" / "fuzz.py"), f"--runs={runs}"],
                           cwd=ROOT, capture_output=True, text=True, timeout=1800)
