@@ -47,9 +47,9 @@ def _finite_or_none(x: float):
     return x if math.isfinite(x) else None
 
 
-def _rounded(values, digits: int = 9) -> list:
-    """Floats for JSON: NaN/inf become null (JSON has no such numbers)."""
-    return [_finite_or_none(round(float(v), digits)) for v in values]
+def _rounded(values, digits: int = 10) -> list:
+    """Floats for JSON to ``digits`` significant digits (float32 data has 7–9); NaN/inf become null."""
+    return [_finite_or_none(float(f"{float(v):.{digits}g}")) for v in values]
 
 
 # --------------------------------------------------------------------------
