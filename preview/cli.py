@@ -17,7 +17,7 @@ import sys
 import numpy as np
 
 from . import __version__
-from .errors import MotFormatError, PreviewError, UsageError
+from .errors import MotFormatError, OutputError, PreviewError, UsageError
 from .mot import FPS, Motion, read_mot
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
@@ -157,7 +157,7 @@ def _index_or_none(skeleton, b: int):
 
 def cmd_dump(args) -> int:
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton) if args.skeleton else None
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map) if args.skeleton else None
     doc = dump_document(motion, skeleton)
     if args.csv:
         write_csv(doc, sys.stdout)
@@ -180,10 +180,11 @@ def write_csv(doc: dict, out) -> None:
         writer.writerow([f] + ["" if col[f] is None else repr(col[f]) for _, col in columns])
 
 
-def load_skeleton_arg(path: str):
+def load_skeleton_arg(path: str, index_map: str | None = None):
+    """The skeleton a command was given (.json, .bvh, .glb or .gltf), with --index-map applied."""
     from .skeleton import load_skeleton
 
-    return load_skeleton(path)
+    return load_skeleton(path, index_map=index_map)
 
 
 # --------------------------------------------------------------------------
@@ -248,7 +249,7 @@ def cmd_render(args) -> int:
     check_output_path(args.output, kind, inputs=[args.motion, args.skeleton])
     options = render_options(args)
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     times = selected_times(motion, args)
     positions = pose_motion(motion, skeleton, times, warn=warn)
     loop = motion.loop if args.loop is None else args.loop
@@ -290,7 +291,7 @@ def cmd_check(args) -> int:
     if not args.skeleton:
         raise UsageError("check needs --skeleton JSON")
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     if args.update:
         options = render_options(args)
         times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
@@ -322,6 +323,80 @@ def cmd_check(args) -> int:
 
 
 # --------------------------------------------------------------------------
+# export
+
+
+def cmd_export(args) -> int:
+    from pathlib import Path
+
+    from .errors import SkeletonError
+    from .write import check_output_path
+
+    if not args.skeleton:
+        raise UsageError("export needs --skeleton (the bone hierarchy: .json, .bvh, .glb or .gltf)")
+    if not args.output:
+        raise UsageError("export needs -o OUTPUT.glb")
+    if Path(args.output).suffix.lower() not in (".glb", ".gltf"):
+        raise OutputError(f"expected a .glb (or .gltf) file name, found the extension "
+                          f"{Path(args.output).suffix or '(none)'!r}", file=args.output)
+    check_output_path(args.output, "gltf", inputs=[args.motion, args.skeleton, args.index_map])
+    motion = load_motion(args.motion, args)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
+    from .gltf import motion_to_gltf, save_gltf
+
+    try:
+        gltf = motion_to_gltf(motion, skeleton, name=Path(args.motion).stem, warn=warn)
+    except SkeletonError as exc:
+        exc.file = exc.file or args.skeleton
+        raise
+    save_gltf(gltf, args.output)
+    if not args.quiet:
+        channels = len(gltf.animations[0].channels) if gltf.animations else 0
+        print(f"{PROG}: wrote {args.output}: {len(skeleton)} bones, {channels} animated channels, "
+              f"{max(motion.frame_count, 1)} frames ({max(motion.frame_count - 1, 0) / FPS:.2f} s)", file=sys.stderr)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------
+# skeleton convert
+
+
+def skeleton_text(doc: dict) -> str:
+    """A skeleton file's JSON with one bone per line, as the bundled skeletons are written."""
+    head = {k: v for k, v in doc.items() if k != "bones"}
+    lines = json.dumps(head, ensure_ascii=False)[:-1] + ', "bones": [\n'
+    lines += ",\n".join("  " + json.dumps(bone, ensure_ascii=False) for bone in doc["bones"])
+    return lines + "\n]}\n"
+
+
+def cmd_skeleton(args) -> int:
+    raise UsageError("skeleton needs an action: 'skeleton convert IN -o OUT.json'")
+
+
+def cmd_skeleton_convert(args) -> int:
+    from .skeleton import parse_skeleton
+    from .write import check_output_path, write_bytes_atomically
+
+    check_output_path(args.output, "json", inputs=[args.input, args.index_map])
+    skeleton = load_skeleton_arg(args.input, args.index_map)
+    if args.name:
+        from dataclasses import replace
+
+        skeleton = replace(skeleton, name=args.name)
+    text = skeleton_text(skeleton.to_json())
+    again = parse_skeleton(json.loads(text), file=args.output)
+    same = (again.names == skeleton.names and np.array_equal(again.parents, skeleton.parents)
+            and np.array_equal(again.indices, skeleton.indices) and np.array_equal(again.rest, skeleton.rest))
+    if not same:  # to_json and parse_skeleton disagree: a bug here, not a user error
+        raise AssertionError(f"{args.input}: the converted skeleton does not read back the same")
+    write_bytes_atomically(args.output, text.encode("utf-8"))
+    if not args.quiet:
+        indexed = int((skeleton.indices != -128).sum())
+        print(f"{PROG}: wrote {args.output}: {len(skeleton)} bones, {indexed} with a .mot index", file=sys.stderr)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------
 
 
 SUBCOMMANDS = {}
@@ -343,8 +418,14 @@ def build_parser() -> argparse.ArgumentParser:
         SUBCOMMANDS[name] = p
         return p
 
+    def skeleton_args(p, help_="the bone hierarchy: our JSON (see the README), .bvh, .glb or .gltf"):
+        p.add_argument("--skeleton", metavar="FILE", help=help_)
+        p.add_argument("--index-map", metavar="JSON",
+                       help='which .mot index drives which bone: {"bone name": index, ...} '
+                            "(replaces the skeleton's own mapping)")
+
     def output_args(p, required=False):
-        p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy (JSON, see the README)")
+        skeleton_args(p)
         p.add_argument("-o", "--output", metavar="PATH",
                        help="out.gif, out.png (one frame), out_%%04d.png, or a directory for numbered PNGs")
         p.add_argument("--format", choices=["gif", "png-dir", "png-pattern", "png"],
@@ -387,7 +468,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("check", cmd_check, "render and compare against a golden frame set (exit 1 on mismatch)")
     motion_args(p)
-    p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy")
+    skeleton_args(p)
     p.add_argument("--golden", required=True, metavar="DIR", help="the golden set: golden.json and PNG frames")
     p.add_argument("--update", action="store_true",
                    help="write or rewrite the golden set with the picture options given here")
@@ -409,9 +490,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("dump", cmd_dump, "print every channel's value at every frame as JSON (or CSV)")
     motion_args(p)
-    p.add_argument("--skeleton", metavar="JSON", help="also give world joint positions per frame")
+    skeleton_args(p, "also give world joint positions per frame (.json, .bvh, .glb or .gltf)")
     p.add_argument("--csv", action="store_true", help="one row per frame, one column per channel")
     p.add_argument("--compact", action="store_true", help="JSON without spaces")
+
+    p = command("export", cmd_export, "write the skeleton, a stick-figure mesh and the motion as glTF 2.0 (.glb)")
+    motion_args(p)
+    skeleton_args(p)
+    p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+
+    p = command("skeleton", cmd_skeleton, "work with skeleton files ('skeleton convert in.bvh -o bones.json')")
+    skeleton_sub = p.add_subparsers(dest="skeleton_command", metavar="ACTION")
+    p = skeleton_sub.add_parser("convert", help="write a BVH or glTF bone hierarchy as a skeleton JSON file",
+                                description="write a BVH or glTF bone hierarchy (or a skeleton JSON file) "
+                                            "as a skeleton JSON file, checked by reading it back")
+    p.set_defaults(func=cmd_skeleton_convert)
+    p.add_argument("input", help="in.bvh, in.glb, in.gltf or a skeleton .json")
+    p.add_argument("-o", "--output", required=True, metavar="JSON", help="the skeleton file to write")
+    p.add_argument("--index-map", metavar="JSON", help='{"bone name": index, ...}: the .mot index of each bone')
+    p.add_argument("--name", help="the skeleton's name (default: the input's file name)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
     return parser
 
 

@@ -23,13 +23,16 @@ def _stderr(message: str) -> None:
     print(f"mot-preview: warning: {message}", file=sys.stderr)
 
 
-def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
-                warn: Callable[[str], None] | None = _stderr) -> np.ndarray:
-    """World joint positions (F, B, 3) of ``skeleton`` posed by ``motion`` at frames ``times``.
+def motion_pose(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
+                warn: Callable[[str], None] | None = _stderr) -> tuple[np.ndarray, Channels]:
+    """Every bone's nine channels at frames ``times``: ``(pose (F, B, 9) float64, channels)``.
 
-    ``times``: motion frames (F,), fractions allowed; default every frame once.
-    Curves for bones the skeleton lacks are reported once through ``warn``
-    and ignored.
+    ``pose`` is the skeleton's rest pose with each sampled curve replacing its
+    channel (:func:`preview.pose.pose_channels`): translation in model units,
+    Euler XYZ rotation in radians, scale factors. ``channels`` are the sampled
+    curves it was made from. ``times``: motion frames (F,), fractions
+    allowed; default every frame once. Curves for bones the skeleton lacks,
+    and non-finite samples, are reported once through ``warn``.
     """
     if channels is None:
         channels = sample_channels(motion, times)
@@ -40,6 +43,18 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     non_finite = ~np.isfinite(channels.values)
     if non_finite.any() and warn:
         warn(f"{int(non_finite.sum())} sampled values are NaN or infinite; the rest pose is used there")
+    return pose, channels
+
+
+def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
+                warn: Callable[[str], None] | None = _stderr) -> np.ndarray:
+    """World joint positions (F, B, 3) of ``skeleton`` posed by ``motion`` at frames ``times``.
+
+    ``times``: motion frames (F,), fractions allowed; default every frame once.
+    Curves for bones the skeleton lacks are reported once through ``warn``
+    and ignored.
+    """
+    pose, _ = motion_pose(motion, skeleton, times, channels=channels, warn=warn)
     return joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
 
 

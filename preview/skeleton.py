@@ -199,16 +199,50 @@ def guess_side(name: str) -> str:
 # Reading.
 
 
-def load_skeleton(path) -> Skeleton:
-    """Read and check a skeleton file (UTF-8 JSON, at most :data:`MAX_FILE_BYTES`).
+#: File name endings read by another tool's importer rather than as skeleton JSON.
+FOREIGN_SUFFIXES = {".bvh": "BVH", ".glb": "glTF", ".gltf": "glTF"}
+
+
+def load_skeleton(path, *, index_map=None) -> Skeleton:
+    """Read and check a skeleton: our JSON format, or a BVH or glTF file's bone hierarchy.
+
+    The kind follows the extension: ``.bvh`` (:func:`preview.bvh.read_bvh`),
+    ``.glb``/``.gltf`` (:func:`preview.gltf.read_gltf_skeleton`), anything
+    else UTF-8 JSON in the format of ``skeleton.schema.json``. Files are
+    limited to :data:`MAX_FILE_BYTES`.
+
+    ``index_map``: which ``.mot`` index drives which bone, replacing the
+    file's own mapping: a dict ``{"bone name": index or None}`` or the path of
+    a JSON file holding one (:func:`load_index_map`). Bones it does not name
+    get no index.
 
     Raises :class:`SkeletonError` naming the file for everything that goes
     wrong, including a file that cannot be read (``cannot read: No such file
     or directory``).
     """
     name = os.fspath(path)
+    kind = FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower())
+    if kind == "BVH":
+        from .bvh import read_bvh
+
+        obj = read_bvh(name)
+    elif kind == "glTF":
+        from .gltf import read_gltf_skeleton
+
+        obj = read_gltf_skeleton(name)
+    else:
+        obj = _decode_json(read_limited(name), name)
+    if index_map is not None:
+        mapping, map_file = (load_index_map(index_map), os.fspath(index_map)) if isinstance(
+            index_map, (str, os.PathLike)) else (index_map, None)
+        obj = with_index_map(obj, mapping, file=map_file, skeleton_file=name)
+    return parse_skeleton(obj, file=name)
+
+
+def read_limited(name: str) -> bytes:
+    """A file's bytes, refusing one larger than :data:`MAX_FILE_BYTES`; SkeletonError if unreadable."""
     try:
-        with open(path, "rb") as fh:
+        with open(name, "rb") as fh:
             # Checked before reading for a regular file; a pipe or device has
             # no size, so read one byte past the limit to notice it there too.
             if os.fstat(fh.fileno()).st_size > MAX_FILE_BYTES:
@@ -218,7 +252,65 @@ def load_skeleton(path) -> Skeleton:
         raise SkeletonError(f"cannot read: {exc.strerror or exc}", file=name) from None
     if len(data) > MAX_FILE_BYTES:
         raise _too_big(name)
-    return parse_skeleton(_decode_json(data, name), file=name)
+    return data
+
+
+def load_index_map(path) -> dict:
+    """Read an index map file: a JSON object ``{"bone name": index, ...}`` (index −1..127 or null).
+
+    Only the JSON is checked here; :func:`with_index_map` checks it against a
+    skeleton. Raises :class:`SkeletonError` naming the file.
+    """
+    name = os.fspath(path)
+    obj = _decode_json(read_limited(name), name)
+    if not isinstance(obj, dict):
+        raise SkeletonError(f'expected an object {{"bone name": index, ...}}, found {_kind(obj)}', file=name,
+                            path="$")
+    return obj
+
+
+def with_index_map(obj: dict, mapping: dict, *, file: str | None = None, skeleton_file: str | None = None) -> dict:
+    """A copy of skeleton file dict ``obj`` whose bones take their ``.mot`` index from ``mapping``.
+
+    ``mapping``: ``{"bone name": index}`` with each index an integer −1..127
+    or None; bones it leaves out get no index. ``file`` names the map in
+    errors, ``skeleton_file`` the skeleton. Raises :class:`SkeletonError` (at
+    the map's JSON path) for a name no bone has, an index out of range or
+    given twice.
+    """
+    def fail(message: str, key: str | None):
+        raise SkeletonError(message, file=file or "index map", path="$" if key is None else f"$[{json.dumps(key)}]")
+
+    if not isinstance(mapping, dict):
+        fail(f'expected an object {{"bone name": index, ...}}, found {_kind(mapping)}', None)
+    bones = obj.get("bones") if isinstance(obj, dict) else None
+    if not isinstance(bones, list):
+        return obj  # parse_skeleton reports what is wrong with the skeleton itself
+    names = [b.get("name") for b in bones if isinstance(b, dict)]
+    holder: dict[int, str] = {}
+    for key, value in mapping.items():
+        if key not in names:
+            close = difflib.get_close_matches(str(key), [n for n in names if isinstance(n, str)], n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            fail(f"no bone named {key!r} in {skeleton_file or 'the skeleton'}{hint}", key)
+        if value is None:
+            continue
+        if isinstance(value, bool) or not isinstance(value, int) or not -1 <= value <= 127:
+            fail(f"expected an integer -1..127 or null, found {_kind(value)}", key)
+        if value in holder:
+            fail(f"index {value} is also given to {holder[value]!r}", key)
+        holder[value] = key
+    out = dict(obj)
+    out["bones"] = []
+    for bone in bones:
+        bone = dict(bone) if isinstance(bone, dict) else bone
+        if isinstance(bone, dict):
+            bone.pop("index", None)
+            name = bone.get("name")
+            if isinstance(name, str) and mapping.get(name) is not None:
+                bone["index"] = mapping[name]
+        out["bones"].append(bone)
+    return out
 
 
 def _too_big(name: str) -> SkeletonError:

@@ -85,6 +85,22 @@ def _temp_beside(target: str, suffix: str) -> str:
     return tmp
 
 
+def write_bytes_atomically(target: str, data: bytes) -> None:
+    """Write ``data`` to ``target`` all at once: a temporary file beside it, renamed into place.
+
+    On any failure the temporary file is removed and ``target`` is left as it was.
+    """
+    tmp = _temp_beside(target, os.path.splitext(target)[1])
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, target)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
 # --------------------------------------------------------------------------
 # Writers: open with the target, add frames, then commit() or abort().
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 import struct
 import subprocess
@@ -37,6 +39,26 @@ def run_cli(*args, cwd=None, input=None, timeout=120) -> subprocess.CompletedPro
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     return subprocess.run([sys.executable, "-m", "preview", *map(str, args)], capture_output=True,
                           text=True, cwd=cwd, input=input, timeout=timeout, env=env)
+
+
+def run_main(*args, cwd=None) -> subprocess.CompletedProcess:
+    """``mot-preview ARGS`` in this process (no interpreter start-up), as a CompletedProcess.
+
+    For commands that fail before rendering or are cheap; rendering commands
+    that need a fresh GL state use :func:`run_cli`.
+    """
+    from preview.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    old = os.getcwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main([str(a) for a in args])
+    finally:
+        os.chdir(old)
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> None:
