@@ -4,4 +4,6 @@ import sys
 
 from .cli import main
 
-sys.exit(main())
+# Guarded: worker processes of `--jobs` (started with "spawn") import this module again.
+if __name__ == "__main__":
+    sys.exit(main())

@@ -19,13 +19,20 @@ import numpy as np
 from . import __version__
 from .errors import MotFormatError, OutputError, PreviewError, UsageError
 from .mot import FPS, Motion, read_mot
+from .write import FORMATS
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "mot-preview"
 
 
+#: The motion a batch job works on: its warnings name it (set by preview.batch.run_job).
+warning_context: str | None = None
+
+
 def warn(message: str) -> None:
-    """One warning line on stderr (data goes to stdout only)."""
+    """One warning line on stderr (data goes to stdout only); in a batch, it names the motion."""
+    if warning_context and not message.startswith(warning_context):
+        message = f"{warning_context}: {message}"
     print(f"{PROG}: warning: {message}", file=sys.stderr)
 
 
@@ -237,30 +244,67 @@ def progress(iterable, total: int, quiet: bool, label: str):
                 disable=quiet or not sys.stderr.isatty())
 
 
-def cmd_render(args) -> int:
-    from .pipeline import figure_renderer, pose_motion
-    from .write import check_output_path, open_writer, output_kind, write_frames
+def render_file(args) -> str:
+    """Render ``args.motion`` to ``args.output``; returns the summary (``wrote out.gif: …``).
 
-    if not args.skeleton:
-        raise UsageError("rendering needs --skeleton JSON (the bone hierarchy)")
-    if not args.output:
-        raise UsageError("rendering needs -o OUTPUT (.gif, .png, a %04d.png pattern or a directory)")
-    kind = output_kind(args.output, args.format)
-    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton])
+    Everything is checked before any rendering: the output path and format,
+    the picture options, the motion and the skeleton.
+    """
+    from .pipeline import figure_renderer, pose_motion
+    from .write import check_output_path, even_size, open_writer, output_kind, write_frames
+
+    if args.sheet is not None:
+        if args.format:
+            raise UsageError("--sheet writes one PNG; leave out --format")
+        if os.path.splitext(args.output)[1].lower() != ".png":
+            raise OutputError("--sheet writes a PNG; expected a file name ending in .png", file=args.output)
+        kind = "sheet"
+    else:
+        kind = output_kind(args.output, args.format)
+    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton, args.index_map])
     options = render_options(args)
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     times = selected_times(motion, args)
     positions = pose_motion(motion, skeleton, times, warn=warn)
     loop = motion.loop if args.loop is None else args.loop
+    w, h = options.size
+    if kind == "mp4" and even_size(w, h) != (w, h):
+        pw, ph = even_size(w, h)
+        warn(f"{args.output}: H.264 video needs an even width and height; {w}×{h} is padded to {pw}×{ph} "
+             f"by repeating the last {'column' if pw != w else 'row'}{' and row' if pw != w and ph != h else ''}")
     with figure_renderer(positions, skeleton, options) as renderer:
+        if kind == "sheet":
+            shown = spread(len(times), args.sheet)
+            writer = open_writer(args.output, kind, fps=args.fps, loop=loop,
+                                 labels=[f"frame {times[i]:g}" for i in shown])
+            count = write_frames(renderer.frames(shown), writer)
+            columns = math.ceil(math.sqrt(count))
+            return (f"wrote {args.output}: {count} frames of {w}×{h} in a {columns}×{math.ceil(count / columns)} "
+                    f"grid")
         palette_frames = [renderer.render(i) for i in spread(len(times), 8)] if kind == "gif" else None
         writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames)
         count = write_frames(progress(renderer.frames(), len(times), args.quiet, args.output), writer)
+    return (f"wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
+            + (", loops" if loop and kind in ("gif", "webp", "apng") else ""))
+
+
+def cmd_render(args) -> int:
+    if not args.skeleton:
+        raise UsageError("rendering needs --skeleton FILE (the bone hierarchy)")
+    if not args.output:
+        raise UsageError("rendering needs -o OUTPUT (.gif, .apng, .webp, .mp4, .png, a %04d.png pattern "
+                         "or a directory)")
+    if args.sheet is not None and args.sheet < 1:
+        raise UsageError(f"--sheet {args.sheet}: expected at least 1 frame")
+    if len(args.motions) > 1:
+        from .batch import run_batch
+
+        return run_batch(args)
+    args.motion = args.motions[0]
+    summary = render_file(args)
     if not args.quiet:
-        w, h = options.size
-        print(f"{PROG}: wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
-              + (", loops" if loop and kind == "gif" else ""), file=sys.stderr)
+        print(f"{PROG}: {summary}", file=sys.stderr)
     return EXIT_OK
 
 
@@ -283,13 +327,25 @@ def parse_frames(text: str) -> list[float]:
     return times
 
 
-def cmd_check(args) -> int:
+def refuse_picture_options(args) -> None:
+    """With ``check`` (no --update) the picture settings come from the golden set: refuse any given here."""
+    given = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in args.argv)]
+    if given:
+        raise UsageError(f"{', '.join(given)}: the picture settings of a check come from "
+                         f"{os.path.join(args.golden, 'golden.json')}; give them with --update to change them")
+
+
+def check_file(args) -> tuple[bool, list[str], str]:
+    """Check (or with --update, write) the golden set ``args.golden`` of ``args.motion``.
+
+    Returns ``(passed, lines, summary)``: the verdict lines a check prints
+    (or the one line saying what --update wrote), and the same in a few
+    words for a batch's summary line (``5/5 frames within tolerance``).
+    """
     from .compare import compare_sequences, verdict_lines, write_report
     from .golden import load_frames, load_meta, options_from_settings, save_golden
     from .pipeline import pose_motion, render_positions
 
-    if not args.skeleton:
-        raise UsageError("check needs --skeleton JSON")
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     if args.update:
@@ -298,12 +354,9 @@ def cmd_check(args) -> int:
         positions = pose_motion(motion, skeleton, times, warn=warn)
         frames = list(render_positions(positions, skeleton, options))
         save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton)
-        print(f"updated golden set {args.golden}: {len(frames)} frames")
-        return EXIT_OK
-    given = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in args.argv)]
-    if given:
-        raise UsageError(f"{', '.join(given)}: the picture settings of a check come from "
-                         f"{os.path.join(args.golden, 'golden.json')}; give them with --update to change them")
+        return True, [f"updated golden set {args.golden}: {len(frames)} frames"], \
+            f"updated golden set {args.golden}: {len(frames)} frames"
+    refuse_picture_options(args)
     meta = load_meta(args.golden)
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
@@ -315,11 +368,29 @@ def cmd_check(args) -> int:
     labels = [f"{t:g}" for t in times]
     if not comparison.passed:
         write_report(comparison, expected, actual, args.report, labels)
-    for line in verdict_lines(comparison, labels):
-        print(f"{args.motion}: {line}")
+    verdicts = verdict_lines(comparison, labels)
+    lines = [f"{args.motion}: {line}" for line in verdicts]
+    summary = verdicts[-1].split(": ", 1)[1]
+    if comparison.problem:
+        summary = f"{comparison.problem}; {summary}"
     if not comparison.passed:
-        print(f"{args.motion}: report in {args.report}")
-    return EXIT_OK if comparison.passed else EXIT_MISMATCH
+        lines.append(f"{args.motion}: report in {args.report}")
+        summary += f"; report in {args.report}"
+    return comparison.passed, lines, summary
+
+
+def cmd_check(args) -> int:
+    if not args.skeleton:
+        raise UsageError("check needs --skeleton FILE")
+    if len(args.motions) > 1:
+        from .batch import run_batch
+
+        return run_batch(args)
+    args.motion = args.motions[0]
+    passed, lines, _ = check_file(args)
+    for line in lines:
+        print(line)
+    return EXIT_OK if passed else EXIT_MISMATCH
 
 
 # --------------------------------------------------------------------------
@@ -427,14 +498,23 @@ def build_parser() -> argparse.ArgumentParser:
     def output_args(p, required=False):
         skeleton_args(p)
         p.add_argument("-o", "--output", metavar="PATH",
-                       help="out.gif, out.png (one frame), out_%%04d.png, or a directory for numbered PNGs")
-        p.add_argument("--format", choices=["gif", "png-dir", "png-pattern", "png"],
-                       help="override the format the output's extension implies")
+                       help="out.gif, out.apng, out.webp, out.mp4, out.png (one frame), out_%%04d.png, or a "
+                            "directory for numbered PNGs; with several motions, the directory for one file each")
+        p.add_argument("--format", choices=list(FORMATS),
+                       help="override the format the output's extension implies (apng: an animated .png); "
+                            "with several motions, what each file is (default gif)")
+        p.add_argument("--sheet", type=int, metavar="N",
+                       help="write one PNG of N evenly spaced frames in a grid, captioned with frame numbers")
+        jobs_arg(p)
         camera_args(p)
         p.add_argument("--loop", dest="loop", action="store_true", default=None,
-                       help="GIF loops forever (default: the motion's loop flag)")
-        p.add_argument("--no-loop", dest="loop", action="store_false", help="GIF plays once")
+                       help="GIF, WebP and APNG loop forever (default: the motion's loop flag)")
+        p.add_argument("--no-loop", dest="loop", action="store_false", help="GIF, WebP and APNG play once")
         p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")
+
+    def jobs_arg(p):
+        p.add_argument("--jobs", type=int, default=1, metavar="N",
+                       help="with several motions, work on N of them at once, each in its own process (default 1)")
 
     def camera_args(p):
         g = p.add_argument_group("picture and camera")
@@ -456,24 +536,32 @@ def build_parser() -> argparse.ArgumentParser:
                        help="output frames per second; other than 30 resamples the curves (default 30)")
         t.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
 
-    def motion_args(p):
-        p.add_argument("motion", help="the .mot file")
+    def motion_args(p, several=False):
+        if several:
+            p.add_argument("motions", nargs="+", metavar="motion",
+                           help="the .mot file, or several (then -o / --golden is a directory holding one per motion)")
+        else:
+            p.add_argument("motion", help="the .mot file")
         p.add_argument("--any-magic", action="store_true", help="read a file whose magic is not 'mtb3' anyway")
         p.add_argument("--strict", action="store_true",
                        help="treat tolerated problems (missing terminator, keys past the end, NaN) as errors")
 
-    p = command("render", cmd_render, "render a motion to a GIF or PNG frames (the default command)")
-    motion_args(p)
+    p = command("render", cmd_render, "render a motion to a GIF, APNG, WebP, MP4, PNG frames or a contact sheet "
+                                      "(the default command)")
+    motion_args(p, several=True)
     output_args(p)
 
     p = command("check", cmd_check, "render and compare against a golden frame set (exit 1 on mismatch)")
-    motion_args(p)
+    motion_args(p, several=True)
     skeleton_args(p)
-    p.add_argument("--golden", required=True, metavar="DIR", help="the golden set: golden.json and PNG frames")
+    p.add_argument("--golden", required=True, metavar="DIR",
+                   help="the golden set: golden.json and PNG frames; with several motions, DIR/<motion stem>/ each")
+    jobs_arg(p)
     p.add_argument("--update", action="store_true",
                    help="write or rewrite the golden set with the picture options given here")
     p.add_argument("--report", default="check-report", metavar="DIR",
-                   help="where failing frames' expected/actual/diff PNGs and a summary go (default check-report)")
+                   help="where failing frames' expected/actual/diff PNGs and a summary go (default check-report; "
+                        "with several motions, DIR/<motion stem>/ each)")
     p.add_argument("--frames", metavar="LIST", help="with --update: the motion frames to keep, e.g. 0,15,30")
     from .compare import DEFAULT_MAX_SHARE, DEFAULT_MIN_SSIM, DEFAULT_TOLERANCE
     p.add_argument("--tolerance", type=int, default=DEFAULT_TOLERANCE, metavar="LEVELS",

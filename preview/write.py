@@ -1,16 +1,21 @@
-"""Write rendered frames: animated GIF or numbered PNGs.
+"""Write rendered frames: animated GIF, APNG, WebP, MP4, numbered PNGs or a contact sheet.
 
-    pixels (H, W, 3) uint8, one frame at a time ──write──▶ .gif / .png
+    pixels (H, W, 3) uint8, one frame at a time ──write──▶ .gif / .png / .apng / .webp / .mp4
 
-Frames are streamed: a writer never holds more than the frame in hand (the
-GIF writer keeps one palettized frame to compute what changed), so memory does
-not grow with the motion's length. Nothing appears at the target path until
-the last frame is written: output goes to a temporary file beside the target
-and is renamed into place on success, and removed on any failure or interrupt.
+GIF, MP4 and PNG frames are streamed: the writer never holds more than the
+frame in hand (the GIF writer keeps one palettized frame to compute what
+changed; ffmpeg encodes MP4 from a pipe), so memory does not grow with the
+motion's length. Pillow builds an animated WebP or APNG from all its frames
+at once, so those two writers keep every frame (W·H·3 bytes each, up to
+:data:`MAX_BUFFERED_BYTES`); a contact sheet holds only its own picture.
+Nothing appears at the target path until the last frame is written: output
+goes to a temporary file beside the target and is renamed into place on
+success, and removed on any failure or interrupt.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import tempfile
@@ -22,6 +27,15 @@ import numpy as np
 from .errors import OutputError
 
 GIF_PALETTE_SIZE = 255  # one index left free so a future transparent colour fits
+
+#: Output kinds (the ``--format`` choices) and the extension each writes when a
+#: batch names the files itself (``out/<stem><extension>``; a directory for png-dir).
+FORMATS = {"gif": ".gif", "png-dir": "", "png-pattern": "_%04d.png", "png": ".png", "apng": ".png",
+           "webp": ".webp", "mp4": ".mp4"}
+#: Most bytes of raw frames the WebP and APNG writers keep before Pillow encodes them.
+MAX_BUFFERED_BYTES = 2 * 1024**3
+#: Most tiles a contact sheet holds.
+MAX_SHEET_TILES = 400
 
 
 def gif_delays_cs(n_frames: int, fps: float) -> list[int]:
@@ -40,18 +54,31 @@ def gif_delays_cs(n_frames: int, fps: float) -> list[int]:
 
 
 def output_kind(target: str, format: str | None = None) -> str:
-    """``"gif"``, ``"png-dir"`` (a directory), ``"png-pattern"`` (``out_%04d.png``) or ``"png"``."""
+    """The writer a target needs, one of :data:`FORMATS`; ``format`` (``--format``) overrides.
+
+    ``"gif"``, ``"apng"`` (``.apng``, or ``.png`` with ``format="apng"``),
+    ``"webp"``, ``"mp4"``, ``"png-dir"`` (a directory), ``"png-pattern"``
+    (``out_%04d.png``) or ``"png"`` (one still picture).
+    """
     if format:
+        if format not in FORMATS:
+            raise OutputError(f"unknown output format {format!r}; expected one of {', '.join(FORMATS)}",
+                              file=target)
         return format
     if target.endswith(os.sep) or os.path.isdir(target):
         return "png-dir"
     suffix = Path(target).suffix.lower()
-    if suffix == ".gif":
-        return "gif"
+    if suffix in (".gif", ".webp", ".mp4", ".apng"):
+        return suffix[1:]
     if suffix == ".png":
         return "png-pattern" if re.search(r"%0?\d*d", target) else "png"
     raise OutputError(f"cannot tell the output format from the extension {suffix or '(none)'!r}; "
-                      "expected .gif, .png, a %04d pattern or a directory", file=target)
+                      "expected .gif, .apng, .webp, .mp4, .png, a %04d pattern or a directory", file=target)
+
+
+def even_size(width: int, height: int) -> tuple[int, int]:
+    """The picture size an H.264 yuv420p video can hold: each side rounded up to even (pixels)."""
+    return width + width % 2, height + height % 2
 
 
 def check_output_path(target: str, kind: str, inputs: Iterable[str] = ()) -> None:
@@ -232,12 +259,279 @@ class PngWriter:
         self._pending = []
 
 
-def open_writer(target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0):
-    """The writer for an output kind from :func:`output_kind`."""
+class Mp4Writer:
+    """Streams frames through ffmpeg (imageio-ffmpeg's binary) into an H.264 MP4, yuv420p, at ``fps``.
+
+    yuv420p stores colour at half resolution, so both sides must be even: a
+    frame of odd width or height is padded by repeating its last column or
+    row (:func:`even_size`; ``padded`` says whether it was). ``crf`` is
+    x264's constant rate factor (18: visually lossless for flat figures). The
+    file is "fast start" (index first), so a browser plays it while loading.
+    """
+
+    def __init__(self, target: str, fps: float, crf: int = 18):
+        self.target = target
+        self.fps = fps
+        self.crf = crf
+        self.count = 0
+        self.size: tuple[int, int] | None = None
+        self.padded = False
+        self._tmp = _temp_beside(target, ".mp4")
+        self._encoder = None
+
+    def _open(self, width: int, height: int) -> None:
+        import imageio_ffmpeg
+
+        self.size = (width, height)
+        self.padded = even_size(width, height) != (width, height)
+        try:
+            self._encoder = imageio_ffmpeg.write_frames(
+                self._tmp, even_size(width, height), fps=float(self.fps), codec="libx264", pix_fmt_in="rgb24",
+                pix_fmt_out="yuv420p", quality=None, macro_block_size=1, ffmpeg_log_level="error",
+                output_params=["-crf", str(self.crf), "-movflags", "+faststart", "-f", "mp4"])
+            self._encoder.send(None)
+        except (OSError, RuntimeError) as exc:
+            raise OutputError(f"cannot start ffmpeg: {exc}", file=self.target) from None
+
+    def add(self, frame: np.ndarray) -> None:
+        frame = np.asarray(frame, np.uint8)
+        height, width = frame.shape[:2]
+        if self._encoder is None:
+            self._open(width, height)
+        elif (width, height) != self.size:
+            raise OutputError(f"frame {self.count} is {width}×{height}, the first was {self.size[0]}×{self.size[1]}",
+                              file=self.target)
+        if self.padded:
+            frame = np.pad(frame, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
+        try:
+            self._encoder.send(np.ascontiguousarray(frame))
+        except (OSError, RuntimeError) as exc:
+            raise OutputError(f"ffmpeg stopped: {str(exc).splitlines()[0] if str(exc) else exc!r}",
+                              file=self.target) from None
+        self.count += 1
+
+    def commit(self) -> None:
+        if self.count == 0:
+            self.abort()
+            raise OutputError("no frames to write", file=self.target)
+        try:
+            self._encoder.close()  # waits for ffmpeg to finish the file
+        except (OSError, RuntimeError) as exc:
+            self.abort()
+            raise OutputError(f"ffmpeg failed: {exc}", file=self.target) from None
+        self._encoder = None
+        os.replace(self._tmp, self.target)
+
+    def abort(self) -> None:
+        if self._encoder is not None:
+            try:
+                self._encoder.close()
+            except Exception:  # already failing: the first error is the one to report
+                pass
+            self._encoder = None
+        if os.path.exists(self._tmp):
+            os.unlink(self._tmp)
+
+
+class _BufferedAnimation:
+    """Collects frames for a Pillow writer that needs them all at once (WebP, APNG)."""
+
+    suffix = ""
+
+    def __init__(self, target: str, fps: float, loop: bool):
+        self.target = target
+        self.fps = fps
+        self.loop = loop
+        self.count = 0
+        self._frames: list[np.ndarray] = []
+        self._bytes = 0
+
+    def add(self, frame: np.ndarray) -> None:
+        frame = np.ascontiguousarray(frame, np.uint8)
+        if self._frames and frame.shape != self._frames[0].shape:
+            raise OutputError(f"frame {self.count} is {frame.shape[1]}×{frame.shape[0]}, the first was "
+                              f"{self._frames[0].shape[1]}×{self._frames[0].shape[0]}", file=self.target)
+        self._bytes += frame.nbytes
+        if self._bytes > MAX_BUFFERED_BYTES:
+            raise OutputError(f"more than {MAX_BUFFERED_BYTES // 2**30} GiB of frames; Pillow encodes an "
+                              f"animated {self.suffix[1:]} in one go, use .mp4 or .gif for long motions",
+                              file=self.target)
+        self._frames.append(frame)
+        self.count += 1
+
+    def durations_ms(self) -> list[float]:
+        """Each frame's time on screen in milliseconds; fractions kept, the writers round on the timeline."""
+        return [1000.0 / self.fps] * self.count
+
+    def _save(self, images, tmp: str) -> None:
+        raise NotImplementedError
+
+    def commit(self) -> None:
+        from PIL import Image
+
+        if self.count == 0:
+            raise OutputError("no frames to write", file=self.target)
+        tmp = _temp_beside(self.target, self.suffix)
+        try:
+            self._save([Image.fromarray(f) for f in self._frames], tmp)
+            os.replace(tmp, self.target)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        finally:
+            self._frames = []
+
+    def abort(self) -> None:
+        self._frames = []
+
+
+class WebpWriter(_BufferedAnimation):
+    """Animated WebP through Pillow, lossless (flat figure colours stay exact).
+
+    Loops forever when ``loop``, else plays once. Frame times are kept on the
+    exact timeline in whole milliseconds (33, 34, 33 ms at 30 fps).
+    """
+
+    suffix = ".webp"
+
+    def _save(self, images, tmp: str) -> None:
+        first, *rest = images
+        first.save(tmp, format="WEBP", save_all=True, append_images=rest, duration=self.durations_ms(),
+                   loop=0 if self.loop else 1, lossless=True, quality=50, method=0)
+
+
+class ApngWriter(_BufferedAnimation):
+    """Animated PNG through Pillow's APNG writer.
+
+    Each frame's delay is stored as an exact fraction (1/30 s at 30 fps).
+    Loops forever when ``loop``, else plays once. Pillow stores only the
+    rectangle that changed, and merges a frame identical to the one before
+    into it (its time added), so a reader may count fewer frames than were
+    written, over the same total time.
+    """
+
+    suffix = ".png"
+
+    def _save(self, images, tmp: str) -> None:
+        first, *rest = images
+        first.save(tmp, format="PNG", save_all=True, append_images=rest, duration=self.durations_ms(),
+                   loop=0 if self.loop else 1, default_image=False, compress_level=6)
+
+
+def sheet_layout(count: int, tile: tuple[int, int], caption: int, gap: int = 4,
+                 columns: int | None = None) -> tuple[tuple[int, int], list[tuple[int, int, int, int]]]:
+    """Where a contact sheet's tiles go: ``((width, height), [(left, top, right, bottom), ...])`` in pixels.
+
+    ``count`` tiles of ``tile`` (width, height), each with a caption strip
+    ``caption`` pixels high under it, ``gap`` pixels apart, in ``columns``
+    columns (default: the smallest number that makes the grid at least as
+    tall as it is wide in tiles, ⌈√count⌉), filled row by row.
+    """
+    columns = columns or max(1, math.ceil(math.sqrt(count)))
+    rows = max(1, math.ceil(count / columns))
+    w, h = tile
+    cell_h = h + caption
+    size = (columns * w + (columns - 1) * gap, rows * cell_h + (rows - 1) * gap)
+    boxes = []
+    for i in range(count):
+        r, c = divmod(i, columns)
+        left, top = c * (w + gap), r * (cell_h + gap)
+        boxes.append((left, top, left + w, top + h))
+    return size, boxes
+
+
+class SheetWriter:
+    """A contact sheet: frames as tiles of one PNG, each captioned (Pillow's default font).
+
+    ``labels``: one caption per tile, in order (e.g. ``"frame 12"``); the
+    number of labels is the number of tiles. The tile size is the first
+    frame's. The PNG's text chunk ``mot-preview`` holds the layout as JSON
+    (tile size, columns, boxes, labels) for tools that cut it up again.
+    """
+
+    def __init__(self, target: str, labels: list[str], *, gap: int = 4, background=(255, 255, 255)):
+        if not 1 <= len(labels) <= MAX_SHEET_TILES:
+            raise OutputError(f"a contact sheet holds 1..{MAX_SHEET_TILES} frames, not {len(labels)}", file=target)
+        self.target = target
+        self.labels = list(labels)
+        self.gap = gap
+        self.background = tuple(background)
+        self.count = 0
+        self._sheet = None
+        self._boxes: list[tuple[int, int, int, int]] = []
+
+    def add(self, frame: np.ndarray) -> None:
+        from PIL import Image, ImageDraw, ImageFont
+
+        if self.count >= len(self.labels):
+            raise OutputError(f"more frames than the {len(self.labels)} captions given", file=self.target)
+        frame = np.ascontiguousarray(frame, np.uint8)
+        font = ImageFont.load_default()
+        if self._sheet is None:
+            text_height = max(font.getbbox(label)[3] for label in self.labels)
+            self._caption = int(text_height) + 6
+            size, self._boxes = sheet_layout(len(self.labels), (frame.shape[1], frame.shape[0]), self._caption,
+                                             self.gap)
+            self._sheet = Image.new("RGB", size, self.background)
+            self._draw = ImageDraw.Draw(self._sheet)
+        left, top, right, bottom = self._boxes[self.count]
+        if (frame.shape[1], frame.shape[0]) != (right - left, bottom - top):
+            raise OutputError(f"frame {self.count} is {frame.shape[1]}×{frame.shape[0]}, the tiles are "
+                              f"{right - left}×{bottom - top}", file=self.target)
+        self._sheet.paste(Image.fromarray(frame), (left, top))
+        label = self.labels[self.count]
+        width = font.getlength(label)
+        self._draw.text((left + (right - left - width) / 2, bottom + 3), label, fill=(40, 40, 40), font=font)
+        self.count += 1
+
+    def commit(self) -> None:
+        import json
+
+        from PIL import PngImagePlugin
+
+        if self.count == 0:
+            raise OutputError("no frames to write", file=self.target)
+        info = PngImagePlugin.PngInfo()
+        left, top, right, bottom = self._boxes[0]
+        columns = sum(1 for box in self._boxes if box[1] == top)
+        info.add_text("mot-preview", json.dumps({"tile": [right - left, bottom - top], "columns": columns,
+                                                 "boxes": self._boxes[:self.count],
+                                                 "labels": self.labels[:self.count]}))
+        tmp = _temp_beside(self.target, ".png")
+        try:
+            self._sheet.save(tmp, format="PNG", pnginfo=info)
+            os.replace(tmp, self.target)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    def abort(self) -> None:
+        self._sheet = None
+
+
+def open_writer(target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0,
+                labels: list[str] | None = None):
+    """The writer for an output kind from :func:`output_kind` (or ``"sheet"`` with ``labels``).
+
+    ``fps``: output frames per second; ``loop``: animations loop forever
+    (GIF, WebP, APNG); ``palette_frames``: a few frames to choose the GIF
+    palette from; ``first_number``: of numbered PNGs. Every writer has
+    ``add(frame)``, ``commit()`` and ``abort()`` (see :func:`write_frames`).
+    """
     if kind == "gif":
         return GifWriter(target, fps, loop, palette_frames or [])
     if kind in ("png", "png-dir", "png-pattern"):
         return PngWriter(target, kind, first_number)
+    if kind == "mp4":
+        return Mp4Writer(target, fps)
+    if kind == "webp":
+        return WebpWriter(target, fps, loop)
+    if kind == "apng":
+        return ApngWriter(target, fps, loop)
+    if kind == "sheet":
+        return SheetWriter(target, labels or [])
     raise OutputError(f"unknown output format {kind!r}", file=target)
 
 

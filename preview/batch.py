@@ -1,0 +1,175 @@
+"""Several motions in one command: ``render a.mot b.mot -o out/`` and ``check a.mot b.mot --golden DIR``.
+
+    motions ──one job each (in this process, or --jobs N worker processes)──▶ one summary line each
+
+Each motion is a job of its own: a broken file, a failed check or even a bug
+in one job is reported on that job's line and the others carry on. Worker
+processes are started with the "spawn" method, never forked: a forked child
+would inherit the parent's GL state (OSMesa/EGL contexts are not fork-safe).
+
+Summary lines go to stdout, one per motion and in the order given::
+
+    a.mot: ok (wrote out/a.gif: 25 frames, 480×480, 0.83 s, loops)
+    b.mot: FAIL (3/5 frames within tolerance; report in check-report/b)
+    c.mot: error: byte 24: quantized key data truncated: …
+
+Exit status: 2 if any job had an error, else 1 if any check failed, else 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import multiprocessing
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from .errors import OutputError, PreviewError, UsageError
+
+OK, FAIL, ERROR = "ok", "FAIL", "error"
+
+
+@dataclass
+class JobResult:
+    """What one motion's job came to: ``status`` ok / FAIL / error and the text after it."""
+
+    motion: str
+    status: str
+    text: str
+
+    def line(self) -> str:
+        if self.status == ERROR:
+            return f"{self.motion}: error: {self.text}"
+        return f"{self.motion}: {self.status} ({self.text})"
+
+
+def batch_outputs(motions: list[str], output: str, kind: str) -> list[str]:
+    """The file each motion writes in directory ``output``: ``<output>/<stem><extension of kind>``.
+
+    ``kind``: an output kind of :data:`preview.write.FORMATS`, or ``"sheet"``
+    (a ``.png``). Raises :class:`UsageError` when two motions share a stem.
+    """
+    from .write import FORMATS
+
+    extension = ".png" if kind == "sheet" else FORMATS[kind]
+    return [os.path.join(output, stem + extension) for stem in _stems(motions)]
+
+
+def _stems(motions: list[str]) -> list[str]:
+    seen: dict[str, str] = {}
+    stems = []
+    for motion in motions:
+        stem = Path(motion).stem
+        if stem in seen:
+            raise UsageError(f"{seen[stem]} and {motion} would both write {stem!r}; give motions with "
+                             "different file names")
+        seen[stem] = motion
+        stems.append(stem)
+    return stems
+
+
+def prepare_output_directory(output: str) -> None:
+    """Make sure ``output`` is (or can become) the directory of a batch's files; create it."""
+    if os.path.isdir(output):
+        return
+    if os.path.exists(output) or (Path(output).suffix and not output.endswith(os.sep)):
+        raise UsageError(f"-o {output}: several motions write one file each; expected a directory")
+    parent = os.path.dirname(os.path.abspath(output.rstrip(os.sep)))
+    if not os.path.isdir(parent):
+        raise OutputError(f"the directory {parent} does not exist", file=output)
+    try:
+        os.makedirs(output, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the directory: {exc.strerror or exc}", file=output) from None
+
+
+def run_job(args: argparse.Namespace) -> JobResult:
+    """One motion of a batch (``args.motion`` and its output / golden set already set). Never raises
+    for a problem of that motion: it becomes an error result."""
+    from . import cli
+
+    cli.warning_context = args.motion
+    try:
+        if args.command == "render":
+            return JobResult(args.motion, OK, cli.render_file(args))
+        passed, _, summary = cli.check_file(args)
+        return JobResult(args.motion, OK if passed else FAIL, summary)
+    except PreviewError as exc:
+        parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
+        return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))
+    except OSError as exc:
+        return JobResult(args.motion, ERROR, f"{exc.filename or args.motion}: {exc.strerror or exc}")
+    except Exception as exc:  # a bug; it must not stop the other motions
+        return JobResult(args.motion, ERROR, f"internal error: {type(exc).__name__}: {exc}")
+    finally:
+        cli.warning_context = None
+
+
+def job_arguments(args: argparse.Namespace) -> list[argparse.Namespace]:
+    """One argument set per motion: its output file, or its golden set and report directory."""
+    jobs = []
+    if args.command == "render":
+        from .write import output_kind
+
+        kind = "sheet" if args.sheet is not None else output_kind("batch", args.format or "gif")
+        prepare_output_directory(args.output)
+        outputs = batch_outputs(args.motions, args.output, kind)
+        for motion, output in zip(args.motions, outputs):
+            job = argparse.Namespace(**vars(args))
+            job.motion, job.output, job.quiet = motion, output, True
+            job.format = None if kind == "sheet" else kind
+            jobs.append(job)
+        return jobs
+    for motion, stem in zip(args.motions, _stems(args.motions)):
+        job = argparse.Namespace(**vars(args))
+        job.motion = motion
+        job.golden = os.path.join(args.golden, stem)
+        job.report = os.path.join(args.report, stem)
+        jobs.append(job)
+    return jobs
+
+
+def run_batch(args: argparse.Namespace) -> int:
+    """Run ``render`` or ``check`` (``args.command``) for every motion of ``args.motions``.
+
+    Checks what all jobs share first (the skeleton, the picture options, the
+    output directory), so that a mistake there is one error, not one per
+    motion. Prints one summary line per motion and returns the exit status.
+    """
+    from . import cli
+
+    if args.jobs < 1:
+        raise UsageError(f"--jobs {args.jobs}: expected at least 1")
+    if args.command == "check" and not args.update:
+        cli.refuse_picture_options(args)
+    cli.render_options(args)                                       # a bad --size fails once, here
+    cli.load_skeleton_arg(args.skeleton, args.index_map)           # so does a bad skeleton
+    jobs = job_arguments(args)
+    results: list[JobResult] = []
+    if args.jobs == 1:
+        for job in jobs:
+            results.append(run_job(job))
+            print(results[-1].line(), flush=True)
+    else:
+        context = multiprocessing.get_context("spawn")
+        pool = concurrent.futures.ProcessPoolExecutor(max_workers=min(args.jobs, len(jobs)), mp_context=context)
+        try:
+            futures = [pool.submit(run_job, job) for job in jobs]
+            for job, future in zip(jobs, futures):
+                try:
+                    results.append(future.result())
+                except concurrent.futures.process.BrokenProcessPool:
+                    results.append(JobResult(job.motion, ERROR, "internal error: its worker process died"))
+                print(results[-1].line(), flush=True)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    counts = {status: sum(r.status == status for r in results) for status in (OK, FAIL, ERROR)}
+    if not getattr(args, "quiet", False):
+        errors = f"{counts[ERROR]} error" + ("" if counts[ERROR] == 1 else "s")
+        print(f"{cli.PROG}: {len(results)} motions: {counts[OK]} ok, {counts[FAIL]} failed, {errors}",
+              file=sys.stderr)
+    if counts[ERROR]:
+        return cli.EXIT_USAGE
+    return cli.EXIT_MISMATCH if counts[FAIL] else cli.EXIT_OK
