@@ -4,7 +4,9 @@ The pipeline, one module per arrow::
 
     bytes ──mot.read_mot──▶ Motion ──sample.sample_channels──▶ Channels (F × C)
           ──pose.pose_channels──▶ (F, B, 9) ──pose.world_matrices──▶ (F, B, 4, 4)
-          ──figure / render──▶ pixels (F, H, W, 3) ──write──▶ .gif / .png
+          ──figure / render──▶ pixels (F, H, W, 3) ──write──▶ .gif / .apng / .webp / .mp4 / .png
+    Motion + Skeleton ──gltf.motion_to_gltf──▶ glTF 2.0 ──gltf.save_gltf──▶ .glb
+    .json / .bvh / .glb ──skeleton.load_skeleton──▶ Skeleton
 
 Nothing here imports OpenGL, pyrender or trimesh until rendering is asked for.
 """

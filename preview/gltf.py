@@ -41,6 +41,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import OutputError, SkeletonError
 from .mot import FPS, Motion
+from .pipeline import _stderr
 
 #: glTF component types and targets (from the specification's tables).
 FLOAT, UNSIGNED_SHORT, UNSIGNED_INT = 5126, 5123, 5125
@@ -86,8 +87,10 @@ def stick_figure_mesh(skeleton, positions: np.ndarray | None = None) -> dict:
 
     ``positions``: (F, B, 3) posed joint positions in model units, used only
     to size the joints as the renderer would (default: the rest pose).
-    Returns ``{"position": (V, 3), "normal": (V, 3), "color": (V, 3) linear
-    RGB, "joint": (V,) int bone position in the skeleton, "faces": (T, 3)}``.
+    Returns float64 ``{"position": (V, 3) model units, "normal": (V, 3) unit
+    vectors, "color": (V, 3) linear RGB in 0..1}`` and int64 ``{"joint": (V,)
+    the bone (position in the skeleton) each vertex follows, "faces": (T, 3)
+    vertex indices}``.
     Bones left undrawn get no geometry, and zero-length bones (tips sitting
     on their parent) no octahedron.
     """
@@ -167,7 +170,7 @@ class _Blob:
 
 
 def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
-                   warn: Callable[[str], None] | None = None):
+                   warn: Callable[[str], None] | None = _stderr):
     """A glTF 2.0 document (``pygltflib.GLTF2``, buffer held as its binary blob) of a posed motion.
 
     ``motion``: the decoded ``.mot``; ``skeleton``: the bones it animates;
