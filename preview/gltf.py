@@ -321,7 +321,13 @@ def read_gltf_skeleton(path) -> dict:
         raise SkeletonError(f"cannot read as glTF 2.0: {detail}", file=name) from None
     if document is None:
         raise SkeletonError("cannot read as glTF 2.0", file=name)
-    return gltf_skeleton(document, file=name, name=os.path.splitext(os.path.basename(name))[0] or "skeleton")
+    try:
+        return gltf_skeleton(document, file=name, name=os.path.splitext(os.path.basename(name))[0] or "skeleton")
+    except (TypeError, ValueError, AttributeError, KeyError) as exc:
+        # pygltflib keeps whatever types the JSON had; a value of the wrong kind that the
+        # checks in gltf_skeleton did not foresee still means a broken file, not a bug here.
+        raise SkeletonError(f"unexpected glTF structure: {type(exc).__name__}: {str(exc)[:120]}",
+                            file=name) from None
 
 
 def _node_rest(node, i: int, fail) -> list[float]:
@@ -395,6 +401,8 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton") 
         fail(f"{len(nodes)} nodes; at most {MAX_BONES} are supported", "$.nodes")
     parent = np.full(len(nodes), -1, dtype=np.int64)
     for i, node in enumerate(nodes):
+        if node.children is not None and not isinstance(node.children, list):
+            fail("expected a list of node indices", f"$.nodes[{i}].children")
         for k, child in enumerate(node.children or []):
             if not isinstance(child, int) or not 0 <= child < len(nodes) or child == i:
                 fail(f"expected a node index 0..{len(nodes) - 1} other than {i}, found {child!r}",
@@ -415,8 +423,9 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton") 
 
     skins = list(document.skins or [])
     if skins:
-        joints = skins[0].joints or []
-        if not joints or not all(isinstance(j, int) and 0 <= j < len(nodes) for j in joints):
+        joints = skins[0].joints
+        if (not isinstance(joints, list) or not joints
+                or not all(isinstance(j, int) and 0 <= j < len(nodes) for j in joints)):
             fail(f"expected a list of node indices 0..{len(nodes) - 1}", "$.skins[0].joints")
         members = set(joints)
         tops = [j for j in dict.fromkeys(joints) if parent[j] < 0 or int(parent[j]) not in members]
@@ -436,7 +445,9 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton") 
     else:
         scenes = list(document.scenes or [])
         scene = document.scene if isinstance(document.scene, int) and 0 <= document.scene < len(scenes) else 0
-        roots = list(scenes[scene].nodes or []) if scenes else [i for i in range(len(nodes)) if parent[i] < 0]
+        roots = scenes[scene].nodes if scenes else [i for i in range(len(nodes)) if parent[i] < 0]
+        if not isinstance(roots, list):
+            fail("expected a list of node indices", f"$.scenes[{scene}].nodes")
         if len(roots) != 1:
             fail(f"{len(roots)} root nodes and no skin; expected a skin, or one root node holding the bone "
                  "hierarchy", f"$.scenes[{scene}].nodes" if scenes else "$.nodes")
