@@ -8,7 +8,7 @@ import os
 import imageio_ffmpeg
 import numpy as np
 import pytest
-from conftest import ROOT, run_cli
+from conftest import ROOT, assert_one_line_error, run_cli, run_main
 from PIL import Image
 from test_write import Boom, failing, moving_square
 
@@ -139,13 +139,13 @@ def test_sheet_refuses_absurd_counts(tmp_path):
 # Through the command line, with the bundled wolf at 64 × 64
 
 
-def render(tmp_path, *args):
-    return run_cli(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
-                   "--size", "64x64", *args, cwd=tmp_path)
+def render(tmp_path, *args, run=run_main):
+    return run(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
+               "--size", "64x64", *args, cwd=tmp_path)
 
 
 def test_cli_sheet_of_evenly_spaced_captioned_frames(tmp_path):
-    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png")
+    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png", run=run_cli)
     assert proc.returncode == 0, proc.stderr
     assert "4 frames of 64×64 in a 2×2 grid" in proc.stderr
     with Image.open(tmp_path / "sheet.png") as im:
@@ -182,8 +182,6 @@ def test_cli_format_apng_with_a_png_name(tmp_path):
                                           (["--sheet", "0", "-o", "sheet.png"], "at least 1"),
                                           (["--sheet", "4", "--format", "gif", "-o", "s.png"], "leave out --format")])
 def test_cli_sheet_errors(tmp_path, args, needle):
-    from conftest import assert_one_line_error, run_main
-
     proc = run_main(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
                     *args, cwd=tmp_path)
     assert_one_line_error(proc, needle)
