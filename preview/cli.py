@@ -478,7 +478,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Preview Okami .mot skeletal animations headlessly. "
                     f"'{PROG} anim.mot --skeleton bones.json -o out.gif' renders; "
-                    "the sub-commands below inspect and check.",
+                    "the sub-commands below inspect, check, export to glTF and convert skeletons.",
         epilog="Exit status: 0 success, 1 a check found differences, 2 bad input or usage, 130 interrupted.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
