@@ -19,15 +19,22 @@ import threading
 import numpy as np
 
 from . import __version__
-from .errors import MotFormatError, PreviewError, UsageError
+from .errors import MotFormatError, OutputError, PreviewError, UsageError
 from .mot import FPS, Motion, read_mot
+from .write import FORMATS
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 PROG = "mot-preview"
 
 
+#: The motion a batch job works on: its warnings name it (set by preview.batch.run_job).
+warning_context: str | None = None
+
+
 def warn(message: str) -> None:
-    """One warning line on stderr (data goes to stdout only)."""
+    """One warning line on stderr (data goes to stdout only); in a batch, it names the motion."""
+    if warning_context and not message.startswith(warning_context):
+        message = f"{warning_context}: {message}"
     print(f"{PROG}: warning: {message}", file=sys.stderr)
 
 
@@ -159,7 +166,7 @@ def _index_or_none(skeleton, b: int):
 
 def cmd_dump(args) -> int:
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton) if args.skeleton else None
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map) if args.skeleton else None
     doc = dump_document(motion, skeleton, args.motion)
     if args.csv:
         write_csv(doc, sys.stdout)
@@ -182,10 +189,11 @@ def write_csv(doc: dict, out) -> None:
         writer.writerow([f] + ["" if col[f] is None else repr(col[f]) for _, col in columns])
 
 
-def load_skeleton_arg(path: str):
+def load_skeleton_arg(path: str, index_map: str | None = None):
+    """The skeleton a command was given (.json, .bvh, .glb or .gltf), with --index-map applied."""
     from .skeleton import load_skeleton
 
-    return load_skeleton(path)
+    return load_skeleton(path, index_map=index_map)
 
 
 # --------------------------------------------------------------------------
@@ -238,30 +246,67 @@ def progress(iterable, total: int, quiet: bool, label: str):
                 disable=quiet or not sys.stderr.isatty())
 
 
-def cmd_render(args) -> int:
-    from .pipeline import figure_renderer, pose_motion
-    from .write import check_output_path, open_writer, output_kind, write_frames
+def render_file(args) -> str:
+    """Render ``args.motion`` to ``args.output``; returns the summary (``wrote out.gif: …``).
 
-    if not args.skeleton:
-        raise UsageError("rendering needs --skeleton JSON (the bone hierarchy)")
-    if not args.output:
-        raise UsageError("rendering needs -o OUTPUT (.gif, .png, a %04d.png pattern or a directory)")
-    kind = output_kind(args.output, args.format)
-    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton])
+    Everything is checked before any rendering: the output path and format,
+    the picture options, the motion and the skeleton.
+    """
+    from .pipeline import figure_renderer, pose_motion
+    from .write import check_output_path, even_size, open_writer, output_kind, write_frames
+
+    if args.sheet is not None:
+        if args.format:
+            raise UsageError("--sheet writes one PNG; leave out --format")
+        if os.path.splitext(args.output)[1].lower() != ".png":
+            raise OutputError("--sheet writes a PNG; expected a file name ending in .png", file=args.output)
+        kind = "sheet"
+    else:
+        kind = output_kind(args.output, args.format)
+    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton, args.index_map])
     options = render_options(args)
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     times = selected_times(motion, args)
     positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
     loop = motion.loop if args.loop is None else args.loop
+    w, h = options.size
+    if kind == "mp4" and even_size(w, h) != (w, h):
+        pw, ph = even_size(w, h)
+        warn(f"{args.output}: H.264 video needs an even width and height; {w}×{h} is padded to {pw}×{ph} "
+             f"by repeating the last {'column' if pw != w else 'row'}{' and row' if pw != w and ph != h else ''}")
     with figure_renderer(positions, skeleton, options) as renderer:
+        if kind == "sheet":
+            shown = spread(len(times), args.sheet)
+            writer = open_writer(args.output, kind, fps=args.fps, loop=loop,
+                                 labels=[f"frame {times[i]:g}" for i in shown])
+            count = write_frames(renderer.frames(shown), writer)
+            columns = math.ceil(math.sqrt(count))
+            return (f"wrote {args.output}: {count} frames of {w}×{h} in a {columns}×{math.ceil(count / columns)} "
+                    f"grid")
         palette_frames = [renderer.render(i) for i in spread(len(times), 8)] if kind == "gif" else None
         writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames)
         count = write_frames(progress(renderer.frames(), len(times), args.quiet, args.output), writer)
+    return (f"wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
+            + (", loops" if loop and kind in ("gif", "webp", "apng") else ""))
+
+
+def cmd_render(args) -> int:
+    if not args.skeleton:
+        raise UsageError("rendering needs --skeleton FILE (the bone hierarchy)")
+    if not args.output:
+        raise UsageError("rendering needs -o OUTPUT (.gif, .apng, .webp, .mp4, .png, a %04d.png pattern "
+                         "or a directory)")
+    if args.sheet is not None and args.sheet < 1:
+        raise UsageError(f"--sheet {args.sheet}: expected at least 1 frame")
+    if len(args.motions) > 1:
+        from .batch import run_batch
+
+        return run_batch(args)
+    args.motion = args.motions[0]
+    summary = render_file(args)
     if not args.quiet:
-        w, h = options.size
-        print(f"{PROG}: wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
-              + (", loops" if loop and kind == "gif" else ""), file=sys.stderr)
+        print(f"{PROG}: {summary}", file=sys.stderr)
     return EXIT_OK
 
 
@@ -284,27 +329,36 @@ def parse_frames(text: str) -> list[float]:
     return times
 
 
-def cmd_check(args) -> int:
+def refuse_picture_options(args) -> None:
+    """With ``check`` (no --update) the picture settings come from the golden set: refuse any given here."""
+    given = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in args.argv)]
+    if given:
+        raise UsageError(f"{', '.join(given)}: the picture settings of a check come from "
+                         f"{os.path.join(args.golden, 'golden.json')}; give them with --update to change them")
+
+
+def check_file(args) -> tuple[bool, list[str], str]:
+    """Check (or with --update, write) the golden set ``args.golden`` of ``args.motion``.
+
+    Returns ``(passed, lines, summary)``: the verdict lines a check prints
+    (or the one line saying what --update wrote), and the same in a few
+    words for a batch's summary line (``5/5 frames within tolerance``).
+    """
     from .compare import compare_sequences, verdict_lines, write_report
     from .golden import load_frames, load_meta, options_from_settings, save_golden
     from .pipeline import pose_motion, render_positions
 
-    if not args.skeleton:
-        raise UsageError("check needs --skeleton JSON")
     motion = load_motion(args.motion, args)
-    skeleton = load_skeleton_arg(args.skeleton)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     if args.update:
         options = render_options(args)
         times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
         positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
         frames = list(render_positions(positions, skeleton, options))
         save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton)
-        print(f"updated golden set {args.golden}: {len(frames)} frames")
-        return EXIT_OK
-    given = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in args.argv)]
-    if given:
-        raise UsageError(f"{', '.join(given)}: the picture settings of a check come from "
-                         f"{os.path.join(args.golden, 'golden.json')}; give them with --update to change them")
+        return True, [f"updated golden set {args.golden}: {len(frames)} frames"], \
+            f"updated golden set {args.golden}: {len(frames)} frames"
+    refuse_picture_options(args)
     meta = load_meta(args.golden)
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
@@ -316,11 +370,103 @@ def cmd_check(args) -> int:
     labels = [f"{t:g}" for t in times]
     if not comparison.passed:
         write_report(comparison, expected, actual, args.report, labels)
-    for line in verdict_lines(comparison, labels):
-        print(f"{args.motion}: {line}")
+    verdicts = verdict_lines(comparison, labels)
+    lines = [f"{args.motion}: {line}" for line in verdicts]
+    summary = verdicts[-1].split(": ", 1)[1]
+    if comparison.problem:
+        summary = f"{comparison.problem}; {summary}"
     if not comparison.passed:
-        print(f"{args.motion}: report in {args.report}")
-    return EXIT_OK if comparison.passed else EXIT_MISMATCH
+        lines.append(f"{args.motion}: report in {args.report}")
+        summary += f"; report in {args.report}"
+    return comparison.passed, lines, summary
+
+
+def cmd_check(args) -> int:
+    if not args.skeleton:
+        raise UsageError("check needs --skeleton FILE")
+    if len(args.motions) > 1:
+        from .batch import run_batch
+
+        return run_batch(args)
+    args.motion = args.motions[0]
+    passed, lines, _ = check_file(args)
+    for line in lines:
+        print(line)
+    return EXIT_OK if passed else EXIT_MISMATCH
+
+
+# --------------------------------------------------------------------------
+# export
+
+
+def cmd_export(args) -> int:
+    from pathlib import Path
+
+    from .errors import SkeletonError
+    from .write import check_output_path
+
+    if not args.skeleton:
+        raise UsageError("export needs --skeleton (the bone hierarchy: .json, .bvh, .glb or .gltf)")
+    if not args.output:
+        raise UsageError("export needs -o OUTPUT.glb")
+    if Path(args.output).suffix.lower() not in (".glb", ".gltf"):
+        raise OutputError(f"expected a .glb (or .gltf) file name, found the extension "
+                          f"{Path(args.output).suffix or '(none)'!r}", file=args.output)
+    check_output_path(args.output, "gltf", inputs=[args.motion, args.skeleton, args.index_map])
+    motion = load_motion(args.motion, args)
+    skeleton = load_skeleton_arg(args.skeleton, args.index_map)
+    from .gltf import motion_to_gltf, save_gltf
+
+    try:
+        gltf = motion_to_gltf(motion, skeleton, name=Path(args.motion).stem, warn=warn)
+    except SkeletonError as exc:
+        exc.file = exc.file or args.skeleton
+        raise
+    save_gltf(gltf, args.output)
+    if not args.quiet:
+        channels = len(gltf.animations[0].channels) if gltf.animations else 0
+        print(f"{PROG}: wrote {args.output}: {len(skeleton)} bones, {channels} animated channels, "
+              f"{max(motion.frame_count, 1)} frames ({max(motion.frame_count - 1, 0) / FPS:.2f} s)", file=sys.stderr)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------
+# skeleton convert
+
+
+def skeleton_text(doc: dict) -> str:
+    """A skeleton file's JSON with one bone per line, as the bundled skeletons are written."""
+    head = {k: v for k, v in doc.items() if k != "bones"}
+    lines = json.dumps(head, ensure_ascii=False)[:-1] + ', "bones": [\n'
+    lines += ",\n".join("  " + json.dumps(bone, ensure_ascii=False) for bone in doc["bones"])
+    return lines + "\n]}\n"
+
+
+def cmd_skeleton(args) -> int:
+    raise UsageError("skeleton needs an action: 'skeleton convert IN -o OUT.json'")
+
+
+def cmd_skeleton_convert(args) -> int:
+    from .skeleton import parse_skeleton
+    from .write import check_output_path, write_bytes_atomically
+
+    check_output_path(args.output, "json", inputs=[args.input, args.index_map])
+    skeleton = load_skeleton_arg(args.input, args.index_map)
+    if args.name:
+        from dataclasses import replace
+
+        skeleton = replace(skeleton, name=args.name)
+    text = skeleton_text(skeleton.to_json())
+    again = parse_skeleton(json.loads(text), file=args.output)
+    same = (again.names == skeleton.names and np.array_equal(again.parents, skeleton.parents)
+            and np.array_equal(again.indices, skeleton.indices) and np.array_equal(again.rest, skeleton.rest))
+    if not same:  # to_json and parse_skeleton disagree: a bug here, not a user error
+        raise AssertionError(f"{args.input}: the converted skeleton does not read back the same")
+    write_bytes_atomically(args.output, text.encode("utf-8"))
+    if not args.quiet:
+        indexed = int((skeleton.indices != -128).sum())
+        print(f"{PROG}: wrote {args.output}: {len(skeleton)} bones, {indexed} with a .mot index", file=sys.stderr)
+    return EXIT_OK
 
 
 # --------------------------------------------------------------------------
@@ -334,7 +480,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog=PROG,
         description="Preview Okami .mot skeletal animations headlessly. "
                     f"'{PROG} anim.mot --skeleton bones.json -o out.gif' renders; "
-                    "the sub-commands below inspect and check.",
+                    "the sub-commands below inspect, check, export to glTF and convert skeletons.",
         epilog="Exit status: 0 success, 1 a check found differences, 2 bad input or usage, 130 interrupted.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
@@ -345,17 +491,32 @@ def build_parser() -> argparse.ArgumentParser:
         SUBCOMMANDS[name] = p
         return p
 
+    def skeleton_args(p, help_="the bone hierarchy: our JSON (see the README), .bvh, .glb or .gltf"):
+        p.add_argument("--skeleton", metavar="FILE", help=help_)
+        p.add_argument("--index-map", metavar="JSON",
+                       help='which .mot index drives which bone: {"bone name": index, ...} '
+                            "(replaces the skeleton's own mapping)")
+
     def output_args(p, required=False):
-        p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy (JSON, see the README)")
+        skeleton_args(p)
         p.add_argument("-o", "--output", metavar="PATH",
-                       help="out.gif, out.png (one frame), out_%%04d.png, or a directory for numbered PNGs")
-        p.add_argument("--format", choices=["gif", "png-dir", "png-pattern", "png"],
-                       help="override the format the output's extension implies")
+                       help="out.gif, out.apng, out.webp, out.mp4, out.png (one frame), out_%%04d.png, or a "
+                            "directory for numbered PNGs; with several motions, the directory for one file each")
+        p.add_argument("--format", choices=list(FORMATS),
+                       help="override the format the output's extension implies (apng: an animated .png); "
+                            "with several motions, what each file is (default gif)")
+        p.add_argument("--sheet", type=int, metavar="N",
+                       help="write one PNG of N evenly spaced frames in a grid, captioned with frame numbers")
+        jobs_arg(p)
         camera_args(p)
         p.add_argument("--loop", dest="loop", action="store_true", default=None,
-                       help="GIF loops forever (default: the motion's loop flag)")
-        p.add_argument("--no-loop", dest="loop", action="store_false", help="GIF plays once")
+                       help="GIF, WebP and APNG loop forever (default: the motion's loop flag)")
+        p.add_argument("--no-loop", dest="loop", action="store_false", help="GIF, WebP and APNG play once")
         p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary line")
+
+    def jobs_arg(p):
+        p.add_argument("--jobs", type=int, default=1, metavar="N",
+                       help="with several motions, work on N of them at once, each in its own process (default 1)")
 
     def camera_args(p):
         g = p.add_argument_group("picture and camera")
@@ -377,24 +538,32 @@ def build_parser() -> argparse.ArgumentParser:
                        help="output frames per second; other than 30 resamples the curves (default 30)")
         t.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
 
-    def motion_args(p):
-        p.add_argument("motion", help="the .mot file")
+    def motion_args(p, several=False):
+        if several:
+            p.add_argument("motions", nargs="+", metavar="motion",
+                           help="the .mot file, or several (then -o / --golden is a directory holding one per motion)")
+        else:
+            p.add_argument("motion", help="the .mot file")
         p.add_argument("--any-magic", action="store_true", help="read a file whose magic is not 'mtb3' anyway")
         p.add_argument("--strict", action="store_true",
                        help="treat tolerated problems (missing terminator, keys past the end, NaN) as errors")
 
-    p = command("render", cmd_render, "render a motion to a GIF or PNG frames (the default command)")
-    motion_args(p)
+    p = command("render", cmd_render, "render a motion to a GIF, APNG, WebP, MP4, PNG frames or a contact sheet "
+                                      "(the default command)")
+    motion_args(p, several=True)
     output_args(p)
 
     p = command("check", cmd_check, "render and compare against a golden frame set (exit 1 on mismatch)")
-    motion_args(p)
-    p.add_argument("--skeleton", metavar="JSON", help="the bone hierarchy")
-    p.add_argument("--golden", required=True, metavar="DIR", help="the golden set: golden.json and PNG frames")
+    motion_args(p, several=True)
+    skeleton_args(p)
+    p.add_argument("--golden", required=True, metavar="DIR",
+                   help="the golden set: golden.json and PNG frames; with several motions, DIR/<motion stem>/ each")
+    jobs_arg(p)
     p.add_argument("--update", action="store_true",
                    help="write or rewrite the golden set with the picture options given here")
     p.add_argument("--report", default="check-report", metavar="DIR",
-                   help="where failing frames' expected/actual/diff PNGs and a summary go (default check-report)")
+                   help="where failing frames' expected/actual/diff PNGs and a summary go (default check-report; "
+                        "with several motions, DIR/<motion stem>/ each)")
     p.add_argument("--frames", metavar="LIST", help="with --update: the motion frames to keep, e.g. 0,15,30")
     from .compare import DEFAULT_MAX_SHARE, DEFAULT_MIN_SSIM, DEFAULT_TOLERANCE
     p.add_argument("--tolerance", type=int, default=DEFAULT_TOLERANCE, metavar="LEVELS",
@@ -411,9 +580,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = command("dump", cmd_dump, "print every channel's value at every frame as JSON (or CSV)")
     motion_args(p)
-    p.add_argument("--skeleton", metavar="JSON", help="also give world joint positions per frame")
+    skeleton_args(p, "also give world joint positions per frame (.json, .bvh, .glb or .gltf)")
     p.add_argument("--csv", action="store_true", help="one row per frame, one column per channel")
     p.add_argument("--compact", action="store_true", help="JSON without spaces")
+
+    p = command("export", cmd_export, "write the skeleton, a stick-figure mesh and the motion as glTF 2.0 (.glb)")
+    motion_args(p)
+    skeleton_args(p)
+    p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
+
+    p = command("skeleton", cmd_skeleton, "work with skeleton files ('skeleton convert in.bvh -o bones.json')")
+    skeleton_sub = p.add_subparsers(dest="skeleton_command", metavar="ACTION")
+    p = skeleton_sub.add_parser("convert", help="write a BVH or glTF bone hierarchy as a skeleton JSON file",
+                                description="write a BVH or glTF bone hierarchy (or a skeleton JSON file) "
+                                            "as a skeleton JSON file, checked by reading it back")
+    p.set_defaults(func=cmd_skeleton_convert)
+    p.add_argument("input", help="in.bvh, in.glb, in.gltf or a skeleton .json")
+    p.add_argument("-o", "--output", required=True, metavar="JSON", help="the skeleton file to write")
+    p.add_argument("--index-map", metavar="JSON", help='{"bone name": index, ...}: the .mot index of each bone')
+    p.add_argument("--name", help="the skeleton's name (default: the input's file name)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
     return parser
 
 

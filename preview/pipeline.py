@@ -28,6 +28,29 @@ def _stderr(message: str) -> None:
     print(f"mot-preview: warning: {message}", file=sys.stderr)
 
 
+def motion_pose(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
+                warn: Callable[[str], None] | None = _stderr) -> tuple[np.ndarray, Channels]:
+    """Every bone's nine channels at frames ``times``: ``(pose (F, B, 9) float64, channels)``.
+
+    ``pose`` is the skeleton's rest pose with each sampled curve replacing its
+    channel (:func:`preview.pose.pose_channels`): translation in model units,
+    Euler XYZ rotation in radians, scale factors. ``channels`` are the sampled
+    curves it was made from. ``times``: motion frames (F,), fractions
+    allowed; default every frame once. Curves for bones the skeleton lacks,
+    and non-finite samples, are reported once through ``warn``.
+    """
+    if channels is None:
+        channels = sample_channels(motion, times)
+    pose, missing = pose_channels(skeleton, channels.keys, channels.values)
+    if missing and warn:
+        warn(f"the skeleton has no bone with .mot index {', '.join(map(str, missing))}; "
+             f"curves for {'it' if len(missing) == 1 else 'them'} are ignored")
+    non_finite = ~np.isfinite(channels.values)
+    if non_finite.any() and warn:
+        warn(f"{int(non_finite.sum())} sampled values are NaN or infinite; the rest pose is used there")
+    return pose, channels
+
+
 def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
                 warn: Callable[[str], None] | None = _stderr, source: str | None = None,
                 drawable: bool = True) -> np.ndarray:
@@ -40,15 +63,7 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     positions that are not finite or beyond :data:`MAX_DRAWABLE` raise
     :class:`PoseError` naming ``source``.
     """
-    if channels is None:
-        channels = sample_channels(motion, times)
-    pose, missing = pose_channels(skeleton, channels.keys, channels.values)
-    if missing and warn:
-        warn(f"the skeleton has no bone with .mot index {', '.join(map(str, missing))}; "
-             f"curves for {'it' if len(missing) == 1 else 'them'} are ignored")
-    non_finite = ~np.isfinite(channels.values)
-    if non_finite.any() and warn:
-        warn(f"{int(non_finite.sum())} sampled values are NaN or infinite; the rest pose is used there")
+    pose, _ = motion_pose(motion, skeleton, times, channels=channels, warn=warn)
     positions = joint_positions(world_matrices(local_matrices(pose), skeleton.parents))
     ok = np.isfinite(positions) & (np.abs(positions) <= MAX_DRAWABLE)
     if drawable and not ok.all():
