@@ -197,10 +197,10 @@ def main(argv=None) -> int:
     for name, cls, options in (("baseline", NodeRenderer, RenderOptions(size=size, shadow=False)),
                                ("ours", FigureRenderer, RenderOptions(size=size))):
         with cls(pos, parents, colors, radii, options) as renderer:
-            keep = []
-            times = time_per_frame(lambda i, r=renderer, k=keep: k.append(r.render(i)), frames)
-            render_ms[name] = 1000 * median(times)
-            rendered[name] = keep
+            # Timed without keeping the pictures, as a command streams them: holding hundreds
+            # of fresh 0.7 MB arrays adds page faults to whichever renderer runs second.
+            render_ms[name] = 1000 * median(time_per_frame(renderer.render, frames))
+            rendered[name] = [renderer.render(i) for i in range(frames)]  # untimed: input for the encoders
 
     ours_frames = rendered["ours"]
     palette = [ours_frames[i] for i in np.linspace(0, frames - 1, 8).astype(int)]
