@@ -40,15 +40,18 @@ MAX_BUFFERED_BYTES = 2 * 1024**3
 MAX_SHEET_TILES = 400
 
 
-def gif_delays_cs(n_frames: int, fps: float) -> list[int]:
-    """Per-frame GIF delays in whole centiseconds whose running sum tracks ``n / fps``.
+def gif_delay_cs(index: int, fps: float) -> int:
+    """GIF delay of frame ``index`` in whole centiseconds, keeping the running sum on ``n / fps``.
 
     GIF cannot store 33.3 ms; 30 frames/s becomes 3, 4, 3 cs (average 33.3 ms).
     Each delay is at least 2 cs: browsers slow smaller ones down to 10 cs.
     """
-    ends = np.rint(np.arange(1, n_frames + 1) * 100.0 / fps)
-    delays = np.diff(np.concatenate([[0.0], ends])).astype(int)
-    return np.maximum(delays, 2).tolist()
+    return max(round((index + 1) * 100.0 / fps) - round(index * 100.0 / fps), 2)
+
+
+def gif_delays_cs(n_frames: int, fps: float) -> list[int]:
+    """:func:`gif_delay_cs` of frames 0 … n_frames − 1."""
+    return [gif_delay_cs(i, fps) for i in range(n_frames)]
 
 
 # --------------------------------------------------------------------------
@@ -151,7 +154,6 @@ class GifWriter:
         self.fps = fps
         self.loop = loop
         self.count = 0
-        self._ends_cs = 0.0
         stacked = np.concatenate([np.asarray(f, np.uint8) for f in palette_frames], axis=0)
         self._palette = Image.fromarray(stacked).quantize(
             colors=GIF_PALETTE_SIZE, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
@@ -168,14 +170,11 @@ class GifWriter:
             palette=self._palette, dither=Image.Dither.NONE)
 
     def add(self, frame: np.ndarray) -> None:
-        from PIL import GifImagePlugin, Image
+        from PIL import GifImagePlugin
 
         image = self._quantize(frame)
         indices = np.asarray(image)
-        # Delay of this frame: keep the running total on the exact timeline.
-        end = round((self.count + 1) * 100.0 / self.fps)
-        delay_cs = max(int(end - self._ends_cs), 2)
-        self._ends_cs = end
+        delay_cs = gif_delay_cs(self.count, self.fps)
         if self._fh is None:
             self._tmp = _temp_beside(self.target, ".gif")
             self._fh = open(self._tmp, "wb")
@@ -191,9 +190,7 @@ class GifWriter:
             else:
                 box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
         self._previous = indices
-        part = image if box == (0, 0, indices.shape[1], indices.shape[0]) else image.crop(box)
-        if part.mode != "P":
-            part = Image.fromarray(indices[box[1]:box[3], box[0]:box[2]], "P")
+        part = image if box == (0, 0, indices.shape[1], indices.shape[0]) else image.crop(box)  # stays "P"
         # Disposal 1: leave the frame in place, the next one draws only what changed over it.
         chunks = GifImagePlugin.getdata(part, offset=box[:2], duration=delay_cs * 10, disposal=1)
         self._fh.write(b"".join(chunks))
