@@ -346,25 +346,23 @@ def check_file(args) -> tuple[bool, list[str], str]:
     """
     from .compare import compare_sequences, verdict_lines, write_report
     from .golden import load_frames, load_meta, options_from_settings, save_golden
-    from .pipeline import pose_motion, render_positions
+    from .pipeline import render_motion
 
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map)
     if args.update:
         options = render_options(args)
         times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
-        positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
-        frames = list(render_positions(positions, skeleton, options))
+        frames = list(render_motion(motion, skeleton, times, options, warn=warn, source=args.motion))
         save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton)
-        return True, [f"updated golden set {args.golden}: {len(frames)} frames"], \
-            f"updated golden set {args.golden}: {len(frames)} frames"
+        said = f"updated golden set {args.golden}: {len(frames)} frames"
+        return True, [said], said
     refuse_picture_options(args)
     meta = load_meta(args.golden)
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
     expected = load_frames(args.golden, meta)
-    positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
-    actual = list(render_positions(positions, skeleton, options))
+    actual = list(render_motion(motion, skeleton, times, options, warn=warn, source=args.motion))
     comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
                                    min_ssim=args.min_ssim)
     labels = [f"{t:g}" for t in times]

@@ -137,6 +137,10 @@ def render_positions(positions: np.ndarray, skeleton, options=None) -> Iterator[
         yield from renderer.frames()
 
 
-def render_motion(motion: Motion, skeleton, times=None, options=None) -> Iterator[np.ndarray]:
-    """Pose and render: one (H, W, 3) uint8 picture per entry of ``times``."""
-    yield from render_positions(pose_motion(motion, skeleton, times), skeleton, options)
+def render_motion(motion: Motion, skeleton, times=None, options=None, *,
+                  warn: Callable[[str], None] | None = _stderr, source: str | None = None) -> Iterator[np.ndarray]:
+    """Pose and render: one (H, W, 3) uint8 picture per entry of ``times``.
+
+    ``warn`` and ``source`` as for :func:`pose_motion`.
+    """
+    yield from render_positions(pose_motion(motion, skeleton, times, warn=warn, source=source), skeleton, options)

@@ -18,7 +18,7 @@ from conftest import ROOT, run_cli
 from preview.compare import compare_sequences, verdict_lines, write_report
 from preview.golden import load_frames, load_meta, options_from_settings, save_golden
 from preview.mot import read_mot
-from preview.pipeline import pose_motion, render_positions
+from preview.pipeline import render_motion
 from preview.render import RenderOptions
 from preview.skeleton import load_skeleton
 
@@ -46,7 +46,7 @@ OPTIONS = {
 
 
 def render(motion, skeleton, times, options):
-    return list(render_positions(pose_motion(motion, skeleton, times, warn=None), skeleton, options))
+    return list(render_motion(motion, skeleton, times, options, warn=None))
 
 
 def check_against_golden(case: str, motion, skeleton, report: Path | None = None) -> tuple[bool, str]:
