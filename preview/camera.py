@@ -122,27 +122,36 @@ def fit_camera(positions, *, azimuth_deg: float = 0.0, elevation_deg: float = 15
 FOLLOW_WINDOW = 31
 
 
+#: The figure's own extent is never taken as less than this share of its largest per-frame box
+#: diagonal, so a thin upright figure (a pole, a figure seen at rest with its feet together) that
+#: sways a little is not taken for one that travels.
+MIN_EXTENT_OF_SIZE = 0.25
+
+
 def travel_and_extent(positions, root: int = 0) -> tuple[float, float]:
-    """How far the root travels and how large the figure is, both in model units.
+    """How far the root travels and how much ground the figure covers at once, both in model units.
 
     ``positions``: (F, B, 3). Travel: the diagonal of the box the root's
-    horizontal (X, Z) path covers. Extent: the diagonal of the box every joint
-    covers relative to the root's horizontal position, over all frames: what
-    a camera travelling with the root has to frame (a pounce's stretch and a
-    jump's height count; the distance walked does not).
+    horizontal (X, Z) path covers. Extent: the figure's own size on the
+    ground, frame by frame: the largest diagonal of a frame's horizontal box
+    of joints, but no less than :data:`MIN_EXTENT_OF_SIZE` of its largest
+    per-frame 3-D box diagonal. Both come from per-frame quantities (the
+    root's path, each frame's box), so a pounce's stretch or a jump's height
+    does not make the figure "bigger" than it is in any one frame.
     """
     points = np.asarray(positions, dtype=np.float64)
     path = points[:, root, [0, 2]]
-    relative = points.copy()
-    relative[..., [0, 2]] -= path[:, None, :]
     travel = float(np.linalg.norm(np.ptp(path, axis=0)))
-    extent = float(np.linalg.norm(np.ptp(relative.reshape(-1, 3), axis=0)))
-    return travel, extent
+    box = points.max(axis=1) - points.min(axis=1)                         # (F, 3) per-frame box
+    ground = float(np.linalg.norm(box[:, [0, 2]], axis=1).max(initial=0.0))
+    size = float(np.linalg.norm(box, axis=1).max(initial=0.0))
+    return travel, max(ground, MIN_EXTENT_OF_SIZE * size)
 
 
 def should_follow(positions, root: int = 0) -> bool:
-    """True when the root travels farther than the figure's own extent (:func:`travel_and_extent`):
-    a fixed camera would show the figure small, so the default camera follows it."""
+    """True when the root travels farther than the ground the figure covers in one frame
+    (:func:`travel_and_extent`): a fixed camera would show the figure small, so the default
+    camera follows it."""
     travel, extent = travel_and_extent(positions, root)
     return travel > extent
 

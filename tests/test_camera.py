@@ -145,7 +145,7 @@ def test_travelling_motions_are_followed_and_in_place_ones_not():
     in_place = walk.copy()
     in_place[..., [0, 2]] -= walk[:, :1, [0, 2]]
     assert not should_follow(in_place)
-    short, _, _ = walker(30, 21)                    # 1.2 m: less than the figure's own extent
+    short, _, _ = walker(20, 21)                    # 0.76 m: less than the ground a stride covers
     assert not should_follow(short)
 
 

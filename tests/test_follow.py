@@ -75,8 +75,8 @@ def test_in_place_motions_get_the_fixed_fit():
     assert auto.poses.shape == (1, 4, 4) and np.array_equal(auto.poses, fixed.poses)
 
 
-def test_the_bundled_motions_stay_put():
-    """The pounce and the jump move their root, but less than the figure's own extent."""
+def test_the_bundled_pounce_and_jump_are_followed_and_the_others_stay_put():
+    """The pounce and the jump travel farther than the ground the figure covers in any one frame."""
     from pathlib import Path
 
     from preview.mot import read_mot
@@ -87,7 +87,8 @@ def test_the_bundled_motions_stay_put():
     for motion in sorted((assets / "motions").glob("*.mot")):
         skeleton = load_skeleton(assets / "skeletons" / f"{motion.stem.split('_')[0]}.json")
         drawn = drawn_figure(pose_motion(read_mot(motion), skeleton, warn=None), skeleton)[0]
-        assert decide_follow(drawn, RenderOptions()).follow is False, motion.name
+        travelling = motion.stem in ("wolf_pounce", "humanoid_jump")
+        assert decide_follow(drawn, RenderOptions()).follow is travelling, motion.name
 
 
 def test_cli_options():
