@@ -37,6 +37,8 @@ MIN_DISTANCE = 0.01
 def camera_axes(azimuth_deg: float = 0.0, elevation_deg: float = 15.0) -> np.ndarray:
     """Camera orientation (3, 3): columns are the picture's right, up, and the
     camera's back axis (from the figure towards the camera), in world coordinates."""
+    if not (math.isfinite(azimuth_deg) and math.isfinite(elevation_deg)):
+        raise ValueError(f"azimuth and elevation must be finite degrees, got {azimuth_deg:g} and {elevation_deg:g}")
     az, el = math.radians(azimuth_deg), math.radians(elevation_deg)
     back = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])
     right = np.array([math.cos(az), 0.0, -math.sin(az)])

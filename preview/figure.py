@@ -395,30 +395,62 @@ def ground_grid(positions: np.ndarray, height: float, *, tile: float | None = No
 FAR_GROUND_COLOR = tuple(float(c) for c in np.mean(GROUND_COLORS, axis=0))
 
 
-def horizon_ring(ground: Ground, reach: float, color=FAR_GROUND_COLOR) -> tuple[np.ndarray, np.ndarray]:
-    """The floor from the checker's edge to the horizon: ``(vertices (8,) VERTEX, faces (8, 3) uint32)``.
+#: Where the plain floor has faded to its haze colour, in half-widths of the checker from its
+#: centre: from the checker's edge the colour changes linearly with distance on the floor, so in
+#: the picture most of the change lies just below the horizon, as haze does.
+HAZE_DISTANCE_OF_CHECKER = 8.0
+#: How far the haze goes from the floor's colour towards the background's: part of the way, so
+#: the horizon stays a visible line (the picture's elevation reads from it) and the far floor
+#: changes by 16 levels at most from the plain floor it was.
+HAZE_OF_BACKGROUND = 0.4
+
+
+def haze_color(background, color=FAR_GROUND_COLOR) -> tuple[float, float, float]:
+    """The floor's colour at the horizon (display RGB, 0..1): ``color`` moved
+    :data:`HAZE_OF_BACKGROUND` of the way towards ``background``."""
+    near, far = np.asarray(color, dtype=np.float64), np.asarray(background, dtype=np.float64)
+    return tuple(float(c) for c in near + HAZE_OF_BACKGROUND * (far - near))
+
+
+def horizon_ring(ground: Ground, reach: float, color=FAR_GROUND_COLOR, *,
+                 haze=None) -> tuple[np.ndarray, np.ndarray]:
+    """The floor from the checker's edge to the horizon: ``(vertices (V,) VERTEX, faces (T, 3) uint32)``.
 
     A square ring in the checker's plane whose hole is exactly the checker
     quad (shared edges: no gap, no overlap to fight over depth) and whose
     outside reaches ``reach`` metres from the checker's centre on each axis.
-    Plain ``color`` (display RGB, 0..1), normals +Y, triangles
+    Plain ``color`` (display RGB, 0..1): 8 vertices, 8 triangles. With
+    ``haze`` (display RGB), a second square at :data:`HAZE_DISTANCE_OF_CHECKER`
+    half-widths (no farther than ``reach``) splits it: the colour goes from
+    ``color`` at the checker's edge to ``haze`` there, and stays ``haze`` out
+    to ``reach`` (12 vertices, 16 triangles). Normals +Y, triangles
     counter-clockwise seen from above, like the checker's.
     """
     corners = ground.vertices["position"][:, [0, 2]].astype(np.float64)   # (4, 2) x, z; ccw from +Y
     centre = corners.mean(axis=0)
     half = np.abs(corners - centre).max(axis=0)
     reach = max(float(reach), float(half.max()) * 2.0)
-    outer = centre + np.sign(corners - centre) * reach
-    xz = np.concatenate([corners, outer])
-    vertices = np.zeros(8, dtype=VERTEX)
-    vertices["position"] = np.column_stack([xz[:, 0], np.full(8, ground.height), xz[:, 1]])
+    squares = [corners]
+    colors = [color]
+    if haze is not None:
+        fade = min(HAZE_DISTANCE_OF_CHECKER * float(half.max()), reach)
+        squares.append(centre + np.sign(corners - centre) * fade)
+        colors.append(haze)
+    squares.append(centre + np.sign(corners - centre) * reach)
+    colors.append(color if haze is None else haze)
+    xz = np.concatenate(squares)
+    vertices = np.zeros(len(xz), dtype=VERTEX)
+    vertices["position"] = np.column_stack([xz[:, 0], np.full(len(xz), ground.height), xz[:, 1]])
     vertices["normal"] = (0.0, 1.0, 0.0)
-    vertices["color"][:, :3] = color
+    vertices["color"][:, :3] = np.repeat(np.asarray(colors, dtype=np.float64), 4, axis=0)
     vertices["color"][:, 3] = 1.0
-    # Side i runs from corner i to corner i+1 (inner 0-3, outer 4-7); each side is a quad of two
-    # triangles, wound like the checker's (0, 1, 2): outer, inner, ... so they face +Y too.
+    # Side i of a square runs from its corner i to corner i+1; between square k (inside, corners
+    # 4k..4k+3) and k+1 each side is a quad of two triangles, wound like the checker's (0, 1, 2):
+    # outer, inner, ... so they face +Y too.
     faces = []
-    for i in range(4):
-        j = (i + 1) % 4
-        faces += [[4 + i, 4 + j, j], [4 + i, j, i]]
+    for k in range(len(squares) - 1):
+        inner, outer = 4 * k, 4 * (k + 1)
+        for i in range(4):
+            j = (i + 1) % 4
+            faces += [[outer + i, outer + j, inner + j], [outer + i, inner + j, inner + i]]
     return vertices, np.array(faces, dtype=np.uint32)

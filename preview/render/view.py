@@ -17,7 +17,7 @@ import numpy as np
 
 from .. import camera as cam
 from ..errors import RenderError
-from ..figure import Ground, default_radii, figure_size, ground_grid, ground_y, horizon_ring
+from ..figure import Ground, default_radii, figure_size, ground_grid, ground_y, haze_color, horizon_ring
 from .options import RenderOptions, antialias_mode, check_size
 
 # --------------------------------------------------------------------------- look
@@ -66,7 +66,7 @@ class _View:
     ground_y: float | None
     sphere_subdivisions: int
     light: np.ndarray            # (3,) towards the key light
-    horizon: tuple[np.ndarray, np.ndarray] | None = None   # floor beyond the checker: (8,) VERTEX, (8, 3)
+    horizon: tuple[np.ndarray, np.ndarray] | None = None   # floor beyond the checker: (V,) VERTEX, (T, 3)
 
 
 def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
@@ -114,7 +114,8 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
     znear, zfar = cam.clip_planes(poses, *seen, pad=pad)
     horizon = None
     if ground is not None and options.horizon:
-        horizon = horizon_ring(ground, _horizon_reach(poses, ground, yfov, height))
+        horizon = horizon_ring(ground, _horizon_reach(poses, ground, yfov, height),
+                               haze=haze_color(options.background))
         # The near plane comes in to where the picture's edge meets the floor (the floor passes
         # under the camera now), but no closer than 1/1000 of the figure's far plane; the far
         # plane goes out to the horizon ring, which costs no precision near the figure.
