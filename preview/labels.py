@@ -58,14 +58,22 @@ def draw_labels(pixels: np.ndarray, xy: np.ndarray, depth: np.ndarray, names: li
 
 
 def labelled(frames: Iterable[np.ndarray], renderer, names: list[str],
-             indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
-    """``frames`` of ``renderer`` (a :class:`preview.render.FigureRenderer`, frames ``indices``,
-    default all in order) with each drawn joint's name from ``names`` (one per drawn joint)."""
+             indices: Iterable[int] | None = None, positions=None) -> Iterator[np.ndarray]:
+    """``frames`` of ``renderer`` (a :class:`preview.render.FigureRenderer` or
+    :class:`preview.render.MeshRenderer`, frames ``indices``, default all in order) with
+    each joint's name from ``names`` at its place seen by the renderer's camera.
+
+    ``positions``: (F, B, 3) the joints that ``names`` (B) name, world metres; default
+    the stick figure's own drawn joints (``renderer.positions``). A mesh renderer's
+    points are the corners of the mesh's boxes, so its caller passes the skeleton's
+    drawn joints (:func:`preview.pipeline.drawn_figure`).
+    """
     view = renderer.view
+    joints = renderer.positions if positions is None else np.asarray(positions, dtype=np.float64)
     order = range(renderer.frame_count) if indices is None else indices
     for frame, pixels in zip(order, frames):
         pose = view.poses[frame if len(view.poses) > 1 else 0]
-        xy, depth = joint_pixels(renderer.positions[frame], pose, yfov=view.yfov, size=(view.width, view.height))
+        xy, depth = joint_pixels(joints[frame], pose, yfov=view.yfov, size=(view.width, view.height))
         yield draw_labels(pixels, xy, depth, names)
 
 

@@ -30,7 +30,7 @@ def render_file(args) -> str:
     Everything is checked before any rendering: the output path and format,
     the picture options, the motion and the skeleton.
     """
-    from ...pipeline import figure_renderer, model_renderer, pose_motion
+    from ...pipeline import drawn_figure, figure_renderer, model_renderer, pose_motion
     from ...write import check_buffered, check_output_path, even_size, open_writer, output_kind, write_frames
 
     if args.sheet is not None:
@@ -45,17 +45,23 @@ def render_file(args) -> str:
     options = render_options(args)
     motion = load_motion(args.motion, args)
     skeleton, model = load_drawn(args)
-    if model is not None and getattr(args, "labels", False):
-        raise UsageError("--labels names the stick figure's joints; it cannot be used with --model")
     times = selected_times(motion, args)
     w, h = options.size
     check_buffered(kind, w, h, len(times), args.output)      # WebP/APNG hold every frame: refuse up front
+    label_joints = None                                     # the stick figure's own joints
     if model is None:
         positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
         renderer = figure_renderer(positions, skeleton, options, warn=warn)
     else:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
                                   source=args.motion, model_source=args.model)
+        skeleton = model.skeleton if skeleton is None else skeleton
+        if args.labels:
+            # The mesh renderer holds the skinned mesh's boxes, not joints: the names go at the
+            # joints of the skeleton that moves the mesh, posed again (cheap next to skinning;
+            # the warnings were given the first time).
+            joints = pose_motion(motion, skeleton, times, warn=None, source=args.motion)
+            label_joints = drawn_figure(joints, skeleton, None)[0]
     loop = motion.loop if args.loop is None else args.loop
     if kind == "mp4" and even_size(w, h) != (w, h):
         pw, ph = even_size(w, h)
@@ -66,7 +72,7 @@ def render_file(args) -> str:
             if not args.labels:
                 return renderer.frames(indices)
             from ...labels import drawn_names, labelled
-            return labelled(renderer.frames(indices), renderer, drawn_names(skeleton), indices)
+            return labelled(renderer.frames(indices), renderer, drawn_names(skeleton), indices, label_joints)
 
         if kind == "sheet":
             shown = spread(len(times), args.sheet)
