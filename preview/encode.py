@@ -38,12 +38,18 @@ import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.spatial.transform import Rotation, Slerp
 
 from .errors import PreviewError
 from .mot import FPS, Curve, Motion, read_mot, write_mot
+
+if TYPE_CHECKING:
+    from scipy.spatial.transform import Rotation
+
+# scipy is imported where a rotation is made: the command line takes FAMILIES and DEFAULT_MAX_ERROR
+# from here for every command's parser, and scipy.spatial costs ``info`` most of a second.
 
 #: The ``--family`` choices.
 FAMILIES = ("auto", "full", "semi", "quantized")
@@ -101,6 +107,8 @@ def bvh_local_pose(skeleton, bvh) -> tuple[np.ndarray, Rotation, list[int]]:
     major), animated)``: translation is the rest offset plus any position
     channels; ``animated`` lists the bones with rotation channels.
     """
+    from scipy.spatial.transform import Rotation
+
     n = len(bvh.values)
     at = {name: b for b, name in enumerate(skeleton.names)}
     translation = np.repeat(np.asarray(skeleton.rest[:, 0:3], dtype=np.float64)[None], n, axis=0)
@@ -140,6 +148,8 @@ def resample(translation: np.ndarray, rotation: Rotation, rate: float, fps: floa
     ``(translation (K, B, 3), rotation (K·B), K)``; a whole-number ratio keeps
     the source frames themselves.
     """
+    from scipy.spatial.transform import Rotation, Slerp
+
     n, bones = translation.shape[:2]
     count = int(math.floor((n - 1) * fps / rate + 1e-9)) + 1
     at = np.minimum(np.arange(count) * (rate / fps), n - 1)

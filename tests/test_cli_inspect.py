@@ -209,11 +209,12 @@ def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
 
 
 def test_info_and_dump_do_not_load_the_renderer(write_file):
-    # Start-up time of the inspecting commands: no GL, pyrender, trimesh or scikit-image.
+    # Start-up time of the inspecting commands: no GL, pyrender, trimesh, scikit-image or scipy, although
+    # the parser they build takes its defaults from preview.render, preview.compare and preview.encode.
     path = sample_file(write_file)
     code = ("import sys; from preview.cli import main; main(['info', sys.argv[1]]); main(['dump', sys.argv[1]]);"
             "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'pyrender', 'trimesh', 'OpenGL', 'skimage',"
-            " 'PIL', 'imageio', 'jsonschema'}); print('HEAVY', heavy, file=sys.stderr)")
+            " 'PIL', 'imageio', 'jsonschema', 'scipy'}); print('HEAVY', heavy, file=sys.stderr)")
     import subprocess
     import sys
     proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,

@@ -120,14 +120,20 @@ def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, ent
     return skeleton
 
 
-def parse_size(text: str) -> tuple[int, int]:
-    """``"640x480"`` → (640, 480); checked against the renderer's limits before anything is allocated."""
+def parse_size(text) -> tuple[int, int]:
+    """``"640x480"`` → (640, 480); checked against the renderer's limits before anything is allocated.
+
+    A ``(width, height)`` tuple (the parser's default is RenderOptions.size itself) is checked the same way."""
     from ..render import check_size
 
-    try:
-        w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
-    except ValueError:
-        raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x480") from None
+    if isinstance(text, tuple):
+        w, h = text
+        text = f"{w}x{h}"
+    else:
+        try:
+            w, h = (int(v) for v in text.lower().replace("×", "x").split("x"))
+        except ValueError:
+            raise UsageError(f"--size {text!r}: expected WIDTHxHEIGHT, e.g. 480x480") from None
     try:
         return check_size((w, h))
     except PreviewError as exc:
@@ -141,7 +147,7 @@ def render_options(args):
     return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
                          distance=args.distance, zoom=args.zoom, follow=args.follow,
                          backend=args.backend, ground=not args.no_ground,
-                         antialias="none" if args.no_antialias else "fxaa")
+                         antialias="none" if args.no_antialias else RenderOptions.antialias)
 
 
 def selected_times(motion: Motion, args):

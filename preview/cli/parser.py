@@ -2,10 +2,11 @@
 
 Only options and their help live here; a sub-command names its function by
 ``func`` (a key of :data:`preview.cli.main.COMMANDS`), so this module imports no
-command. Defaults come from their one home (preview.compare, preview.mot.FPS,
-preview.encode); the picture defaults are RenderOptions' field defaults written
-out, since importing the renderer costs every command (even ``info``) most of a
-second; tests/test_cli_layout.py keeps the two equal.
+command. Every default is the library's own object, taken from its one home:
+the picture's from :class:`preview.render.RenderOptions` (a light module: no GL
+until a frame is drawn), the backends from preview.render, the comparison's from
+preview.compare, the output rate from preview.mot.FPS, the encoder's from
+preview.encode.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import os
 from .. import __version__
 from ..errors import UsageError
 from ..mot import FPS, GAMES
+from ..render import BACKENDS, RenderOptions
 from ..write import FORMATS
 from .common import PICTURE_OPTIONS, PROG
 
@@ -94,31 +96,35 @@ def build_parser() -> argparse.ArgumentParser:
 
     def camera_args(p, frames=True):
         g = p.add_argument_group("picture and camera")
-        g.add_argument("--size", default="480x480", metavar="WxH", help="picture size in pixels (default 480x480)")
-        g.add_argument("--azimuth", type=float, default=0.0, metavar="DEG",
-                       help="turn the camera about the vertical axis; 0 looks from +Z, 90 from +X (default 0)")
-        g.add_argument("--elevation", type=float, default=15.0, metavar="DEG",
-                       help="look down from above by this angle (default 15)")
-        g.add_argument("--distance", type=float, metavar="D",
+        g.add_argument("--size", default=RenderOptions.size, metavar="WxH",
+                       help="picture size in pixels (default {}x{})".format(*RenderOptions.size))
+        g.add_argument("--azimuth", type=float, default=RenderOptions.azimuth, metavar="DEG",
+                       help="turn the camera about the vertical axis; 0 looks from +Z, 90 from +X "
+                            f"(default {RenderOptions.azimuth:g})")
+        g.add_argument("--elevation", type=float, default=RenderOptions.elevation, metavar="DEG",
+                       help=f"look down from above by this angle (default {RenderOptions.elevation:g})")
+        g.add_argument("--distance", type=float, default=RenderOptions.distance, metavar="D",
                        help="camera distance in model units: metres once the skeleton's units or --scale convert "
                             "them (default: fitted to the motion)")
-        g.add_argument("--zoom", type=float, default=1.0, help="magnify the fitted view (default 1)")
-        g.add_argument("--follow", dest="follow", action="store_true", default=None,
+        g.add_argument("--zoom", type=float, default=RenderOptions.zoom,
+                       help=f"magnify the fitted view (default {RenderOptions.zoom:g})")
+        g.add_argument("--follow", dest="follow", action="store_true", default=RenderOptions.follow,
                        help="the camera tracks the root bone (default: when the root travels farther than "
                             "the figure's own extent)")
-        g.add_argument("--no-follow", dest="follow", action="store_false", default=None,
+        g.add_argument("--no-follow", dest="follow", action="store_false", default=RenderOptions.follow,
                        help="a fixed camera that sees the whole motion, however far it travels")
+        # RenderOptions.ground and .antialias are on by default: the flags turn them off.
         g.add_argument("--no-ground", action="store_true", help="no ground grid")
         g.add_argument("--no-antialias", action="store_true",
                        help="leave edges as drawn, without smoothing (the picture before antialiasing existed)")
-        g.add_argument("--backend", choices=["osmesa", "egl"], default="osmesa",
-                       help="offscreen GL: osmesa (CPU, default) or egl")
+        g.add_argument("--backend", choices=list(BACKENDS), default=RenderOptions.backend,
+                       help=f"offscreen GL: osmesa (CPU) or egl (default {RenderOptions.backend})")
         if not frames:
             return
         t = p.add_argument_group("frames")
         t.add_argument("--start", type=float, default=0.0, metavar="FRAME", help="first motion frame (default 0)")
         t.add_argument("--end", type=float, metavar="FRAME", help="last motion frame, inclusive (default: the last)")
-        t.add_argument("--fps", type=float, default=float(FPS),
+        t.add_argument("--fps", type=float, default=FPS,
                        help=f"output frames per second; other than {FPS} resamples the curves (default {FPS})")
         t.add_argument("--speed", type=float, default=1.0, help="playback speed factor (default 1)")
 
@@ -204,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the .mot to write; OUT.mot.json gets the index map (bone name: .mot index)")
     p.add_argument("--family", choices=FAMILIES, default="auto",
                    help="curve family: auto (default) takes, per curve, the smallest one within --max-error")
-    p.add_argument("--fps", type=float, default=float(FPS),
+    p.add_argument("--fps", type=float, default=FPS,
                    help=f"resample to this rate (default {FPS}, the rate a .mot plays at)")
     p.add_argument("--max-error", type=float, default=DEFAULT_MAX_ERROR, metavar="E",
                    help=f"largest difference between a decoded curve and the source, in the channel's unit "

@@ -9,7 +9,9 @@ The only package that touches GL, one module per step:
 
 pyrender, and with it PyOpenGL, is imported lazily by :func:`load_pyrender`,
 because ``PYOPENGL_PLATFORM`` has to be set before the first import of OpenGL
-and the backend is an option of the call.
+and the backend is an option of the call. Importing this package loads only
+:mod:`.options` and :mod:`.platform`; the renderers and the view planning
+(which pull in trimesh) load when one of their names is first used.
 
 How a frame is drawn (:class:`FigureRenderer`, the fast path):
 
@@ -36,7 +38,8 @@ fast path's pictures.
 without it memory grows without bound under OSMesa.
 """
 
-from .base import _material, _primitive, _Renderer, _scene  # noqa: F401
+# Light: the options (no GL) and the platforms (ctypes; pyrender only when load_pyrender is called),
+# so that the command line takes its defaults from RenderOptions without loading the renderer.
 from .options import ANTIALIAS, MAX_SIDE, MIN_SIDE, RenderOptions, antialias_mode, check_size  # noqa: F401
 from .platform import (  # noqa: F401
     BACKENDS,
@@ -59,21 +62,30 @@ from .platform import (  # noqa: F401
     load_pyrender,
     program_count,
 )
-from .stick import FigureRenderer, render_frames  # noqa: F401
-from .view import (  # noqa: F401
-    AMBIENT,
-    GAMMA,
-    HORIZON_CHECKER_MARGIN,
-    KEY_LIGHT,
-    KEY_LIGHT_ABOVE,
-    KEY_LIGHT_LEFT,
-    SHADOW_COLOR,
-    _ground_gain,
-    _horizon_reach,
-    _plan,
-    _shadow_lift,
-    _to_linear,
-    _View,
-    key_light_axes,
-    shade,
-)
+
+#: Names loaded on first use (PEP 562): view imports the figure, and with it trimesh, which costs
+#: every command (``info`` too) most of a second; only drawing needs them.
+_LAZY = {
+    "base": ("_material", "_primitive", "_Renderer", "_scene"),
+    "stick": ("FigureRenderer", "render_frames"),
+    "view": ("AMBIENT", "GAMMA", "HORIZON_CHECKER_MARGIN", "KEY_LIGHT", "KEY_LIGHT_ABOVE", "KEY_LIGHT_LEFT",
+             "SHADOW_COLOR", "_ground_gain", "_horizon_reach", "_plan", "_shadow_lift", "_to_linear", "_View",
+             "key_light_axes", "shade"),
+}
+_HOME = {name: module for module, names in _LAZY.items() for name in names}
+
+
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    # Written out (not importlib) so that tests/test_layout.py sees these edges of the import graph.
+    from . import base, stick, view
+
+    value = getattr({"base": base, "stick": stick, "view": view}[home], name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_HOME))

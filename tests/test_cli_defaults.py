@@ -1,0 +1,82 @@
+"""The command line's defaults are the library's own objects (one home each), and taking them costs no GL:
+preview.render is light until a renderer is used."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+
+def _picture(argv):
+    from preview.cli import build_parser
+
+    return build_parser().parse_args(argv)
+
+
+@pytest.mark.parametrize("argv", [["render", "a.mot", "-o", "a.gif"], ["check", "a.mot", "--golden", "g", "--update"],
+                                  ["skeleton", "show", "rig.json", "-o", "rest.png"]])
+def test_the_picture_defaults_are_render_options_objects(argv):
+    from preview.render import RenderOptions
+
+    args = _picture(argv)
+    for name in ("size", "azimuth", "elevation", "distance", "zoom", "follow", "backend"):
+        assert getattr(args, name) is getattr(RenderOptions, name), name
+
+
+def test_the_options_built_from_the_defaults_are_render_options_defaults():
+    from preview.cli import render_options
+    from preview.render import RenderOptions
+
+    options = render_options(_picture(["render", "a.mot", "-o", "a.gif"]))
+    # every field the command line sets, compared with a RenderOptions made without arguments
+    assert dataclasses.asdict(options) == dataclasses.asdict(RenderOptions())
+
+
+def test_the_backends_are_the_platforms_and_the_frame_rates_the_motions():
+    from preview.cli import SUBCOMMANDS, build_parser
+    from preview.mot import FPS
+    from preview.render import BACKENDS
+
+    build_parser()
+    render = SUBCOMMANDS["render"]
+    backend = next(a for a in render._actions if a.dest == "backend")
+    assert tuple(backend.choices) == BACKENDS
+    assert render.get_default("fps") is FPS
+    assert SUBCOMMANDS["encode"].get_default("fps") is FPS
+
+
+def test_the_check_and_encode_defaults_are_the_library_objects():
+    from preview import compare, encode
+    from preview.cli import SUBCOMMANDS, build_parser
+
+    build_parser()
+    check, enc = SUBCOMMANDS["check"], SUBCOMMANDS["encode"]
+    assert check.get_default("tolerance") is compare.DEFAULT_TOLERANCE
+    assert check.get_default("max_share") is compare.DEFAULT_MAX_SHARE
+    assert check.get_default("min_ssim") is compare.DEFAULT_MIN_SSIM
+    assert enc.get_default("max_error") is encode.DEFAULT_MAX_ERROR
+    family = next(a for a in enc._actions if a.dest == "family")
+    assert family.choices is encode.FAMILIES
+
+
+def test_a_size_given_on_the_line_is_still_parsed_and_checked():
+    from preview.cli import parse_size, render_options
+    from preview.errors import UsageError
+
+    assert render_options(_picture(["render", "a.mot", "-o", "a.gif", "--size", "64x32"])).size == (64, 32)
+    with pytest.raises(UsageError, match="outside 16..8192"):
+        parse_size("8x8")
+    with pytest.raises(UsageError, match="outside 16..8192"):
+        parse_size((8, 8))                       # a tuple (a Namespace built by a program) is checked too
+
+
+def test_the_render_package_loads_its_renderers_on_first_use():
+    import preview.render as render
+    from preview.render import stick, view
+
+    assert render.FigureRenderer is stick.FigureRenderer
+    assert render._plan is view._plan
+    assert {"FigureRenderer", "shade", "RenderOptions"} <= set(dir(render))
+    with pytest.raises(AttributeError, match="no attribute 'FigureRendrer'"):
+        render.FigureRendrer  # noqa: B018
