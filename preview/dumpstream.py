@@ -2,12 +2,12 @@
 
     Motion ──sample one curve──▶ its values ──JSON text──▶ stdout   (then the next curve)
 
-:func:`preview.cli.dump_document` builds the whole document first: for a
+:func:`preview.dump.dump_document` builds the whole document first: for a
 2 kB file that claims 65 534 frames of 252 curves that is 16 million Python
 floats (hundreds of MiB) before the first byte is printed. The writers here
 print the same bytes — :func:`write_json` exactly what ``json.dump`` of that
 document prints, with ``indent=1`` or compact separators, and
-:func:`write_csv` what :func:`preview.cli.write_csv` prints — while holding one
+:func:`write_csv` what :func:`preview.dump.write_csv` prints — while holding one
 channel's values (JSON) or :data:`CSV_BLOCK` frames (CSV) at a time. The
 joint positions with ``--skeleton`` are posed once, (F, B, 3), bounded by
 :data:`preview.pipeline.MAX_JOINT_FRAMES`.

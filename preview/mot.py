@@ -12,10 +12,11 @@ family at 48, the frame count stored without the +1); ``read_mot`` tells the
 two apart where the record size against the data offsets leaves one reading.
 
 Choices the spec leaves open (marked [guess] there) live here as named
-constants: the pghalf subnormals (:func:`pghalf_to_float`), what a missing
-terminator does (:data:`MISSING_TERMINATOR`), how far data blocks may overlap
-(:data:`OVERLAP_LIMIT`), the writer's block alignment (:data:`DATA_ALIGN`), and
-how the game is told from the bytes (:func:`fitting_games`, :func:`guess_game`).
+constants: the pghalf subnormals (:func:`pghalf_to_float`), how far data
+blocks may overlap (:data:`OVERLAP_LIMIT`), the writer's block alignment
+(:data:`DATA_ALIGN`), and how the game is told from the bytes
+(:func:`fitting_games`, :func:`guess_game`). A record list without its
+terminator is read with a warning (an error with ``strict=True``).
 """
 
 from __future__ import annotations
@@ -48,12 +49,6 @@ CHANNEL_NAMES = (
     "rotation.x", "rotation.y", "rotation.z",
     "scale.x", "scale.y", "scale.z",
 )
-
-# A file whose record list has no terminator is read with a warning, every
-# record counted by the header taken as a curve. Exporters in the wild forget
-# it; the curves before are still good. ``read_mot(..., strict=True)`` makes it
-# an error instead.
-MISSING_TERMINATOR = "warn"
 
 # Records may share a data block [guess: nothing in the spec forbids it].
 # Records with the same offset, family and key count get one decode: their
@@ -462,8 +457,9 @@ class _Reader:
                       f"record count {count} runs past the end of the file: "
                       f"{count} records need bytes 8–{end_records}, the file has {len(buf)}")
         else:
-            if MISSING_TERMINATOR == "error":
-                self.fail(end_records, "missing terminator record (property 0xFF)")
+            # No terminator [guess]: exporters in the wild forget it and the curves before are still
+            # good, so every record the header counts is taken as a curve, with a warning (an error
+            # with strict=True).
             self.warn(end_records, f"no terminator record among the {count} records; all taken as curves")
             n_curves = count
 

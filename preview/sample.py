@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mot import CHANNEL_NAMES, FPS, Curve, Motion
+from .mot import FPS, Curve, Motion
 
 
 def hermite(key_frames, p, m0, m1, frames) -> np.ndarray:
@@ -62,10 +62,6 @@ class Channels:
     keys: list[tuple[int, int]]
     values: np.ndarray
     curves: list[Curve]
-
-    def names(self) -> list[str]:
-        """Column names such as ``"bone-1.position.x"``."""
-        return [f"bone{b}.{CHANNEL_NAMES[c]}" for b, c in self.keys]
 
 
 def default_frames(motion: Motion) -> np.ndarray:

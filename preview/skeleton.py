@@ -33,7 +33,6 @@ from .skeletons.skeleton import (  # noqa: F401
     NAMELESS,
     REST_FIELDS,
     SIDE_COLORS,
-    SIDES,
     UNITS_IN_METRES,
     UP_AXES,
     Skeleton,

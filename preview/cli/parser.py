@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "all entries of an MD are drawn, --entry N draws entry N alone")
         p.add_argument("--bones", action="store_true", help="with --model: draw the stick figure over the mesh")
 
-    def output_args(p, required=False):
+    def output_args(p):
         skeleton_args(p)
         model_args(p)
         p.add_argument("-o", "--output", metavar="PATH",

@@ -17,8 +17,6 @@ import numpy as np
 from ..errors import SkeletonError
 from .limits import NO_INDEX
 
-SIDES = ("left", "right", "centre")
-
 # Okabe–Ito blue and vermillion, the pair most commonly told apart under all
 # three colour-vision deficiencies; centre is a neutral grey, distinct from
 # both in hue and from the blue in lightness. RGB in 0..1.
