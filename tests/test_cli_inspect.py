@@ -202,7 +202,7 @@ def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(args[0]))
 
-    monkeypatch.setattr(preview.mot, "open", refuse, raising=False)
+    monkeypatch.setattr(preview.mot.read, "open", refuse, raising=False)
     assert main(["info", str(sample_file(write_file))]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "walk.mot: cannot read: Permission denied" in err[0]
