@@ -147,7 +147,8 @@ def test_no_skeleton_format_imports_the_loader():
     edges = import_edges(modules())
     loaders = {"preview.skeletons.loader", "preview.skeleton", "preview"}
     formats = {"preview.skeletons.limits", "preview.skeletons.skeleton", "preview.skeletons.schema",
-               "preview.skeletons.bvh", "preview.skeletons.gltf", "preview.model"}
+               "preview.skeletons.bvh", "preview.skeletons.gltf", "preview.model", "preview.model.layout",
+               "preview.model.bones", "preview.model.read", "preview.model.write"}
     assert formats <= set(modules())
     assert {(a, b) for a, b in edges if a in formats and b in loaders} == set()
     # the leaf: it reads files through preview.bounded, which itself imports only the errors

@@ -1,92 +1,45 @@
-"""Okami's model files: a character's skeleton and its skinned meshes.
+"""Read a model file: .mdb / .md / .scr bytes ──read_model──▶ Model (Skeleton + ModelMesh …).
 
-    .mdb / .md / .scr bytes ──read_model──▶ Model (Skeleton + ModelMesh …)
-    bone table ──skeleton_document──▶ skeleton JSON ──skeleton.parse_skeleton──▶ Skeleton
-    tables ──write_mdb / write_container──▶ bytes          (tests and the bundled assets)
-
-The layouts are in ``docs/model-format.md``; every table there is one numpy
-structured dtype below, shared by reader and writer. An **MDB** is one model:
-a bone table and meshes. An **MD** (container version 0) or **SCR** (version 1)
-holds several MDBs, one per entry, each with a placement; the entries of an MD
-share one skeleton, the entries of an SCR are separate objects.
-
-Reading is strict about structure: every count is checked against the bytes
-that remain before anything is allocated, every offset against the file, and
-each problem is a :class:`ModelFormatError` with its byte offset. Values are
-tolerated with a warning (``Model.warnings``): over-bright colours, weights
-that do not sum to one, strip flags nobody knows.
-
-The skeleton a model gives has no names in the file: the implicit root is
-``"root"`` (``.mot`` index −1), MDB bone *i* is ``"i"`` (``.mot`` index *i*),
-and sides are guessed from the rest positions (:func:`guess_sides`).
+Strict about structure (every count against the bytes that remain, every
+offset against the file, a :class:`ModelFormatError` with its byte offset),
+tolerant of values, with a warning (``Model.warnings``).
 """
 
 from __future__ import annotations
 
-import functools
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .errors import ModelFormatError, UsageError
-from .skeletons.schema import parse_skeleton
-from .skeletons.skeleton import Skeleton
-
-MDB_MAGIC = b"mdb\0"
-CONTAINER_MAGIC = b"scr\0"
-
-# --------------------------------------------------------------------------
-# The tables of docs/model-format.md, little-endian throughout.
-
-MDB_HEADER = np.dtype([("magic", "S4"), ("bones", "<u4"), ("bone_count", "<u2"), ("mesh_count", "<u2"),
-                       ("unknown", "<u4", (5,))])                      # 32 bytes; mesh offsets follow
-MESH_OFFSET = np.dtype("<u4")                                          # from the MDB's start
-BONE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("parent", "<i4")])  # offset from the parent
-MESH_HEADER = np.dtype([("vertices", "<u4"), ("normals", "<u4"), ("uvs", "<u4"), ("colors", "<u4"),
-                        ("weights", "<u4"), ("vertex_count", "<u2"), ("texture", "<u2"),
-                        ("unknown", "<u4", (2,))])                     # offsets from the header, 0 = absent
-MD_VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("flag", "<u4")])
-SCR_VERTEX = np.dtype([("x", "<i2"), ("y", "<i2"), ("z", "<i2"), ("flag", "<u2")])  # positions × 1/100
-COLOR = np.dtype([("rgba", "u1", (4,))])                               # 128 = full intensity
-WEIGHT = np.dtype([("pad", "u1"), ("bones", "u1", (3,)), ("weights", "u1", (3,)), ("end", "u1")])
-CONTAINER_HEADER = np.dtype([("magic", "S4"), ("version", "<u4"), ("entry_count", "<u4"), ("unknown", "<u4")])
-ENTRY_OFFSET = np.dtype("<u4")                                         # from the file's start
-MD_ENTRY = np.dtype([("mdb", "<i4"), ("unknown0", "<u4"), ("scale", "<f4", (3,)), ("rotation", "<f4", (3,)),
-                     ("location", "<f4", (3,)), ("unknown1", "V20")])  # mdb: from the entry's start
-SCR_ENTRY = np.dtype([("mdb", "<i4"), ("unknown0", "V18"), ("location", "<i2", (3,)), ("rotation", "<i2", (3,)),
-                      ("scale", "<i2", (3,)), ("unknown1", "V12")])     # placement × 1/4096
-
-
-
-@functools.cache
-def known_part(dtype: np.dtype) -> np.dtype:
-    """A record without its trailing ``unknown`` fields: what the reader reads of it.
-
-    The tables give a record's full size (the writer writes it, so the
-    layout is the exporter's), but nothing depends on the trailing unknown
-    bytes, so a file that ends right after a record's last known field
-    still reads.
-    """
-    names = list(dtype.names)
-    while names[-1].startswith("unknown"):
-        names.pop()
-    fields = [dtype.fields[n] for n in names]
-    return np.dtype({"names": names, "formats": [f[0] for f in fields], "offsets": [f[1] for f in fields],
-                     "itemsize": max(f[1] + f[0].itemsize for f in fields)})
-
-
-# Strip flags, one per vertex [tool]: a restart makes no triangle; FRONT makes
-# (k−2, k−1, k) from vertex k, BACK (k−1, k−2, k). A writer alternates them
-# along a strip, so every triangle comes out with the same facing.
-STRIP_RESTART, STRIP_FRONT, STRIP_BACK = 0x8000, 0, 1
-
-COLOR_SCALE = 128.0          # [tool] u8 / 128, so 0x80 is 1.0 and the top half is over-bright
-WEIGHT_SCALE = 255.0         # [tool] u8 / 255; the writer makes the three sum to 255
-PS2_INDEX_SCALE = 4          # [tool] the PS2 release stores bone index × 4 …
-PS2_WEIGHT_SCALE = 100.0     # … and weights in hundredths
+from ..errors import ModelFormatError, UsageError
+from ..skeletons.schema import parse_skeleton
+from ..skeletons.skeleton import Skeleton
+from .bones import skeleton_document
+from .layout import (
+    BONE,
+    COLOR,
+    COLOR_SCALE,
+    CONTAINER_HEADER,
+    CONTAINER_MAGIC,
+    ENTRY_OFFSET,
+    MDB_HEADER,
+    MDB_MAGIC,
+    MDB_VARIANT,
+    MESH_HEADER,
+    MESH_OFFSET,
+    PS2_INDEX_SCALE,
+    PS2_WEIGHT_SCALE,
+    STRIP_BACK,
+    STRIP_FRONT,
+    STRIP_RESTART,
+    VARIANTS,
+    WEIGHT,
+    WEIGHT_SCALE,
+    known_part,
+)
 
 # Tables of one file may point at the same bytes; nothing forbids it, but a
 # hostile file of 65 535 mesh offsets all naming one large mesh would decode it
@@ -94,35 +47,9 @@ PS2_WEIGHT_SCALE = 100.0     # … and weights in hundredths
 # times the file's size [guess: real files do not share tables at all].
 DECODE_LIMIT = 4.0
 
-# Sides from rest x: within this share of the figure's size of its centre is
-# centre [guess: the models face +Z, so their left is +X].
-SIDE_TOLERANCE = 0.02
-
 # Refused before reading: a character's MD is a few hundred kilobytes; this
 # only stops /dev/zero or a mistaken disk image from being read into memory.
 MAX_FILE_BYTES = 256 * 1024 * 1024
-
-# The largest .mot bone index (the record's bone field is an i8 and 127 marks
-# the terminator's; -1..127 is what a skeleton file admits).
-MAX_MOT_INDEX = 127
-
-
-@dataclass(frozen=True)
-class Variant:
-    """What differs between MD and SCR containers (an MDB alone reads as MD)."""
-
-    name: str
-    vertex: np.dtype
-    position_scale: float
-    entry: np.dtype
-    placement_scale: float
-
-
-VARIANTS = {
-    0: Variant("MD", MD_VERTEX, 1.0, MD_ENTRY, 1.0),
-    1: Variant("SCR", SCR_VERTEX, 1 / 100, SCR_ENTRY, 1 / 4096),
-}
-MDB_VARIANT = VARIANTS[0]
 
 
 # --------------------------------------------------------------------------
@@ -232,13 +159,13 @@ def load_model_skeleton(spec: str, *, entry: int | None = None, warn: Callable[[
 def read_model_bytes(spec) -> tuple[bytes, str]:
     """The bytes of a model file or archive member and the name it gives the model (the file's stem,
     ``<archive stem>_<member stem>`` for a member); an unreadable file is a ModelFormatError."""
-    from .archive import is_member_spec, open_member, split_member_spec
+    from ..archive import is_member_spec, open_member, split_member_spec
 
     name = os.fspath(spec)
     if is_member_spec(name):
         member, data = open_member(name)
         return data, f"{_stem(split_member_spec(name)[0])}_{_stem(member.name)}"
-    from .bounded import read_bounded
+    from ..bounded import read_bounded
 
     data = read_bounded(name, MAX_FILE_BYTES, ModelFormatError,
                         lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; is this a model file?")
@@ -482,66 +409,6 @@ def _in_cycle(parents: np.ndarray) -> np.ndarray:
     return np.flatnonzero(up[:count] != count)
 
 
-def rest_positions(offsets: np.ndarray, parents: np.ndarray) -> np.ndarray:
-    """World rest positions (B, 3) from parent-relative offsets (B, 3): sums up each chain to the root.
-
-    ``parents``: (B,) −1 for the root (at the origin), acyclic. Pointer
-    jumping, so bones may come in any order.
-    """
-    count = len(parents)
-    up = np.append(np.where(parents < 0, count, parents), count)
-    world = np.vstack([np.asarray(offsets, dtype=np.float64).reshape(count, 3), np.zeros((1, 3))])
-    for _ in range(max(1, math.ceil(math.log2(count + 1))) + 1):
-        world = world + world[up] * (up != count)[:, None]
-        up = np.where(up != count, up[up], count)
-    return world[:count]
-
-
-def guess_sides(positions: np.ndarray) -> list[str]:
-    """``"left"`` (x above the figure's centre), ``"right"`` (below) or ``"centre"``, per joint.
-
-    ``positions``: (B, 3) world rest positions. The figure's centre is the
-    middle of its x extent (origin included); within :data:`SIDE_TOLERANCE`
-    of the figure's largest extent of it counts as centre. [guess]
-    """
-    if len(positions) == 0:
-        return []
-    points = np.vstack([positions, np.zeros((1, 3))])
-    size = float(np.ptp(points, axis=0).max())
-    centre = (points[:, 0].max() + points[:, 0].min()) / 2
-    x = positions[:, 0] - centre
-    tolerance = SIDE_TOLERANCE * size
-    return ["left" if v > tolerance else "right" if v < -tolerance else "centre" for v in x]
-
-
-def skeleton_document(bones: np.ndarray, name: str, *, file: str | None = None, offset: int = 0,
-                      warnings: list[str] | None = None) -> dict:
-    """A checked bone table (B,) BONE -> a skeleton-file dict: ``"root"`` plus bones ``"0"`` … ``"B−1"``.
-
-    The root is implicit in the file: at the origin, ``.mot`` index −1, not
-    drawn (it stands on the ground). Bone *i* has ``.mot`` index *i* up to
-    127, the largest a ``.mot`` addresses; later bones get none (a warning).
-    """
-    offsets = np.stack([bones["x"], bones["y"], bones["z"]], axis=1).astype(np.float64)
-    parents = bones["parent"].astype(np.int64)
-    sides = guess_sides(rest_positions(offsets, parents))
-    doc_bones = [{"name": "root", "index": -1, "parent": None, "translation": [0.0, 0.0, 0.0], "draw": False}]
-    for i in range(len(bones)):
-        bone = {"name": str(i)}
-        if i <= MAX_MOT_INDEX:
-            bone["index"] = i
-        bone["parent"] = "root" if parents[i] < 0 else str(int(parents[i]))
-        # The shortest decimal that is the same float32, so a converted skeleton reads 0.03, not 0.0299999993.
-        bone["translation"] = [float(str(np.float32(v))) for v in offsets[i]]
-        if sides[i] != "centre":
-            bone["side"] = sides[i]
-        doc_bones.append(bone)
-    if len(bones) > MAX_MOT_INDEX + 1 and warnings is not None:
-        warnings.append(f"byte {offset}: {len(bones)} bones; bones {MAX_MOT_INDEX + 1} and up get no .mot index "
-                        f"(a .mot addresses bones up to {MAX_MOT_INDEX})")
-    return {"name": name, "up": "y", "bones": doc_bones}
-
-
 def _vec(v) -> str:
     return "(" + ", ".join(f"{float(x):.4g}" for x in v) + ")"
 
@@ -550,109 +417,3 @@ def _frozen(a):
     if a is not None:
         a.setflags(write=False)
     return a
-
-
-# --------------------------------------------------------------------------
-# Writing (tests and the bundled assets build their files with these).
-
-
-@dataclass
-class MeshTables:
-    """One mesh as the file stores it.
-
-    ``vertices``: (V,) :data:`MD_VERTEX` (or :data:`SCR_VERTEX` in an SCR)
-    with the strip flags; ``colors``: (V, 4) uint8 or None; ``weights``: (V,)
-    :data:`WEIGHT` or None; ``texture``: the texture index.
-    """
-
-    vertices: np.ndarray
-    colors: np.ndarray | None = None
-    weights: np.ndarray | None = None
-    texture: int = 0
-
-
-def strip_flags(strips: Sequence[int]) -> np.ndarray:
-    """Flags for consecutive strips of these lengths: two restarts, then FRONT, BACK, FRONT, … each.
-
-    A strip ``a b c d`` so flagged makes the triangles (a, b, c) and (c, b, d).
-    """
-    flags = []
-    for length in strips:
-        flags += [STRIP_RESTART, STRIP_RESTART][:length] + [STRIP_FRONT if k % 2 == 0 else STRIP_BACK
-                                                             for k in range(max(length - 2, 0))]
-    return np.array(flags, dtype=np.int64)
-
-
-def write_mdb(bones: np.ndarray, meshes: Sequence[MeshTables]) -> bytes:
-    """An MDB: header, mesh offsets, the bone table (:data:`BONE`), then each mesh's header and tables.
-
-    Tables start at multiples of 16, as the game's exporter aligns them.
-    """
-    out = bytearray(MDB_HEADER.itemsize + MESH_OFFSET.itemsize * len(meshes))
-    _align(out)
-    head = np.zeros(1, MDB_HEADER)
-    head[0]["magic"], head[0]["bones"] = MDB_MAGIC, len(out)
-    head[0]["bone_count"], head[0]["mesh_count"] = len(bones), len(meshes)
-    out += np.asarray(bones, dtype=BONE).tobytes()
-    offsets = np.zeros(len(meshes), MESH_OFFSET)
-    for m, mesh in enumerate(meshes):
-        _align(out)
-        at = offsets[m] = len(out)
-        header = np.zeros(1, MESH_HEADER)
-        out += bytes(MESH_HEADER.itemsize)
-        header[0]["vertex_count"], header[0]["texture"] = len(mesh.vertices), mesh.texture
-        header[0]["vertices"] = len(out) - at
-        out += mesh.vertices.tobytes()
-        for key, table in (("colors", _colors(mesh.colors)), ("weights", mesh.weights)):
-            if table is not None:
-                _align(out)
-                header[0][key] = len(out) - at
-                out += np.asarray(table).tobytes()
-        out[at:at + MESH_HEADER.itemsize] = header.tobytes()
-    out[:MDB_HEADER.itemsize] = head.tobytes()
-    out[MDB_HEADER.itemsize:MDB_HEADER.itemsize + offsets.nbytes] = offsets.tobytes()
-    _align(out)
-    return bytes(out)
-
-
-def write_container(mdbs: Sequence[bytes], *, version: int = 0, entries: np.ndarray | None = None) -> bytes:
-    """An MD (``version`` 0) or SCR (1): header, entry offsets, the MDBs, then one entry each.
-
-    ``entries``: (N,) records of the variant's entry dtype with the
-    placements; default identity placements. Their ``mdb`` field is filled
-    in (negative: the MDBs come first, as the game's exporter writes them).
-    """
-    variant = VARIANTS[version]
-    if entries is None:
-        entries = np.zeros(len(mdbs), variant.entry)
-        entries["scale"] = round(1 / variant.placement_scale)
-    entries = np.array(entries, dtype=variant.entry)
-    out = bytearray(CONTAINER_HEADER.itemsize + ENTRY_OFFSET.itemsize * len(mdbs))
-    head = np.zeros(1, CONTAINER_HEADER)
-    head[0]["magic"], head[0]["version"], head[0]["entry_count"] = CONTAINER_MAGIC, version, len(mdbs)
-    starts = []
-    for mdb in mdbs:
-        _align(out)
-        starts.append(len(out))
-        out += mdb
-    _align(out)
-    offsets = np.zeros(len(mdbs), ENTRY_OFFSET)
-    for i, start in enumerate(starts):
-        offsets[i] = len(out)
-        entries[i]["mdb"] = start - len(out)
-        out += entries[i:i + 1].tobytes()
-    out[:CONTAINER_HEADER.itemsize] = head.tobytes()
-    out[CONTAINER_HEADER.itemsize:CONTAINER_HEADER.itemsize + offsets.nbytes] = offsets.tobytes()
-    return bytes(out)
-
-
-def _colors(colors):
-    if colors is None:
-        return None
-    table = np.zeros(len(colors), COLOR)
-    table["rgba"] = colors
-    return table
-
-
-def _align(out: bytearray, to: int = 16) -> None:
-    out += bytes(-len(out) % to)
