@@ -23,7 +23,7 @@ class Curve:
     A single-pose curve has K = 1 and zero tangents. An unknown property code
     has K = 0 and keeps its raw record in ``keys``/``data``. Curves read from
     a data block hold read-only arrays, which records sharing that block share
-    (see :data:`OVERLAP_LIMIT`). ``game`` names the code table ``code`` is
+    (see :data:`preview.mot.read.OVERLAP_LIMIT`). ``game`` names the code table ``code`` is
     read in (:data:`GAMES`); ``flags`` are God Hand's 4 record bytes, kept
     as read (zeros for Okami, whose records have none).
     """
