@@ -341,20 +341,6 @@ def html_page(run: dict, report_dir: str) -> str:
 # what `check` calls
 
 
-def check_report_options(args) -> None:
-    """Refuse, before anything is rendered, report options that do not go together or cannot be written."""
-    from .errors import UsageError
-    from .write import check_output_path
-
-    if args.update and args.accept_failing:
-        raise UsageError("--update rewrites whole golden sets and --accept-failing only failing frames; give one")
-    junit = getattr(args, "junit", None)
-    if junit:
-        if args.update or args.accept_failing:
-            raise UsageError("--junit records a check's verdict; --update and --accept-failing check nothing")
-        check_output_path(junit, "junit", inputs=list(args.motions) + [args.skeleton, args.index_map])
-
-
 def _details(args) -> dict:
     details = {"golden": args.golden}
     if getattr(args, "shard", None):

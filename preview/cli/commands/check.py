@@ -127,12 +127,23 @@ def apply_model_settings(args, meta: dict) -> None:
     args.bones = recorded.get("bones", False)
 
 
+def check_report_options(args) -> None:
+    """Refuse, before anything is rendered, report options that do not go together or cannot be written."""
+    from ...write import check_output_path
+
+    if args.update and args.accept_failing:
+        raise UsageError("--update rewrites whole golden sets and --accept-failing only failing frames; give one")
+    junit = getattr(args, "junit", None)
+    if junit:
+        if args.update or args.accept_failing:
+            raise UsageError("--junit records a check's verdict; --update and --accept-failing check nothing")
+        check_output_path(junit, "junit", inputs=list(args.motions) + [args.skeleton, args.index_map])
+
+
 def cmd_check(args) -> int:
     bvh_skeleton_default(args)
     if not args.skeleton and not args.model:
         raise UsageError("check needs --skeleton FILE or --model FILE")
-    from ...report import check_report_options
-
     check_report_options(args)
     from ...batch import expand_archives
 
