@@ -154,7 +154,7 @@ def mot_golden(request):
                 if os.path.isfile(os.path.join(report, stale)):
                     os.unlink(os.path.join(report, stale))
         else:
-            write_single_report(args, passed, summary)
+            write_single_report(motion, passed, summary, report_dir=report, golden=args.golden)
         entry = motion_entry(motion, OK if passed else FAIL, summary, report, ".", golden)
         run["entries"].append({**entry, "dir": os.path.relpath(report, run["results"]),
                                "motion": f"{request.node.nodeid}: {os.path.relpath(motion)}"})

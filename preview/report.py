@@ -338,25 +338,31 @@ def html_page(run: dict, report_dir: str) -> str:
 
 
 # --------------------------------------------------------------------------
-# what `check` calls
+# what `check` calls: the run report of one motion or of a batch, where the caller says
 
 
-def _details(args) -> dict:
-    details = {"golden": args.golden}
-    if getattr(args, "shard", None):
-        details["shard"] = args.shard
+def _details(golden: str, shard) -> dict:
+    details = {"golden": golden}
+    if shard:
+        details["shard"] = shard
     return details
 
 
-def write_single_report(args, passed: bool, text: str) -> dict:
-    """The run report of a check of one motion, whose files lie in the report directory itself."""
-    entry = motion_entry(args.motion, OK if passed else FAIL, text, args.report, ".", args.golden)
-    return write_run_report(args.report, [entry], junit=getattr(args, "junit", None), **_details(args))
+def write_single_report(motion: str, passed: bool, text: str, *, report_dir: str, golden: str,
+                        junit: str | None = None, shard=None) -> dict:
+    """The run report of a check of one motion, whose files lie in the report directory itself.
+
+    ``golden``: the set it was checked against; ``junit``: a JUnit XML file to write too; ``shard``:
+    the ``(K, N)`` share of a batch this run was, recorded in report.json."""
+    entry = motion_entry(motion, OK if passed else FAIL, text, report_dir, ".", golden)
+    return write_run_report(report_dir, [entry], junit=junit, **_details(golden, shard))
 
 
-def write_batch_report(args, jobs: list, results: list) -> dict:
+def write_batch_report(jobs: list, results: list, *, report_dir: str, golden: str, junit: str | None = None,
+                       shard=None) -> dict:
     """The run report of a batch check: ``jobs`` (each with ``.report``, ``.golden``) and their ``results``
-    (:class:`preview.batch.JobResult`), in the same order."""
-    entries = [motion_entry(r.motion, r.status, r.text, args.report, os.path.relpath(job.report, args.report),
+    (:class:`preview.batch.JobResult`), in the same order; the keywords as for :func:`write_single_report`,
+    ``golden`` being the directory that holds the motions' sets."""
+    entries = [motion_entry(r.motion, r.status, r.text, report_dir, os.path.relpath(job.report, report_dir),
                             job.golden) for job, r in zip(jobs, results)]
-    return write_run_report(args.report, entries, junit=getattr(args, "junit", None), **_details(args))
+    return write_run_report(report_dir, entries, junit=junit, **_details(golden, shard))

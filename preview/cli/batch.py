@@ -13,7 +13,7 @@ import sys
 
 from ..batch import ERROR, FAIL, OK, JobResult, job_arguments, run_job
 from ..errors import UsageError
-from .common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options
+from .common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
 from .parser import refuse_picture_options
 
 
@@ -80,7 +80,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
     if args.command == "check" and not args.update:
         from ..report import write_batch_report
 
-        write_batch_report(args, jobs, results)
+        write_batch_report(jobs, results, **report_place(args))
     counts = {status: sum(r.status == status for r in results) for status in (OK, FAIL, ERROR)}
     if not getattr(args, "quiet", False):
         errors = f"{counts[ERROR]} error" + ("" if counts[ERROR] == 1 else "s")

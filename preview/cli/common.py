@@ -240,6 +240,13 @@ def parse_frames(text: str) -> list[float]:
     return times
 
 
+def report_place(args) -> dict:
+    """Where a check's run report goes and what it records, from the command line: the keywords of
+    preview.report's write_single_report and write_batch_report."""
+    return {"report_dir": args.report, "golden": args.golden, "junit": getattr(args, "junit", None),
+            "shard": getattr(args, "shard", None)}
+
+
 def load_archive_arg(path: str):
     """An archive a command was given, its tolerated problems said as warnings."""
     from ..archive import load_archive

@@ -18,6 +18,7 @@ from ..common import (
     parse_frames,
     printing_warnings,
     render_options,
+    report_place,
     selected_times,
     warn,
 )
@@ -163,7 +164,7 @@ def cmd_check(args) -> int:
     if not args.update:
         from ...report import write_single_report
 
-        write_single_report(args, passed, summary)
+        write_single_report(args.motion, passed, summary, **report_place(args))
     return EXIT_OK if passed else EXIT_MISMATCH
 
 
