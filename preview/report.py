@@ -353,7 +353,7 @@ def write_single_report(motion: str, passed: bool, text: str, *, report_dir: str
     """The run report of a check of one motion, whose files lie in the report directory itself.
 
     ``golden``: the set it was checked against; ``junit``: a JUnit XML file to write too; ``shard``:
-    the ``(K, N)`` share of a batch this run was, recorded in report.json."""
+    the share of a batch this run was (``"K/N"``), recorded in report.json."""
     entry = motion_entry(motion, OK if passed else FAIL, text, report_dir, ".", golden)
     return write_run_report(report_dir, [entry], junit=junit, **_details(golden, shard))
 
