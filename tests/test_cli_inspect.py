@@ -202,18 +202,19 @@ def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(args[0]))
 
-    monkeypatch.setattr(preview.mot, "open", refuse, raising=False)
+    monkeypatch.setattr(preview.mot.read, "open", refuse, raising=False)
     assert main(["info", str(sample_file(write_file))]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "walk.mot: cannot read: Permission denied" in err[0]
 
 
 def test_info_and_dump_do_not_load_the_renderer(write_file):
-    # Start-up time of the inspecting commands: no GL, pyrender, trimesh or scikit-image.
+    # Start-up time of the inspecting commands: no GL, pyrender, trimesh, scikit-image or scipy, although
+    # the parser they build takes its defaults from preview.render, preview.compare and preview.encode.
     path = sample_file(write_file)
     code = ("import sys; from preview.cli import main; main(['info', sys.argv[1]]); main(['dump', sys.argv[1]]);"
             "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'pyrender', 'trimesh', 'OpenGL', 'skimage',"
-            " 'PIL', 'imageio', 'jsonschema'}); print('HEAVY', heavy, file=sys.stderr)")
+            " 'PIL', 'imageio', 'jsonschema', 'scipy'}); print('HEAVY', heavy, file=sys.stderr)")
     import subprocess
     import sys
     proc = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True,
