@@ -9,10 +9,15 @@ goes on to the end), and a module interrupted half-way stays half-imported
 (the next import fails with a misleading error). So the handler looks at
 where the main thread is: inside the import machinery it only notes the
 signal and delivers it again a few milliseconds later, until the import is
-over; once raised, further signals within :data:`REPEAT_S` are ignored so
-that the clean-up runs to the end; before the command's ``try`` is entered (:func:`arm` runs first thing,
-:func:`deliver` inside the ``try``), it only notes it, and :func:`deliver`
-raises it. Only the standard library is used, so arming costs nothing.
+over. Inside a finalizer (``__del__``, where Python prints a raised exception
+as "Exception ignored" and drops it) it is held the same way. Once raised,
+further signals within :data:`REPEAT_S` are ignored so
+that the clean-up runs to the end; should a raised interrupt still be
+swallowed somewhere (a C callback, a library's ``except BaseException``),
+the frame loops call :func:`check`, which raises it again. Before the
+command's ``try`` is entered (:func:`arm` runs first thing, :func:`deliver`
+inside the ``try``), it only notes it, and :func:`deliver` raises it. Only
+the standard library is used, so arming costs nothing.
 """
 
 from __future__ import annotations
@@ -29,6 +34,8 @@ RETRY_S = 0.005
 #: a later one is raised again (seconds).
 REPEAT_S = 5.0
 _IMPORT_MACHINERY = ("<frozen importlib._bootstrap>", "<frozen importlib._bootstrap_external>")
+#: Functions Python runs where a raised exception is printed and dropped, not propagated.
+_FINALIZERS = ("__del__",)
 
 _pending: int | None = None
 _live = False
@@ -67,11 +74,30 @@ def in_import(frame) -> bool:
     return False
 
 
+def in_finalizer(frame) -> bool:
+    """Whether ``frame`` is inside a ``__del__``, where a raised KeyboardInterrupt would be dropped."""
+    while frame is not None:
+        if frame.f_code.co_name in _FINALIZERS:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def check() -> None:
+    """Raise KeyboardInterrupt again if one was raised in this run and the caller is still going.
+
+    Called once a frame by the loops that render and write: reaching it after an
+    interrupt was raised means something between swallowed it.
+    """
+    if _live and _raised:
+        raise KeyboardInterrupt
+
+
 def _handler(signum, frame):
     global _pending, _raised
     if _raised and time.monotonic() - _raised < REPEAT_S:
         return  # already stopping: a second signal right after the first must not cut the clean-up short
-    if _live and not in_import(frame):
+    if _live and not in_import(frame) and not in_finalizer(frame):
         # A later one is raised again: the first may have landed in a __del__, where Python
         # prints and drops exceptions.
         _pending, _raised = None, time.monotonic()

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import interrupt
 from .errors import OutputError
 from .oserror import output_error, remove_quietly
 
@@ -604,6 +605,7 @@ def write_frames(frames: Iterable[np.ndarray], writer, *, background: bool = Tru
     if not background:
         try:
             for frame in frames:
+                interrupt.check()
                 writer.add(frame)
             writer.commit()
         except OSError as exc:
@@ -635,6 +637,7 @@ def write_frames(frames: Iterable[np.ndarray], writer, *, background: bool = Tru
     worker.start()
     try:
         for frame in frames:
+            interrupt.check()
             if stop.is_set():
                 break
             pending.put(frame)
