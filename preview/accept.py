@@ -96,19 +96,21 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
         plan.append((source, target, str(frame.get("label", frame["index"]))))
     if not plan:
         return f"nothing to accept: no failing frame in {directory}"
-    parts = []
+    from .swap import atomic_output
+
+    outputs = []
     try:
-        for source, target, _ in plan:
+        for source, target, _ in plan:   # every frame written beside its target before the first is replaced
             with open(source, "rb") as fh:
                 data = fh.read()
-            with open(target + ".part", "wb") as fh:
+            outputs.append(atomic_output(target, suffix=".png"))
+            with open(outputs[-1].path, "wb") as fh:
                 fh.write(data)
-            parts.append(target)
-        for target in parts:
-            os.replace(target + ".part", target)
-    finally:
-        for target in parts:
-            if os.path.exists(target + ".part"):
-                os.unlink(target + ".part")
+        for output in outputs:
+            output.commit()
+    except BaseException:
+        for output in outputs:
+            output.abort()
+        raise
     labels = ", ".join(label for _, _, label in plan)
     return f"accepted {len(plan)} failing frame{'s' if len(plan) != 1 else ''} ({labels}) into {golden}"

@@ -123,6 +123,9 @@ def write_report(comparison: Comparison, expected: list, actual: list, report_di
     """
     from PIL import Image
 
+    from .swap import atomic_output
+    from .write import write_bytes_atomically
+
     os.makedirs(report_dir, exist_ok=True)
     for result in comparison.failed:
         label = labels[result.index] if labels else result.index
@@ -130,13 +133,14 @@ def write_report(comparison: Comparison, expected: list, actual: list, report_di
         e, a = _rgb(expected[result.index]), _rgb(actual[result.index])
         for kind, picture in (("expected", e), ("actual", a), ("diff", diff_image(e, a, comparison.tolerance))):
             path = f"{stem}_{kind}.png"
-            Image.fromarray(picture).save(path)
+            with atomic_output(path, suffix=".png", fsync=False) as tmp:     # pictures to look at
+                Image.fromarray(picture).save(tmp, format="PNG")
             result.files[kind] = path
     summary = {**summary_dict(comparison, labels), **(extra or {})}
-    with open(os.path.join(report_dir, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=2)
-    with open(os.path.join(report_dir, "summary.txt"), "w") as fh:
-        fh.write("\n".join(verdict_lines(comparison, labels)) + "\n")
+    # summary.json is what --accept-failing trusts later: whole or not there.
+    write_bytes_atomically(os.path.join(report_dir, "summary.json"), json.dumps(summary, indent=2).encode())
+    write_bytes_atomically(os.path.join(report_dir, "summary.txt"),
+                           ("\n".join(verdict_lines(comparison, labels)) + "\n").encode())
     return summary
 
 

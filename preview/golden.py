@@ -67,7 +67,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
                 skeleton: str = "", view: dict | None = None, renderer: dict | None = None,
                 extra: dict | None = None) -> list[str]:
     """Write a golden set: PNGs and golden.json in a new directory beside ``directory``, which then
-    replaces it in one rename (:func:`preview.swap.replace_directory`).
+    replaces it in one rename (:func:`preview.swap.atomic_output`).
 
     Interrupted, or on a full disk, the earlier set is left whole and nothing
     of the new one stays. Files in the directory that are not frames of the
@@ -80,12 +80,12 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     """
     from PIL import Image
 
-    from .swap import replace_directory
+    from .swap import atomic_output
 
     old_frames = _frame_files(directory)
     entries, names = [], []
     try:
-        with replace_directory(directory) as staging:
+        with atomic_output(directory, directory=True) as staging:
             _carry_over(directory, staging, old_frames)
             for i, (frame, time) in enumerate(zip(frames, times)):
                 name = f"frame_{i:04d}.png"

@@ -40,14 +40,19 @@ def describe(exc: OSError) -> str:
 def output_error(exc: OSError, target: str) -> OutputError:
     """An OSError met while writing ``target``, as an OutputError naming ``target`` (or the file the
     error itself names, when it is another one, e.g. a frame of a directory of PNGs)."""
-    file = exc.filename if isinstance(exc.filename, str) and not _is_temporary(exc.filename) else target
+    file = exc.filename if isinstance(exc.filename, str) and not is_temporary(exc.filename) else target
     return OutputError(f"cannot write: {describe(exc)}", file=file)
 
 
-def _is_temporary(path: str) -> bool:
-    """Whether ``path`` is one of the temporary files a writer makes beside its target."""
-    name = os.path.basename(path)
-    return name.startswith(".") and name.endswith(".part")
+#: What the name of every temporary file or directory beside an output ends with (preview.swap).
+TEMP_SUFFIX = ".part"
+
+
+def is_temporary(path: str) -> bool:
+    """Whether ``path`` names one of the temporary files or directories made beside an output
+    (``.<name>.<random>….part``, :func:`preview.swap.atomic_output`)."""
+    name = os.path.basename(path.rstrip(os.sep))
+    return name.startswith(".") and name.endswith(TEMP_SUFFIX)
 
 
 def remove_quietly(path: str | None) -> None:

@@ -1,29 +1,38 @@
-"""Replace a whole directory at once: build the new one beside it, then swap the two in one rename.
+"""Outputs that appear whole or not at all: write beside the target, then put it in place with one rename.
 
-    new files ──staging directory beside the target──exchange (one rename)──▶ target
+    new file or directory ──atomic_output: a temporary one beside the target──rename / exchange──▶ target
 
-A golden set is a directory of PNGs and ``golden.json``; rewriting it in
-place leaves a mix of old and new frames when the run is interrupted or the
-disk fills. :func:`replace_directory` writes into a fresh hidden directory
-next to the target (same file system), then makes it the target with one
-``rename``: Linux's ``renameat2(RENAME_EXCHANGE)`` swaps the two names
-atomically, so at every moment the target is either the whole old set or the
-whole new one. Where the file system or kernel lacks the exchange, the old
-directory is moved aside and the new one renamed in: two renames, with the
-target missing only between them. A target that does not exist yet is one
-plain rename either way.
+Every output of the project (a GIF, a frame of a PNG sequence, a golden set,
+a report, a glTF file, an unpacked member) is written through
+:func:`atomic_output`: it names a new hidden file (``.<name>.<random><suffix>.part``)
+or directory (``.<name>.<random>.part``) next to the target, on the same file
+system; on success the data is flushed to the disk (``fsync``) and the new
+file is renamed over the target, so a reader sees either the earlier output
+or the whole new one, never a mix; on any failure, interrupt
+(``KeyboardInterrupt``, ``SystemExit``) or a second error while cleaning up,
+the temporary file or directory is removed and the target is left exactly as
+it was.
+
+A directory cannot be renamed over one that holds files. Linux's
+``renameat2(RENAME_EXCHANGE)`` swaps the two names atomically, so at every
+moment the target is either the whole old set or the whole new one; the old
+contents are removed after the swap. Where the file system or kernel lacks the
+exchange, the old directory is moved aside and the new one renamed in: two
+renames, with the target missing only between them (an interrupt between them
+puts the old one back). A target that does not exist yet is one plain rename
+either way.
 """
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import ctypes.util
 import errno
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+
+from .oserror import TEMP_SUFFIX, remove_quietly
 
 #: From <linux/fs.h>: swap the two names.
 RENAME_EXCHANGE = 2
@@ -46,37 +55,153 @@ def exchange(a: str, b: str) -> bool:
     raise OSError(code, os.strerror(code), b)
 
 
-@contextlib.contextmanager
-def replace_directory(target: str) -> Iterator[str]:
-    """A new, empty directory beside ``target`` to fill; on leaving the block it becomes ``target``.
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
 
-    On any failure or interrupt inside the block (or while swapping) the new
-    directory is removed and ``target`` is left exactly as it was. The old
-    contents are removed after the swap.
-    """
-    target = os.path.abspath(target)
-    parent, name = os.path.split(target)
-    os.makedirs(parent, exist_ok=True)
-    staging = tempfile.mkdtemp(prefix=f".{name}.", suffix=".part", dir=parent)
+
+#: errnos of a file system that does not flush on request (some FUSE and network ones): nothing to do.
+_NO_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF}
+
+
+def _fsync(path: str, directory: bool = False) -> None:
+    """Flush ``path``'s data (a file's, or a directory's entries) to the disk, where the file system can."""
+    fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if directory else 0))
     try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(staging, 0o777 & ~umask)   # mkdtemp makes it 0700; a plain mkdir would not
-        yield staging
-        if not os.path.isdir(target):
-            os.rename(staging, target)
+        os.fsync(fd)
+    except OSError as exc:
+        if exc.errno not in _NO_FSYNC:
+            raise
+    finally:
+        os.close(fd)
+
+
+def fsync_directory(path: str) -> None:
+    """Flush directory ``path``'s entries (the names renamed into it) to the disk, where the file system can."""
+    _fsync(path, directory=True)
+
+
+class AtomicOutput:
+    """One output being written: :attr:`path`, the temporary file or directory beside ``target``,
+    then :meth:`commit` (into place) or :meth:`abort` (gone). See :func:`atomic_output`.
+
+    ``directory``: a directory rather than a file. ``suffix``: added to a file's
+    temporary name before ``.part`` (``.gif``: tools that look at the extension
+    see the right one). ``fsync``: flush the data to the disk before the rename
+    (off for the frames of a PNG sequence, where one ``fsync`` a frame would
+    cost more than encoding it; the directory is flushed once instead).
+
+    A writer that keeps a file object open on :attr:`path` hands it to
+    :meth:`own`: :meth:`commit` closes it (a failure there is the output's
+    failure), :meth:`abort` closes it quietly (on a full disk the flush fails
+    again, and the file must still go).
+    """
+
+    def __init__(self, target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True):
+        self.target = target
+        self.directory = directory
+        self.fsync = fsync
+        self._file = None
+        parent, name = os.path.split(os.path.abspath(target.rstrip(os.sep) if directory else target))
+        if directory:
+            os.makedirs(parent, exist_ok=True)
+            self.path = tempfile.mkdtemp(prefix=f".{name}.", suffix=TEMP_SUFFIX, dir=parent)
+            os.chmod(self.path, 0o777 & ~_umask())   # mkdtemp makes it 0700; a plain mkdir would not
+        else:
+            fd, self.path = tempfile.mkstemp(prefix=f".{name}.", suffix=suffix + TEMP_SUFFIX, dir=parent)
+            try:
+                os.fchmod(fd, 0o666 & ~_umask())     # mkstemp makes it 0600; a plain open() would not
+            finally:
+                os.close(fd)
+        self.done = False
+
+    def own(self, file):
+        """Take ``file`` (open on :attr:`path`) to close on :meth:`commit` or :meth:`abort`; returns it."""
+        self._file = file
+        return file
+
+    def commit(self) -> None:
+        """Put the new output in place of the target; on any failure on the way, :meth:`abort` and re-raise."""
+        if self.done:
             return
-        if not exchange(staging, target):
+        try:
+            file, self._file = self._file, None
+            if file is not None:
+                file.close()
+            if self.directory:
+                self._commit_directory()
+            else:
+                if self.fsync:
+                    _fsync(self.path)
+                os.replace(self.path, self.target)
+            self.done = True
+            if self.fsync:
+                _fsync(os.path.dirname(os.path.abspath(self.target.rstrip(os.sep))), directory=True)
+        except BaseException:
+            self.abort()
+            raise
+
+    def _commit_directory(self) -> None:
+        if self.fsync:
+            for root, _, names in os.walk(self.path):
+                for name in names:
+                    if not os.path.islink(os.path.join(root, name)):
+                        _fsync(os.path.join(root, name))
+                _fsync(root, directory=True)
+        target = os.path.abspath(self.target.rstrip(os.sep))
+        parent, name = os.path.split(target)
+        if not os.path.isdir(target):
+            os.rename(self.path, target)
+            return
+        if not exchange(self.path, target):
             aside = tempfile.mkdtemp(prefix=f".{name}.", suffix=".old", dir=parent)
             os.rename(target, os.path.join(aside, name))
             try:
-                os.rename(staging, target)
+                os.rename(self.path, target)
             except BaseException:
                 os.rename(os.path.join(aside, name), target)
                 os.rmdir(aside)
                 raise
-            staging = aside
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
-        raise
-    shutil.rmtree(staging, ignore_errors=True)    # now the old set
+            self.path = aside
+        self.done = True
+        shutil.rmtree(self.path, ignore_errors=True)    # now the old set
+
+    def abort(self) -> None:
+        """Remove the temporary file or directory (never raises: the error being handled is the one to
+        report); the target stays as it was. Nothing happens once committed."""
+        file, self._file = self._file, None
+        try:
+            if file is not None:
+                file.close()
+        except Exception:  # noqa: BLE001  (a full disk fails the flush again; the file must still go)
+            pass
+        finally:
+            if not self.done:
+                self.done = True
+                if self.directory:
+                    shutil.rmtree(self.path, ignore_errors=True)
+                else:
+                    remove_quietly(self.path)
+
+    def __enter__(self) -> str:
+        return self.path
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.abort()
+
+
+def atomic_output(target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True) -> AtomicOutput:
+    """Write ``target`` all at once: ``with atomic_output(target) as path:`` write to ``path``.
+
+    Leaving the block normally puts ``path`` in place of ``target`` (a file by
+    ``os.replace``, a directory by exchanging the two); leaving it by any
+    exception, ``KeyboardInterrupt`` and ``SystemExit`` included, removes
+    ``path`` and leaves ``target`` as it was. Writers whose output spans many
+    calls keep the returned :class:`AtomicOutput` and call ``commit()`` or
+    ``abort()`` themselves.
+    """
+    return AtomicOutput(target, directory=directory, suffix=suffix, fsync=fsync)

@@ -133,21 +133,18 @@ def _temp_beside(target: str, suffix: str) -> str:
 
 
 def write_bytes_atomically(target: str, data: bytes) -> None:
-    """Write ``data`` to ``target`` all at once: a temporary file beside it, renamed into place.
-
-    On any failure the temporary file is removed and ``target`` is left as it was.
+    """Write ``data`` to ``target`` all at once (:func:`preview.swap.atomic_output`): a temporary file
+    beside it, flushed and renamed into place. On any failure the temporary file is removed, ``target``
+    is left as it was and an OSError becomes an OutputError naming ``target``.
     """
-    tmp = _temp_beside(target, os.path.splitext(target)[1])
+    from .swap import atomic_output
+
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, target)
+        with atomic_output(target, suffix=os.path.splitext(target)[1]) as tmp:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
     except OSError as exc:
-        remove_quietly(tmp)
         raise output_error(exc, target) from None
-    except BaseException:
-        remove_quietly(tmp)
-        raise
 
 
 # --------------------------------------------------------------------------
