@@ -50,12 +50,12 @@ class JobResult:
 def batch_outputs(motions: list[str], output: str, kind: str) -> list[str]:
     """The file each motion writes in directory ``output``: ``<output>/<stem><extension of kind>``.
 
-    ``kind``: an output kind of :data:`preview.write.FORMATS`, or ``"sheet"``
-    (a ``.png``). Raises :class:`UsageError` when two motions share a stem.
+    ``kind``: an output kind of :data:`preview.write.WRITERS` (``"sheet"``: a
+    ``.png``). Raises :class:`UsageError` when two motions share a stem.
     """
-    from .write import FORMATS
+    from .write import writer_class
 
-    extension = ".png" if kind == "sheet" else FORMATS[kind]
+    extension = writer_class(kind, output).extension
     return [os.path.join(output, stem + extension) for stem in _stems(motions)]
 
 

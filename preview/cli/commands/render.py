@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import os
 import sys
 
@@ -31,7 +30,7 @@ def render_file(args) -> str:
     the picture options, the motion and the skeleton.
     """
     from ...pipeline import figure_renderer, model_renderer, pose_motion
-    from ...write import check_buffered, check_output_path, even_size, open_writer, output_kind, write_frames
+    from ...write import check_output_fits, check_output_path, open_writer, output_kind, write_frames, writer_class
 
     if args.sheet is not None:
         if args.format:
@@ -42,14 +41,17 @@ def render_file(args) -> str:
     else:
         kind = output_kind(args.output, args.format)
     check_output_path(args.output, kind, inputs=[args.motion, args.skeleton, args.index_map, args.model])
+    writer_type = writer_class(kind, args.output)
     options = render_options(args)
     motion = load_motion(args.motion, args)
     skeleton, model = load_drawn(args)
     if model is not None and getattr(args, "labels", False):
         raise UsageError("--labels names the stick figure's joints; it cannot be used with --model")
     times = selected_times(motion, args)
+    shown = spread(len(times), args.sheet) if args.sheet is not None else None    # a sheet's tiles
     w, h = options.size
-    check_buffered(kind, w, h, len(times), args.output)      # WebP/APNG hold every frame: refuse up front
+    # Frames the output cannot hold, or cannot keep in memory (WebP/APNG, a sheet): refused up front.
+    check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
     if model is None:
         positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
         renderer = figure_renderer(positions, skeleton, options, warn=warn)
@@ -57,10 +59,9 @@ def render_file(args) -> str:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
                                   source=args.motion, model_source=args.model)
     loop = motion.loop if args.loop is None else args.loop
-    if kind == "mp4" and even_size(w, h) != (w, h):
-        pw, ph = even_size(w, h)
-        warn(f"{args.output}: H.264 video needs an even width and height; {w}×{h} is padded to {pw}×{ph} "
-             f"by repeating the last {'column' if pw != w else 'row'}{' and row' if pw != w and ph != h else ''}")
+    note = writer_type.note(w, h)
+    if note:
+        warn(f"{args.output}: {note}")
     with renderer:
         def frames(indices=None):
             if not args.labels:
@@ -68,19 +69,16 @@ def render_file(args) -> str:
             from ...labels import drawn_names, labelled
             return labelled(renderer.frames(indices), renderer, drawn_names(skeleton), indices)
 
-        if kind == "sheet":
-            shown = spread(len(times), args.sheet)
-            writer = open_writer(args.output, kind, fps=args.fps, loop=loop,
-                                 labels=[f"frame {times[i]:g}" for i in shown])
-            count = write_frames(frames(shown), writer)
-            columns = math.ceil(math.sqrt(count))
-            return (f"wrote {args.output}: {count} frames of {w}×{h} in a {columns}×{math.ceil(count / columns)} "
-                    f"grid")
-        palette_frames = [palette_sample(f) for f in frames(spread(len(times), 8))] if kind == "gif" else None
-        writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames)
-        count = write_frames(progress(frames(), len(times), args.quiet, args.output), writer)
-    return (f"wrote {args.output}: {count} frames, {w}×{h}, {count / args.fps:.2f} s"
-            + (", loops" if loop and kind in ("gif", "webp", "apng") else ""))
+        palette_frames = None
+        if writer_type.palette_samples:
+            palette_frames = [palette_sample(f) for f in frames(spread(len(times), writer_type.palette_samples))]
+        writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames,
+                             labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
+        stream = frames(shown)
+        if shown is None:
+            stream = progress(stream, len(times), args.quiet, args.output)
+        write_frames(stream, writer)
+    return f"wrote {args.output}: {writer.summary(args.fps, loop)}"
 
 
 def cmd_render(args) -> int:

@@ -1,0 +1,160 @@
+"""The Writer contract and the kind → class table: every output kind checks the same things the same way."""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, assert_one_line_error, run_main
+from preview import write
+from preview.errors import OutputError
+from preview.write import WRITERS, Writer, check_output_fits, open_writer, write_frames
+
+WOLF = ROOT / "assets/skeletons/wolf.json"
+TROT = ROOT / "assets/motions/wolf_trot.mot"
+
+#: A target for each kind in a fresh directory.
+TARGETS = {"gif": "a.gif", "png-dir": "frames", "png-pattern": "f_%04d.png", "png": "still.png", "apng": "a.png",
+           "webp": "a.webp", "mp4": "a.mp4", "sheet": "sheet.png"}
+
+
+def frames(n=3, size=(24, 32)):
+    out = []
+    for i in range(n):
+        f = np.full((*size, 3), 230, np.uint8)
+        f[4:10, 2 + 2 * i:8 + 2 * i] = (213, 94, 0)
+        out.append(f)
+    return out
+
+
+def writer(kind, tmp_path, n=3):
+    return open_writer(str(tmp_path / TARGETS[kind]), kind, fps=30, loop=True, palette_frames=frames(1),
+                       labels=[f"frame {i}" for i in range(n)])
+
+
+def test_the_table_holds_every_kind_and_the_format_choices_and_extensions_are_as_before():
+    assert sorted(WRITERS) == sorted(TARGETS)
+    assert all(issubclass(cls, Writer) and cls.kind == kind for kind, cls in WRITERS.items())
+    assert write.FORMATS == {"gif": ".gif", "png-dir": "", "png-pattern": "_%04d.png", "png": ".png",
+                             "apng": ".png", "webp": ".webp", "mp4": ".mp4"}
+    assert [k for k, c in WRITERS.items() if c.loops] == ["gif", "apng", "webp"]
+    assert [k for k, c in WRITERS.items() if c.palette_samples] == ["gif"]
+
+
+@pytest.mark.parametrize("kind", sorted(TARGETS))
+def test_an_output_without_frames_is_refused_and_leaves_nothing(tmp_path, kind):
+    with pytest.raises(OutputError, match="no frames to write") as caught:
+        write_frames([], writer(kind, tmp_path))
+    assert caught.value.file == str(tmp_path / TARGETS[kind])
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("kind", sorted(set(TARGETS) - {"png"}))        # a still picture takes one frame
+def test_a_frame_of_another_size_is_refused_and_leaves_nothing(tmp_path, kind):
+    two = frames(1) + frames(1, size=(24, 30))
+    with pytest.raises(OutputError, match="frame 1 is 30×24, the first was 32×24"):
+        write_frames(two, writer(kind, tmp_path))
+    assert os.listdir(tmp_path) == []
+
+
+@pytest.mark.parametrize("kind", sorted(TARGETS))
+def test_used_as_a_context_manager_it_commits_or_aborts(tmp_path, kind):
+    n = 1 if kind == "png" else 2
+    with writer(kind, tmp_path, n) as w:
+        for frame in frames(n):
+            w.add(frame)
+    written = ["f_0000.png", "f_0001.png"] if kind == "png-pattern" else [TARGETS[kind]]
+    assert sorted(os.listdir(tmp_path)) == written and w.count == n
+    assert not [p for _, _, names in os.walk(tmp_path) for p in names if p.endswith(".part")]
+    other = tmp_path / "other"
+    other.mkdir()
+    with pytest.raises(KeyboardInterrupt):
+        with open_writer(str(other / TARGETS[kind]), kind, fps=30, loop=True, palette_frames=frames(1),
+                         labels=["a", "b"]) as w:
+            w.add(frames(1)[0])
+            raise KeyboardInterrupt
+    assert os.listdir(other) == []
+
+
+def test_more_frames_than_a_kind_holds(tmp_path):
+    with pytest.raises(OutputError, match="one .png holds one frame"):
+        write_frames(frames(2), writer("png", tmp_path))
+    with pytest.raises(OutputError, match="more frames than the 2 captions"):
+        write_frames(frames(3), writer("sheet", tmp_path, 2))
+    assert os.listdir(tmp_path) == []
+    with pytest.raises(OutputError, match="one .png holds one frame"):
+        check_output_fits("png", 32, 24, 2, "still.png")       # before rendering
+    check_output_fits("png", 32, 24, 1, "still.png")
+
+
+def test_summaries():
+    gif = write.GifWriter("a.gif", 30, True, frames(1))
+    gif.count, gif.size = 25, (480, 480)
+    assert gif.summary(30, True) == "25 frames, 480×480, 0.83 s, loops"
+    mp4 = write.Mp4Writer("a.mp4", 30)
+    mp4.count, mp4.size = 30, (64, 48)
+    assert mp4.summary(30, True) == "30 frames, 64×48, 1.00 s"
+    sheet = write.SheetWriter("s.png", ["a"] * 9)
+    sheet.count, sheet.size = 9, (240, 240)
+    assert sheet.summary(30, True) == "9 frames of 240×240 in a 3×3 grid"
+
+
+def test_an_odd_size_is_noted_only_for_mp4():
+    assert "65×64 is padded to 66×64" in WRITERS["mp4"].note(65, 64)
+    assert WRITERS["mp4"].note(64, 64) is None
+    assert all(cls.note(65, 63) is None for kind, cls in WRITERS.items() if kind != "mp4")
+
+
+def test_a_huge_contact_sheet_is_refused_before_rendering(tmp_path):
+    # 16 tiles of 8192²: a 32 800 × 32 900 picture, 4 GiB as a Pillow image.
+    assert WRITERS["sheet"].held_bytes(8192, 8192, 16) > write.MAX_BUFFERED_BYTES
+    proc = run_main(TROT, "--skeleton", WOLF, "-o", tmp_path / "s.png", "--sheet", "16", "--size", "8192x8192",
+                    "-q")
+    assert_one_line_error(proc, "s.png", "contact sheet of 16 tiles of 8192×8192", "GiB", "--sheet")
+    assert os.listdir(tmp_path) == []
+
+
+MEASURE = """
+import sys
+import numpy as np
+from preview.write import open_writer, WRITERS
+
+kind, size, n, target = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
+
+
+def status(key):
+    return next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith(key))
+
+
+frames = []
+for i in range(n):
+    f = np.full((size, size, 3), 235, np.uint8)
+    f[size // 2:] = (200, 200, 190)
+    f[size // 8:size // 4, size // 8 + 4 * i:size // 4 + 4 * i] = (213, 94, 0)
+    frames.append(f)
+writer = open_writer(target, kind, fps=30, loop=True, labels=[str(i) for i in range(n)])
+base = status("VmRSS")
+open("/proc/self/clear_refs", "w").write("5")      # the high-water mark starts again from here
+for f in frames:
+    writer.add(f)
+writer.commit()
+print(status("VmHWM") - base, WRITERS[kind].held_bytes(size, size, n))
+"""
+
+
+@pytest.mark.parametrize("kind, name", [("webp", "a.webp"), ("apng", "a.png"), ("sheet", "s.png")])
+def test_what_the_held_kinds_count_covers_what_they_really_hold(tmp_path, kind, name):
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", MEASURE, kind, "1024", "4", str(tmp_path / name)],
+                          capture_output=True, text=True, cwd=ROOT)
+    if proc.returncode != 0 and "clear_refs" in proc.stderr:
+        pytest.skip(f"this kernel does not reset the high-water mark: {proc.stderr.strip().splitlines()[-1]}")
+    assert proc.returncode == 0, proc.stderr
+    real, counted = map(int, proc.stdout.split())
+    # Counted up front must cover the real peak (the frames held and the encoder's working
+    # memory), and not by so much that reasonable outputs are refused.
+    assert 0.5 * counted < real <= counted, (real / 2**20, counted / 2**20)
