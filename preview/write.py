@@ -234,6 +234,16 @@ class Writer:
         return width * height * (frames * cls.held_bytes_per_pixel + cls.encoder_bytes_per_pixel)
 
     @classmethod
+    def check_fits(cls, width: int, height: int, frames: int, target: str) -> None:
+        """Raise OutputError (naming ``target``) when this kind cannot take ``frames`` frames of
+        width × height: more than :attr:`max_frames`, or more than :data:`MAX_BUFFERED_BYTES` held."""
+        if cls.max_frames is not None and frames > cls.max_frames:
+            raise OutputError(cls._too_many(), file=target)
+        held = cls.held_bytes(width, height, frames)
+        if held > MAX_BUFFERED_BYTES:
+            raise OutputError(cls._refusal(frames, width, height, held), file=target)
+
+    @classmethod
     def _refusal(cls, frames: int, width: int, height: int, held: int) -> str:
         return (f"{frames} frames of {width}×{height} would hold {held / 2**30:.1f} GiB until Pillow encodes the "
                 f"animated {cls.kind.upper()} in one go (at most {MAX_BUFFERED_BYTES // 2**30} GiB); use .mp4 "
@@ -536,7 +546,7 @@ class _BufferedAnimation(Writer):
         from PIL import Image
 
         # Counted before rendering (check_output_fits); again here for a caller that did not.
-        check_output_fits(self.kind, frame.shape[1], frame.shape[0], self.count + 1, self.target)
+        self.check_fits(frame.shape[1], frame.shape[0], self.count + 1, self.target)
         self._frames.append(Image.fromarray(frame))      # a copy: the array is not kept as well
 
     def durations_ms(self) -> list[float]:
@@ -731,12 +741,7 @@ def check_output_fits(kind: str, width: int, height: int, frames: int, target: s
     every frame for WebP and APNG, which Pillow encodes in one go, the whole picture for a contact
     sheet, nothing for the streamed GIF, MP4 and PNG). One OutputError naming ``target``, what it
     would take and what to do instead."""
-    cls = writer_class(kind, target)
-    if cls.max_frames is not None and frames > cls.max_frames:
-        raise OutputError(cls._too_many(), file=target)
-    held = cls.held_bytes(width, height, frames)
-    if held > MAX_BUFFERED_BYTES:
-        raise OutputError(cls._refusal(frames, width, height, held), file=target)
+    writer_class(kind, target).check_fits(width, height, frames, target)
 
 
 def open_writer(target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0,
