@@ -2,8 +2,10 @@
 
     pixels (H, W, 3) uint8, one frame at a time ──WRITERS[kind]──▶ .gif / .png / .apng / .webp / .mp4
 
-Every output kind is a :class:`Writer` (frames in order, then ``commit()`` or
-``abort()``), found in one table, :data:`WRITERS`, whose class attributes tell
+Every output kind is a :class:`~preview.writer.Writer` (frames in order, then
+``commit()`` or ``abort()``): GIF and PNG frames here, MP4 in :mod:`preview.mp4`,
+WebP and APNG in :mod:`preview.animation`, the contact sheet in
+:mod:`preview.sheet`, all found in one table, :data:`WRITERS`, whose class attributes tell
 the command line what the kind needs (a palette, the loop flag, an even
 size) and what it holds (:meth:`Writer.held_bytes`). GIF, MP4 and PNG frames
 are streamed: the writer never holds more than the frame in hand (the GIF
@@ -21,27 +23,24 @@ any failure or interrupt).
 
 from __future__ import annotations
 
-import math
 import os
 import queue
 import re
 import threading
 from collections.abc import Iterable
 from pathlib import Path
-from typing import ClassVar
 
 import numpy as np
 
+from .animation import ApngWriter, WebpWriter
 from .errors import OutputError
+from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
 from .oserror import output_error
+from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
 from .swap import AtomicOutput, atomic_output, fsync_directory
+from .writer import MAX_BUFFERED_BYTES, Writer  # noqa: F401
 
 GIF_PALETTE_SIZE = 255  # one index left free so a future transparent colour fits
-
-#: Most bytes an output may keep in memory until it is written (WebP and APNG frames, a contact sheet).
-MAX_BUFFERED_BYTES = 2 * 1024**3
-#: Most tiles a contact sheet holds.
-MAX_SHEET_TILES = 400
 
 
 def gif_delay_cs(index: int, fps: float) -> int:
@@ -83,11 +82,6 @@ def output_kind(target: str, format: str | None = None) -> str:
         return "png-pattern" if re.search(r"%0?\d*d", target) else "png"
     raise OutputError(f"cannot tell the output format from the extension {suffix or '(none)'!r}; "
                       "expected .gif, .apng, .webp, .mp4, .png, a %04d pattern or a directory", file=target)
-
-
-def even_size(width: int, height: int) -> tuple[int, int]:
-    """The picture size an H.264 yuv420p video can hold: each side rounded up to even (pixels)."""
-    return width + width % 2, height + height % 2
 
 
 def make_output_directory(directory: str) -> None:
@@ -137,139 +131,6 @@ def write_bytes_atomically(target: str, data: bytes) -> None:
 
 # --------------------------------------------------------------------------
 # Writers: open with the target, add frames in order, then commit() or abort().
-
-
-class Writer:
-    """What every output kind does, and what :func:`write_frames` (or a ``with`` block) relies on.
-
-    ``add(frame)`` takes the frames in order, each (H, W, 3) uint8, all of the
-    first one's size; ``commit()`` finishes the output and puts it in place;
-    ``abort()`` drops it, leaving the target as it was (it never raises).
-    ``with writer:`` commits on leaving normally and aborts on any exception.
-    ``target`` is the output's path, ``count`` the frames taken, ``size`` the
-    first frame's (width, height) in pixels.
-
-    The checks every kind shares live here, so they read the same everywhere:
-    a frame of another size, more frames than the kind holds
-    (:attr:`max_frames`) and an output without frames ("no frames to write")
-    are :class:`~preview.errors.OutputError` naming the target. A subclass
-    writes ``_add``, ``_commit`` and ``_abort``, and says in class attributes
-    what the command line needs to know (see :data:`WRITERS`).
-    """
-
-    #: The ``--format`` name (:data:`WRITERS` key); ``""`` for one that is not a ``--format`` choice.
-    kind: ClassVar[str] = ""
-    #: What a batch adds to a motion's stem (``out/<stem><extension>``; "" a directory).
-    extension: ClassVar[str] = ""
-    #: Whether ``--loop`` / ``--no-loop`` and the motion's loop flag apply.
-    loops: ClassVar[bool] = False
-    #: How many frames (spread over the motion) the writer wants before the first ``add``, to
-    #: choose a palette from (``palette_frames``); 0: none.
-    palette_samples: ClassVar[int] = 0
-    #: Bytes a pixel of every frame taken stays in memory until ``commit`` (0: streamed, the
-    #: writer holds frame-sized buffers only), and bytes a pixel of one frame the final encoding
-    #: needs on top (measured: ``bench/frame_memory.py``); see :meth:`held_bytes`.
-    held_bytes_per_pixel: ClassVar[int] = 0
-    encoder_bytes_per_pixel: ClassVar[int] = 0
-    #: Most frames the output holds (None: any number).
-    max_frames: ClassVar[int | None] = None
-
-    target: str
-    count: int = 0
-    size: tuple[int, int] | None = None
-
-    def add(self, frame: np.ndarray) -> None:
-        """Write (or keep) the next frame, (H, W, 3) uint8."""
-        frame = np.ascontiguousarray(frame, np.uint8)
-        height, width = frame.shape[:2]
-        if self.max_frames is not None and self.count >= self.max_frames:
-            raise OutputError(self._too_many(), file=self.target)
-        if self.size is None:
-            self.size = (width, height)
-        elif (width, height) != self.size:
-            raise OutputError(f"frame {self.count} is {width}×{height}, the first was "
-                              f"{self.size[0]}×{self.size[1]}", file=self.target)
-        self._add(frame)
-        self.count += 1
-
-    def commit(self) -> None:
-        """Finish the output and put it in place; on any failure, :meth:`abort` and re-raise."""
-        if self.count == 0:
-            self.abort()
-            raise OutputError("no frames to write", file=self.target)
-        try:
-            self._commit()
-        except BaseException:
-            self.abort()
-            raise
-
-    def abort(self) -> None:
-        """Drop the output: temporary files go, the target stays as it was. Never raises."""
-        self._abort()
-
-    def summary(self, fps: float, loop: bool) -> str:
-        """What was written, for the command's last line: ``25 frames, 480×480, 0.83 s, loops``
-        (``fps``: the output's frames per second; ``loop``: whether it was asked to loop)."""
-        width, height = self.size or (0, 0)
-        return (f"{self.count} frames, {width}×{height}, {self.count / fps:.2f} s"
-                + (", loops" if loop and self.loops else ""))
-
-    @classmethod
-    def open(cls, target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0,
-             labels: list[str] | None = None) -> Writer:
-        """A writer of this class from :func:`open_writer`'s arguments (each takes those it needs)."""
-        raise NotImplementedError
-
-    @classmethod
-    def note(cls, width: int, height: int) -> str | None:
-        """A warning the command prints before rendering a picture of this size, or None."""
-        return None
-
-    @classmethod
-    def held_bytes(cls, width: int, height: int, frames: int) -> int:
-        """Bytes this kind keeps in memory until it is written, beyond frame-sized buffers, for
-        ``frames`` frames of width × height pixels (0 for a streamed kind)."""
-        if not cls.held_bytes_per_pixel:
-            return 0
-        return width * height * (frames * cls.held_bytes_per_pixel + cls.encoder_bytes_per_pixel)
-
-    @classmethod
-    def check_fits(cls, width: int, height: int, frames: int, target: str) -> None:
-        """Raise OutputError (naming ``target``) when this kind cannot take ``frames`` frames of
-        width × height: more than :attr:`max_frames`, or more than :data:`MAX_BUFFERED_BYTES` held."""
-        if cls.max_frames is not None and frames > cls.max_frames:
-            raise OutputError(cls._too_many(), file=target)
-        held = cls.held_bytes(width, height, frames)
-        if held > MAX_BUFFERED_BYTES:
-            raise OutputError(cls._refusal(frames, width, height, held), file=target)
-
-    @classmethod
-    def _refusal(cls, frames: int, width: int, height: int, held: int) -> str:
-        return (f"{frames} frames of {width}×{height} would hold {held / 2**30:.1f} GiB until Pillow encodes the "
-                f"animated {cls.kind.upper()} in one go (at most {MAX_BUFFERED_BYTES // 2**30} GiB); use .mp4 "
-                "or .gif, fewer frames or a smaller --size")
-
-    @classmethod
-    def _too_many(cls) -> str:
-        return f"holds at most {cls.max_frames} frames"
-
-    def _add(self, frame: np.ndarray) -> None:
-        raise NotImplementedError
-
-    def _commit(self) -> None:
-        raise NotImplementedError
-
-    def _abort(self) -> None:
-        pass
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, kind, value, traceback) -> None:
-        if kind is None:
-            self.commit()
-        else:
-            self.abort()
 
 
 class GifWriter(Writer):
@@ -435,284 +296,6 @@ class StillPngWriter(PngWriter):
 
     def __init__(self, target: str, kind: str = "png", first_number: int = 0):
         super().__init__(target, kind, first_number)
-
-
-class Mp4Writer(Writer):
-    """Streams frames through ffmpeg (imageio-ffmpeg's binary) into an H.264 MP4, yuv420p, at ``fps``.
-
-    yuv420p stores colour at half resolution, so both sides must be even: a
-    frame of odd width or height is padded by repeating its last column or
-    row (:func:`even_size`; ``padded`` says whether it was). ``crf`` is
-    x264's constant rate factor (18: visually lossless for flat figures). The
-    file is "fast start" (index first), so a browser plays it while loading.
-    """
-
-    kind, extension = "mp4", ".mp4"
-
-    def __init__(self, target: str, fps: float, crf: int = 18):
-        self.target = target
-        self.fps = fps
-        self.crf = crf
-        self.padded = False
-        # Made by the first add(), with ffmpeg, inside write_frames' clean-up.
-        self._output: AtomicOutput | None = None
-        self._encoder = None
-        self._process = None
-
-    @classmethod
-    def open(cls, target, kind, *, fps, **_):
-        return cls(target, fps)
-
-    @classmethod
-    def note(cls, width: int, height: int) -> str | None:
-        pw, ph = even_size(width, height)
-        if (pw, ph) == (width, height):
-            return None
-        return (f"H.264 video needs an even width and height; {width}×{height} is padded to {pw}×{ph} "
-                f"by repeating the last {'column' if pw != width else 'row'}"
-                f"{' and row' if pw != width and ph != height else ''}")
-
-    def _open(self, width: int, height: int) -> None:
-        self.padded = even_size(width, height) != (width, height)
-        from .ffmpeg import encoder
-
-        self._output = atomic_output(self.target, suffix=".mp4")
-        try:
-            self._encoder, self._process = encoder(
-                self._output.path, even_size(width, height), fps=float(self.fps), codec="libx264",
-                pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=None, macro_block_size=1,
-                ffmpeg_log_level="error",
-                output_params=["-crf", str(self.crf), "-movflags", "+faststart", "-f", "mp4"])
-        except (OSError, RuntimeError) as exc:
-            raise OutputError(f"cannot start ffmpeg: {exc}", file=self.target) from None
-
-    def _add(self, frame: np.ndarray) -> None:
-        height, width = frame.shape[:2]
-        if self._encoder is None:
-            self._open(width, height)
-        if self.padded:
-            frame = np.pad(frame, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
-        try:
-            self._encoder.send(frame)
-        except (OSError, RuntimeError) as exc:
-            from .ffmpeg import failure
-
-            said = str(exc).splitlines()[0] if str(exc) else repr(exc)
-            raise OutputError(f"ffmpeg stopped: {failure(self._process, said)}", file=self.target) from None
-
-    def _commit(self) -> None:
-        from .ffmpeg import failure
-
-        try:
-            self._encoder.close()  # waits for ffmpeg to finish the file
-        except (OSError, RuntimeError) as exc:
-            raise OutputError(f"ffmpeg failed: {failure(self._process, str(exc))}", file=self.target) from None
-        self._encoder = None
-        # imageio-ffmpeg does not look at the exit status: a file ffmpeg could not finish is not output.
-        status = self._process.wait() if self._process is not None else 0
-        if status != 0:
-            raise OutputError(f"ffmpeg failed: {failure(self._process, f'exit status {status}')}",
-                              file=self.target)
-        self._output.commit()
-
-    def _abort(self) -> None:
-        if self._encoder is not None:
-            try:
-                self._encoder.close()
-            except Exception:  # noqa: BLE001  (already failing: the first error is the one to report)
-                pass
-            self._encoder = None
-        if self._output is not None:
-            self._output.abort()
-
-
-class _BufferedAnimation(Writer):
-    """Collects frames for a Pillow writer that needs them all at once (WebP, APNG), as Pillow images."""
-
-    suffix = ""
-    loops = True
-
-    def __init__(self, target: str, fps: float, loop: bool):
-        self.target = target
-        self.fps = fps
-        self.loop = loop
-        self._frames: list = []
-
-    @classmethod
-    def open(cls, target, kind, *, fps, loop, **_):
-        return cls(target, fps, loop)
-
-    def _add(self, frame: np.ndarray) -> None:
-        from PIL import Image
-
-        # Counted before rendering (check_output_fits); again here for a caller that did not.
-        self.check_fits(frame.shape[1], frame.shape[0], self.count + 1, self.target)
-        self._frames.append(Image.fromarray(frame))      # a copy: the array is not kept as well
-
-    def durations_ms(self) -> list[float]:
-        """Each frame's time on screen in milliseconds; fractions kept, the writers round on the timeline."""
-        return [1000.0 / self.fps] * self.count
-
-    def _save(self, images, tmp: str) -> None:
-        raise NotImplementedError
-
-    def _commit(self) -> None:
-        try:
-            with atomic_output(self.target, suffix=self.suffix) as tmp:
-                self._save(self._frames, tmp)
-        finally:
-            self._frames = []
-
-    def _abort(self) -> None:
-        self._frames = []
-
-
-class WebpWriter(_BufferedAnimation):
-    """Animated WebP through Pillow, lossless (flat figure colours stay exact).
-
-    Loops forever when ``loop``, else plays once. Frame times are kept on the
-    exact timeline in whole milliseconds (33, 34, 33 ms at 30 fps).
-    """
-
-    kind, extension, suffix = "webp", ".webp", ".webp"
-    # A Pillow RGB image keeps 4 bytes a pixel; libwebp's lossless animation encoder needs up to
-    # 28 more a pixel of one frame (its ARGB canvases and candidate frames), measured at 1024² … 4096².
-    held_bytes_per_pixel, encoder_bytes_per_pixel = 4, 28
-
-    def _save(self, images, tmp: str) -> None:
-        first, *rest = images
-        first.save(tmp, format="WEBP", save_all=True, append_images=rest, duration=self.durations_ms(),
-                   loop=0 if self.loop else 1, lossless=True, quality=50, method=0)
-
-
-class ApngWriter(_BufferedAnimation):
-    """Animated PNG through Pillow's APNG writer.
-
-    Each frame's delay is stored as an exact fraction (1/30 s at 30 fps).
-    Loops forever when ``loop``, else plays once. Pillow stores only the
-    rectangle that changed, and merges a frame identical to the one before
-    into it (its time added), so a reader may count fewer frames than were
-    written, over the same total time.
-    """
-
-    kind, extension, suffix = "apng", ".png", ".png"
-    # 4 as a Pillow image, and Pillow's APNG writer copies every frame once more; comparing each frame
-    # with the one before takes up to 20 more a pixel of one frame (measured at 1024² … 4096²).
-    held_bytes_per_pixel, encoder_bytes_per_pixel = 8, 20
-
-    def _save(self, images, tmp: str) -> None:
-        first, *rest = images
-        first.save(tmp, format="PNG", save_all=True, append_images=rest, duration=self.durations_ms(),
-                   loop=0 if self.loop else 1, default_image=False, compress_level=6)
-
-
-def sheet_layout(count: int, tile: tuple[int, int], caption: int, gap: int = 4,
-                 columns: int | None = None) -> tuple[tuple[int, int], list[tuple[int, int, int, int]]]:
-    """Where a contact sheet's tiles go: ``((width, height), [(left, top, right, bottom), ...])`` in pixels.
-
-    ``count`` tiles of ``tile`` (width, height), each with a caption strip
-    ``caption`` pixels high under it, ``gap`` pixels apart, in ``columns``
-    columns (default: the smallest number that makes the grid at least as
-    tall as it is wide in tiles, ⌈√count⌉), filled row by row.
-    """
-    columns = columns or max(1, math.ceil(math.sqrt(count)))
-    rows = max(1, math.ceil(count / columns))
-    w, h = tile
-    cell_h = h + caption
-    size = (columns * w + (columns - 1) * gap, rows * cell_h + (rows - 1) * gap)
-    boxes = []
-    for i in range(count):
-        r, c = divmod(i, columns)
-        left, top = c * (w + gap), r * (cell_h + gap)
-        boxes.append((left, top, left + w, top + h))
-    return size, boxes
-
-
-#: Height (pixels) of a contact sheet's caption strip with Pillow's default font, for counting a
-#: sheet's bytes before anything is drawn; the writer measures the real one (a few pixels less).
-SHEET_CAPTION_BOUND = 32
-
-
-class SheetWriter(Writer):
-    """A contact sheet: frames as tiles of one PNG, each captioned (Pillow's default font).
-
-    ``labels``: one caption per tile, in order (e.g. ``"frame 12"``); the
-    number of labels is the number of tiles. The tile size is the first
-    frame's. The PNG's text chunk ``mot-preview`` holds the layout as JSON
-    (tile size, columns, boxes, labels) for tools that cut it up again.
-    """
-
-    kind, extension = "sheet", ".png"
-
-    def __init__(self, target: str, labels: list[str], *, gap: int = 4, background=(255, 255, 255)):
-        if not 1 <= len(labels) <= MAX_SHEET_TILES:
-            raise OutputError(f"a contact sheet holds 1..{MAX_SHEET_TILES} frames, not {len(labels)}", file=target)
-        self.target = target
-        self.labels = list(labels)
-        self.max_frames = len(self.labels)
-        self.gap = gap
-        self.background = tuple(background)
-        self._sheet = None
-        self._boxes: list[tuple[int, int, int, int]] = []
-
-    @classmethod
-    def open(cls, target, kind, *, labels=None, **_):
-        return cls(target, labels or [])
-
-    @classmethod
-    def held_bytes(cls, width: int, height: int, frames: int) -> int:
-        """The sheet's own picture, ``frames`` tiles of width × height and their captions, as a Pillow
-        RGB image (4 bytes a pixel), and up to 10 bytes a pixel of one tile more while it is pasted
-        and saved (measured at 1024² … 4096²)."""
-        (sheet_w, sheet_h), _ = sheet_layout(frames, (width, height), SHEET_CAPTION_BOUND)
-        return sheet_w * sheet_h * 4 + width * height * 10
-
-    @classmethod
-    def _refusal(cls, frames: int, width: int, height: int, held: int) -> str:
-        return (f"a contact sheet of {frames} tiles of {width}×{height} would be a {held / 2**30:.1f} GiB picture "
-                f"(at most {MAX_BUFFERED_BYTES // 2**30} GiB); use fewer tiles (--sheet) or a smaller --size")
-
-    def _too_many(self) -> str:
-        return f"more frames than the {len(self.labels)} captions given"
-
-    def _add(self, frame: np.ndarray) -> None:
-        from PIL import Image, ImageDraw, ImageFont
-
-        font = ImageFont.load_default()
-        if self._sheet is None:
-            text_height = max(font.getbbox(label)[3] for label in self.labels)
-            self._caption = int(text_height) + 6
-            size, self._boxes = sheet_layout(len(self.labels), (frame.shape[1], frame.shape[0]), self._caption,
-                                             self.gap)
-            self._sheet = Image.new("RGB", size, self.background)
-            self._draw = ImageDraw.Draw(self._sheet)
-        left, top, right, bottom = self._boxes[self.count]
-        self._sheet.paste(Image.fromarray(frame), (left, top))
-        label = self.labels[self.count]
-        width = font.getlength(label)
-        self._draw.text((left + (right - left - width) / 2, bottom + 3), label, fill=(40, 40, 40), font=font)
-
-    def _commit(self) -> None:
-        import json
-
-        from PIL import PngImagePlugin
-
-        info = PngImagePlugin.PngInfo()
-        left, top, right, bottom = self._boxes[0]
-        columns = sum(1 for box in self._boxes if box[1] == top)
-        info.add_text("mot-preview", json.dumps({"tile": [right - left, bottom - top], "columns": columns,
-                                                 "boxes": self._boxes[:self.count],
-                                                 "labels": self.labels[:self.count]}))
-        with atomic_output(self.target, suffix=".png") as tmp:
-            self._sheet.save(tmp, format="PNG", pnginfo=info)
-
-    def _abort(self) -> None:
-        self._sheet = None
-
-    def summary(self, fps: float, loop: bool) -> str:
-        width, height = self.size or (0, 0)
-        columns = math.ceil(math.sqrt(self.count))
-        return f"{self.count} frames of {width}×{height} in a {columns}×{math.ceil(self.count / columns)} grid"
 
 
 #: The writer of each output kind: the one table the command line, batches and the checks
