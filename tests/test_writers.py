@@ -158,3 +158,32 @@ def test_what_the_held_kinds_count_covers_what_they_really_hold(tmp_path, kind, 
     # Counted up front must cover the real peak (the frames held and the encoder's working
     # memory), and not by so much that reasonable outputs are refused.
     assert 0.5 * counted < real <= counted, (real / 2**20, counted / 2**20)
+
+
+class Collect(Writer):
+    """Keeps the frames' first pixels, writes nothing."""
+
+    kind = "collect"
+
+    def __init__(self):
+        self.target, self.seen = "collected", []
+
+    def _add(self, frame):
+        self.seen.append(int(frame[0, 0, 0]))
+
+    def _commit(self):
+        pass
+
+
+@pytest.mark.parametrize("queue_bytes, depth", [(None, 4), (2 * 24 * 32 * 3, 2), (100, 1)])
+def test_at_most_queue_bytes_of_frames_wait_for_the_encoder_but_at_least_one(monkeypatch, queue_bytes, depth):
+    import queue
+
+    if queue_bytes is not None:
+        monkeypatch.setattr(write, "QUEUE_BYTES", queue_bytes)
+    made, real = [], queue.Queue
+    monkeypatch.setattr(write.queue, "Queue", lambda maxsize=0: made.append(maxsize) or real(maxsize))
+    shots = [np.full((24, 32, 3), i, np.uint8) for i in range(7)]
+    writer = Collect()
+    assert write_frames(shots, writer) == 7 and writer.seen == list(range(7))     # in order, all of them
+    assert made == [depth]
