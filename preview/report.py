@@ -151,6 +151,8 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
                 raise ReportError(f"motion {stem!r} is in both {seen[stem]} and {directory}", file=directory)
             seen[stem] = directory
             entries.append((directory, stem, entry))
+    from .swap import atomic_output
+
     os.makedirs(output, exist_ok=True)
     merged = []
     for directory, stem, entry in entries:
@@ -162,7 +164,9 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
             for name in os.listdir(source):
                 path = os.path.join(source, name)
                 if os.path.isfile(path) and (name in MOTION_FILES or name.startswith("frame_")):
-                    shutil.copy2(path, os.path.join(target, name))
+                    with atomic_output(os.path.join(target, name), suffix=os.path.splitext(name)[1],
+                                       fsync=False) as copy:
+                        shutil.copy2(path, copy)
         # The line names where the shard's report was; say where the merged one is.
         text = entry["text"].replace(f"report in {source}", f"report in {target}")
         merged.append({**entry, "dir": stem, "text": text})
