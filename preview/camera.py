@@ -188,6 +188,104 @@ def moving_max(values, window: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(padded, window).max(axis=1)
 
 
+#: Frames over which the follow camera's catch-up is spread (about a third of a second at 30 fps):
+#: where the long averages would leave the figure small or off-centre, the camera is moved towards
+#: what the frame needs over this many frames, so the correction itself does not jerk.
+CATCH_UP_WINDOW = 11
+#: The share of the picture (its larger side: height for a standing figure, width for a long one)
+#: the follow camera keeps the figure at, at the least, by its distance...
+FOLLOW_GOAL = 0.45
+#: ... and by its centring, a little more, so that the distance has room to meet its own goal.
+CENTRE_GOAL = 0.55
+#: Where between its nearest (0) and farthest (1) joint a figure's size in the picture is taken:
+#: a figure deep in the view (a pounce towards the camera) looks as large as it is near its front.
+SIZE_DEPTH = 0.25
+#: Passes of the centring's catch-up: an upward correction and a downward one next to it can
+#: undo each other in part, and a few passes settle them.
+CENTRE_PASSES = 4
+
+#: Columns of the per-frame extremes :func:`smooth_follow` takes, each over a frame's joints in
+#: camera axes (u right, v up, w back), relative to the anchor, with tx, ty the half-field
+#: tangents the margin leaves.
+FOLLOW_COLUMNS = ("max(w + u/tx)", "max(w - u/tx)", "max(w + v/ty)", "max(w - v/ty)", "min(w)", "max(w)")
+
+
+def _raise_to(values, floor, window: int) -> np.ndarray:
+    """``values`` (F,) plus a smooth correction so that they are >= ``floor`` (F,) in every frame.
+
+    The correction is a moving maximum then a moving average over ``window``
+    of each frame's shortfall: never less than the shortfall within half a
+    window, zero where there is none, and without corners.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    return values + moving_average(moving_max(np.maximum(floor - values, 0.0), window), window)
+
+
+def _lower_to(values, ceiling, window: int) -> np.ndarray:
+    """``values`` (F,) minus a smooth correction so that they are <= ``ceiling`` (F,) in every frame."""
+    return -_raise_to(-np.asarray(values, dtype=np.float64), -np.asarray(ceiling, dtype=np.float64), window)
+
+
+def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | None = None, zoom: float = 1.0,
+                  pad: float = 0.0, window: int = FOLLOW_WINDOW, catch_up: int = CATCH_UP_WINDOW,
+                  goal: float = FOLLOW_GOAL) -> np.ndarray:
+    """The follow camera's position (F, 3) in camera axes (u, v, w), relative to the anchor, from
+    per-frame arrays.
+
+    ``extremes``: (F, 6) float, the :data:`FOLLOW_COLUMNS` of each frame's
+    joints relative to the anchor, metres; ``tx``, ``ty``: the half-field
+    tangents the margin leaves (:func:`_tangents`). ``span``: (F,) the
+    figure's larger extent in the picture at unit depth, each frame:
+    ``max(ptp(u) / Tx, ptp(v) / Ty)`` with Tx, Ty the full half-field
+    tangents (no margin). ``distance``, ``zoom``, ``pad`` as for
+    :func:`follow_camera`.
+
+    Each frame's own framing (as :func:`_fit` frames a motion: centre and
+    distance) is averaged over ``window`` frames, so a gait does not shake
+    the picture; the distance is a moving maximum then a moving average of
+    what each frame needs, never closer than any frame within half a window
+    needs. Where those long averages would leave the figure smaller than
+    ``goal`` of the picture (a crouch next to a leap, a figure running out of
+    a lagging centre) the centre and then the distance catch up, smoothly,
+    over ``catch_up`` frames (:func:`_raise_to`); last, the distance is raised
+    wherever a joint would leave the picture, so every joint stays in it.
+    A steady motion needs no catch-up and is framed by the long averages
+    alone. With ``distance`` given only the long averages are used.
+    """
+    e = np.asarray(extremes, dtype=np.float64)
+    ax, bx, ay, by, w_min, w_max = e.T
+    px, py = pad * (1.0 + 1.0 / tx), pad * (1.0 + 1.0 / ty)
+    cu_own, cv_own, target_own = tx * (ax - bx) / 2.0, ty * (ay - by) / 2.0, (w_min + w_max) / 2.0
+    cu, cv, target_w = (moving_average(x, window) for x in (cu_own, cv_own, target_own))
+
+    def need(cu, cv):                     # per frame, the least camera w that sees every joint
+        return np.maximum(np.maximum(ax - cu / tx, bx + cu / tx) + px, np.maximum(ay - cv / ty, by + cv / ty) + py)
+
+    if distance is not None:
+        reach = np.full(len(e), float(distance))
+    else:
+        # The farthest camera w at which a frame still fills ``share`` of the picture: its span seen
+        # from the depth a quarter of the way into the figure.
+        size_depth = w_min + SIZE_DEPTH * (w_max - w_min)
+
+        def farthest(share):
+            return size_depth + np.asarray(span, dtype=np.float64) / (2.0 * share)
+
+        # Centring: a camera at w sees every joint of a frame when its centre is within
+        # t (w - fit) of the frame's own centre; kept so at the centring goal's distance.
+        room = farthest(goal * CENTRE_GOAL / FOLLOW_GOAL)
+        half_u = tx * np.maximum(room - (ax + bx) / 2.0 - px, 0.0)
+        half_v = ty * np.maximum(room - (ay + by) / 2.0 - py, 0.0)
+        for _ in range(CENTRE_PASSES):
+            cu = _lower_to(_raise_to(cu, cu_own - half_u, catch_up), cu_own + half_u, catch_up)
+            cv = _lower_to(_raise_to(cv, cv_own - half_v, catch_up), cv_own + half_v, catch_up)
+        least = need(cu, cv) - target_w
+        reach = moving_average(moving_max(least, window), window)
+        reach = _raise_to(_lower_to(reach, farthest(goal) - target_w, catch_up), least, catch_up)
+        reach = np.maximum(reach, MIN_DISTANCE)
+    return np.column_stack([cu, cv, target_w + reach / zoom])
+
+
 def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevation_deg: float = 15.0,
                   distance: float | None = None, zoom: float = 1.0, yfov: float, aspect: float,
                   margin: float = DEFAULT_MARGIN, pad: float = 0.0, window: int = FOLLOW_WINDOW) -> np.ndarray:
@@ -196,13 +294,10 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     Orientation is the same in every frame. The camera's X and Z follow a
     centred moving average over ``window`` frames of ``positions[:, root]``
     (:func:`moving_average`), so a gait's sway does not shake the picture.
-    Relative to that path each frame is framed as :func:`fit_camera` frames a
-    motion: its centre in the picture (right, up, depth) is averaged over the
-    window too, and its distance (unless ``distance`` is given) is a moving
-    maximum then a moving average of what each frame needs, which is never
-    closer than any frame within half a window needs: every joint stays in
-    the picture, the figure stays large when it crouches, and nothing jitters.
-    A jump lifts the camera only as much as the average over the window.
+    Relative to that path each frame's centre and distance are smoothed by
+    :func:`smooth_follow`: every joint stays in the picture, and the figure
+    fills at least :data:`FOLLOW_GOAL` of it where it can (unless
+    ``distance`` is given), without jitter.
     """
     tx, ty = _tangents(yfov=yfov, aspect=aspect, zoom=zoom, margin=margin, distance=distance)
     points = np.asarray(positions, dtype=np.float64)
@@ -211,19 +306,13 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     axes = camera_axes(azimuth_deg, elevation_deg)
     local = (points - anchor) @ axes                                   # (F, B, 3): u, v, w per frame
     u, v, w = local[..., 0], local[..., 1], local[..., 2]
-    # Each frame's own centring (see _fit), smoothed.
-    cu = moving_average(tx * ((w + u / tx).max(axis=1) - (w - u / tx).max(axis=1)) / 2.0, window)
-    cv = moving_average(ty * ((w + v / ty).max(axis=1) - (w - v / ty).max(axis=1)) / 2.0, window)
-    target_w = moving_average((w.min(axis=1) + w.max(axis=1)) / 2.0, window)
-    if distance is None:
-        need = np.maximum(w + np.abs(u - cu[:, None]) / tx + pad * (1.0 + 1.0 / tx),
-                          w + np.abs(v - cv[:, None]) / ty + pad * (1.0 + 1.0 / ty)).max(axis=1)
-        reach = np.maximum(moving_average(moving_max(need - target_w, window), window), MIN_DISTANCE)
-    else:
-        reach = np.full(len(points), float(distance))
-    cw = target_w + reach / zoom
+    extremes = np.stack([(w + u / tx).max(axis=1), (w - u / tx).max(axis=1), (w + v / ty).max(axis=1),
+                         (w - v / ty).max(axis=1), w.min(axis=1), w.max(axis=1)], axis=1)
+    full_ty = math.tan(yfov / 2.0)
+    span = np.maximum(np.ptp(u, axis=1) / (full_ty * aspect), np.ptp(v, axis=1) / full_ty)
+    centre = smooth_follow(extremes, span, tx=tx, ty=ty, distance=distance, zoom=zoom, pad=pad, window=window)
     poses = np.broadcast_to(_pose(axes, np.zeros(3)), (points.shape[0], 4, 4)).copy()
-    poses[:, :3, 3] = anchor[:, 0] + np.column_stack([cu, cv, cw]) @ axes.T
+    poses[:, :3, 3] = anchor[:, 0] + centre @ axes.T
     return poses
 
 

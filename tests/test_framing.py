@@ -126,15 +126,7 @@ def test_travelling_motions_are_followed_and_the_same_motions_in_place_are_not(n
     assert not should_follow(in_place)
 
 
-#: Cases the follow camera does not yet keep at 40 %: preview.camera.follow_camera smooths the
-#: camera's height and distance over a second (31 frames), so the crouch just before and after a
-#: leap is framed for the leap (0.37-0.39 of the picture's height where a fit of that frame alone
-#: gives 0.85). Strict: the day the camera does better, these fail and the marks go.
-GAPS = {("jump", az, el) for az in (0.0, 45.0, 90.0, 180.0) for el in (0.0, 15.0, 30.0)} | {
-    ("lunge", 0.0, 30.0), ("lunge", 45.0, 30.0)}
-GAP = pytest.mark.xfail(strict=True, reason="the follow camera's smoothing frames a crouch for the leap")
-CASES = [pytest.param(name, az, el, marks=[GAP] if (name, az, el) in GAPS else [])
-         for name in TRAVELLING for az in (0.0, 45.0, 90.0, 180.0) for el in (0.0, 15.0, 30.0)]
+CASES = [(name, az, el) for name in TRAVELLING for az in (0.0, 45.0, 90.0, 180.0) for el in (0.0, 15.0, 30.0)]
 
 
 @pytest.mark.parametrize(("name", "azimuth", "elevation"), CASES)
@@ -163,8 +155,7 @@ def test_the_bundled_jump_is_large_from_every_side(azimuth):
     assert height.min() >= 0.40, f"{height.min():.0%} in frame {height.argmin()}"
 
 
-@pytest.mark.parametrize("azimuth", [0.0, 180.0, pytest.param(90.0, marks=pytest.mark.xfail(
-    strict=True, reason="the follow camera's smoothed distance frames the whole leap towards it: 27 %"))])
+@pytest.mark.parametrize("azimuth", [0.0, 90.0, 180.0])
 def test_the_bundled_pounce_is_large(azimuth):
     """The wolf is longer than it is tall: from the side (0, 180) the picture's width is what
     limits it, so its larger span is what is measured."""
