@@ -215,10 +215,13 @@ def _raise_to(values, floor, window: int) -> np.ndarray:
 
     The correction is a moving maximum then a moving average over ``window``
     of each frame's shortfall: never less than the shortfall within half a
-    window, zero where there is none, and without corners.
+    window, zero where there is none, and without corners. Near the ends the
+    average's point-reflected padding could dip below a frame's own
+    shortfall, so that is kept as the least correction.
     """
     values = np.asarray(values, dtype=np.float64)
-    return values + moving_average(moving_max(np.maximum(floor - values, 0.0), window), window)
+    shortfall = np.maximum(floor - values, 0.0)
+    return values + np.maximum(moving_average(moving_max(shortfall, window), window), shortfall)
 
 
 def _lower_to(values, ceiling, window: int) -> np.ndarray:
