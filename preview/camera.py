@@ -188,10 +188,13 @@ def moving_max(values, window: int) -> np.ndarray:
     return np.lib.stride_tricks.sliding_window_view(padded, window).max(axis=1)
 
 
-#: Frames over which the follow camera's catch-up is spread (about a third of a second at 30 fps):
-#: where the long averages would leave the figure small or off-centre, the camera is moved towards
-#: what the frame needs over this many frames, so the correction itself does not jerk.
+#: Frames over which the follow camera's centre catches up (about a third of a second at 30 fps):
+#: where the long averages would leave the figure off-centre, the camera is moved towards what
+#: the frame needs over this many frames, so the correction itself does not jerk.
 CATCH_UP_WINDOW = 11
+#: The distance's catch-up: two moving averages over this many frames (a triangle 13 frames
+#: wide), smoother than one average as wide for the same reach.
+DISTANCE_CATCH_UP = 7
 #: The share of the picture (its larger side: height for a standing figure, width for a long one)
 #: the follow camera keeps the figure at, at the least, by its distance...
 FOLLOW_GOAL = 0.45
@@ -210,23 +213,28 @@ CENTRE_PASSES = 4
 FOLLOW_COLUMNS = ("max(w + u/tx)", "max(w - u/tx)", "max(w + v/ty)", "max(w - v/ty)", "min(w)", "max(w)")
 
 
-def _raise_to(values, floor, window: int) -> np.ndarray:
+def _raise_to(values, floor, window: int, averages: int = 1) -> np.ndarray:
     """``values`` (F,) plus a smooth correction so that they are >= ``floor`` (F,) in every frame.
 
-    The correction is a moving maximum then a moving average over ``window``
-    of each frame's shortfall: never less than the shortfall within half a
-    window, zero where there is none, and without corners. Near the ends the
-    average's point-reflected padding could dip below a frame's own
+    The correction is a moving maximum of each frame's shortfall over
+    ``averages · (window − 1) + 1`` frames, then ``averages`` moving averages
+    over ``window``: never less than the shortfall within reach of the
+    averages, zero where there is none, and without corners (two averages
+    make a triangle of the ramp, whose slope changes gradually). Near the
+    ends the average's point-reflected padding could dip below a frame's own
     shortfall, so that is kept as the least correction.
     """
     values = np.asarray(values, dtype=np.float64)
     shortfall = np.maximum(floor - values, 0.0)
-    return values + np.maximum(moving_average(moving_max(shortfall, window), window), shortfall)
+    correction = moving_max(shortfall, averages * (window - 1) + 1)
+    for _ in range(averages):
+        correction = moving_average(correction, window)
+    return values + np.maximum(correction, shortfall)
 
 
-def _lower_to(values, ceiling, window: int) -> np.ndarray:
+def _lower_to(values, ceiling, window: int, averages: int = 1) -> np.ndarray:
     """``values`` (F,) minus a smooth correction so that they are <= ``ceiling`` (F,) in every frame."""
-    return -_raise_to(-np.asarray(values, dtype=np.float64), -np.asarray(ceiling, dtype=np.float64), window)
+    return -_raise_to(-np.asarray(values, dtype=np.float64), -np.asarray(ceiling, dtype=np.float64), window, averages)
 
 
 def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | None = None, zoom: float = 1.0,
@@ -249,8 +257,9 @@ def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | Non
     what each frame needs, never closer than any frame within half a window
     needs. Where those long averages would leave the figure smaller than
     ``goal`` of the picture (a crouch next to a leap, a figure running out of
-    a lagging centre) the centre and then the distance catch up, smoothly,
-    over ``catch_up`` frames (:func:`_raise_to`); last, the distance is raised
+    a lagging centre) the centre and then the distance catch up, smoothly
+    (:func:`_raise_to`: the centre over ``catch_up`` frames, the distance over
+    :data:`DISTANCE_CATCH_UP`, twice); last, the distance is raised
     wherever a joint would leave the picture, so every joint stays in it.
     A steady motion needs no catch-up and is framed by the long averages
     alone. With ``distance`` given only the long averages are used.
@@ -284,7 +293,8 @@ def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | Non
             cv = _lower_to(_raise_to(cv, cv_own - half_v, catch_up), cv_own + half_v, catch_up)
         least = need(cu, cv) - target_w
         reach = moving_average(moving_max(least, window), window)
-        reach = _raise_to(_lower_to(reach, farthest(goal) - target_w, catch_up), least, catch_up)
+        reach = _lower_to(reach, farthest(goal) - target_w, DISTANCE_CATCH_UP, averages=2)
+        reach = _raise_to(reach, least, DISTANCE_CATCH_UP, averages=2)
         reach = np.maximum(reach, MIN_DISTANCE)
     return np.column_stack([cu, cv, target_w + reach / zoom])
 

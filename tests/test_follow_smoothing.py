@@ -65,6 +65,12 @@ def test_a_correction_covers_each_shortfall_without_corners_and_is_zero_where_th
     assert (_raise_to(values, floor, 11) >= floor - 1e-12).all()
     lowered = _lower_to(values, -floor, 11)
     assert (lowered <= -floor + 1e-12).all() and lowered[-1] == 0
+    # Two averages over 7 frames reach as far as one over 13, with a gentler change of slope.
+    floor = np.full(40, -1.0)
+    floor[20] = 0.5
+    once, twice = _raise_to(values, floor, 13), _raise_to(values, floor, 7, averages=2)
+    assert twice[20] == pytest.approx(0.5) and (np.flatnonzero(twice) == np.flatnonzero(once)).all()
+    assert np.abs(np.diff(twice, 2)).max() < 0.5 * np.abs(np.diff(once, 2)).max()
 
 
 @pytest.mark.parametrize(("azimuth", "elevation"), [(0.0, 15.0), (90.0, 0.0), (45.0, 30.0)])
@@ -87,11 +93,11 @@ def test_a_leap_is_caught_up_with_where_the_long_averages_leave_it_small(motion)
 
 @pytest.mark.parametrize("name", TRAVELLING)
 def test_the_camera_moves_smoothly(name):
-    """Its acceleration stays under 60 mm per frame² from every side (the lunge's hips reach 96)."""
+    """Its acceleration stays under 50 mm per frame² from every side (the lunge's hips reach 96)."""
     positions, _, _ = TRAVELLING[name]()
     for azimuth in (0.0, 45.0, 90.0, 180.0):
         for elevation in (0.0, 30.0):
             path = follow_camera(positions, azimuth_deg=azimuth, elevation_deg=elevation, yfov=YFOV,
                                  aspect=1.0)[:, :3, 3]
             acceleration = np.linalg.norm(np.diff(path, 2, axis=0), axis=1).max()
-            assert acceleration < 0.060, f"{acceleration * 1000:.1f} mm/frame² from {azimuth}, {elevation}"
+            assert acceleration < 0.050, f"{acceleration * 1000:.1f} mm/frame² from {azimuth}, {elevation}"
