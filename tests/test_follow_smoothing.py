@@ -24,7 +24,7 @@ from preview.camera import (
 YFOV = math.radians(35.0)
 
 
-def long_averages_only(positions, azimuth, elevation, pad=0.0):
+def long_averages_only(positions, azimuth, elevation, pad=0.0, distance=None):
     """The follow camera as it was before the catch-up, written out here as the reference: centre
     and depth averaged over FOLLOW_WINDOW frames, distance a moving maximum then a moving average
     of what each frame needs."""
@@ -39,7 +39,7 @@ def long_averages_only(positions, azimuth, elevation, pad=0.0):
     target = moving_average((w.min(axis=1) + w.max(axis=1)) / 2.0, FOLLOW_WINDOW)
     need = np.maximum(w + np.abs(u - cu[:, None]) / tx + pad * (1 + 1 / tx),
                       w + np.abs(v - cv[:, None]) / ty + pad * (1 + 1 / ty)).max(axis=1)
-    reach = moving_average(moving_max(need - target, FOLLOW_WINDOW), FOLLOW_WINDOW)
+    reach = moving_average(moving_max(need - target, FOLLOW_WINDOW), FOLLOW_WINDOW) if distance is None else distance
     return anchor[:, 0] + np.column_stack([cu, cv, target + reach]) @ axes.T
 
 
@@ -89,6 +89,12 @@ def test_a_leap_is_caught_up_with_where_the_long_averages_leave_it_small(motion)
     before[:, :3, 3] = long_averages_only(positions, 0.0, 30.0)
     assert heights(positions, before).min() < 0.40                 # what the long averages gave
     assert heights(positions, poses).min() >= 0.40
+
+
+def test_a_given_distance_is_kept_and_the_centre_is_the_long_averages():
+    positions, _, _ = forward_jump()
+    poses = follow_camera(positions, azimuth_deg=90.0, elevation_deg=30.0, distance=4.0, yfov=YFOV, aspect=1.0)
+    np.testing.assert_allclose(poses[:, :3, 3], long_averages_only(positions, 90.0, 30.0, distance=4.0), atol=1e-9)
 
 
 @pytest.mark.parametrize("name", TRAVELLING)
