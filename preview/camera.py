@@ -254,26 +254,6 @@ def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
     return near, max(far * 1.05, near * 2.0)
 
 
-def perspective(yfov: float, aspect: float, znear: float, zfar: float) -> np.ndarray:
-    """OpenGL projection matrix (4, 4), the one pyrender's PerspectiveCamera builds."""
-    f = 1.0 / math.tan(yfov / 2.0)
-    return np.array([
-        [f / aspect, 0.0, 0.0, 0.0],
-        [0.0, f, 0.0, 0.0],
-        [0.0, 0.0, (zfar + znear) / (znear - zfar), 2.0 * zfar * znear / (znear - zfar)],
-        [0.0, 0.0, -1.0, 0.0],
-    ])
-
-
-def project(points, pose, projection) -> np.ndarray:
-    """Normalised device coordinates (..., 3) of world ``points`` (..., 3):
-    x right, y up, each in [-1, 1] inside the picture, z in [-1, 1] between the clip planes."""
-    pts = np.asarray(points, dtype=np.float64)
-    homo = np.concatenate([pts, np.ones(pts.shape[:-1] + (1,))], axis=-1)
-    clip = homo @ (projection @ np.linalg.inv(pose)).T
-    return clip[..., :3] / clip[..., 3:4]
-
-
 def screen_box(points, pose, *, yfov: float, size: tuple[int, int], pad: float = 0.0,
                margin: int = 2) -> tuple[int, int, int, int] | None:
     """Pixel rectangle (left, top, right, bottom) holding every point (n, 3) seen from ``pose``,

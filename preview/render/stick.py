@@ -111,13 +111,3 @@ class FigureRenderer(_Renderer):
         pose = view.poses[frame if len(view.poses) > 1 else 0]
         return cam.screen_box(points, pose, yfov=view.yfov, size=(view.width, view.height),
                               pad=float(view.radii.max(initial=0.0)), margin=4)
-
-def render_frames(positions, parents, colors, radii=None, options: RenderOptions | None = None,
-                  indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
-    """Pictures (H, W, 3) uint8 of a motion, one per frame (or per index in ``indices``).
-
-    A generator over one :class:`FigureRenderer`, closed when the generator is
-    exhausted or closed. Arguments as for :class:`FigureRenderer`.
-    """
-    with FigureRenderer(positions, parents, colors, radii, options) as renderer:
-        yield from renderer.frames(indices)
