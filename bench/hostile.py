@@ -22,11 +22,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
-from fuzzing import BLOCK_FAMILIES, claim_everything, shared_block_file, staircase_file  # noqa: E402
-
 from preview.errors import MotFormatError  # noqa: E402
 from preview.mot import read_mot  # noqa: E402
 from preview.sample import sample_channels  # noqa: E402
+from support.fuzzing import BLOCK_FAMILIES, claim_everything, shared_block_file, staircase_file  # noqa: E402
 
 
 def read(data: bytes):

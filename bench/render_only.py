@@ -2,7 +2,7 @@
 
     cd /work/wt-render && /work/main/.venv/bin/python bench/render_only.py [--frames 120] [--joints 60] [--size 480]
 
-Both renderers draw the same synthetic walk (preview.synthetic.walker) with
+Both renderers draw the same synthetic walk (tests/support/synthetic.py: walker) with
 the same camera, light and ground; the baseline cannot draw the shadow, so
 the headline comparison has it off for both. Prints numbers only; nothing
 here asserts a time.
@@ -18,10 +18,11 @@ import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))   # support.*
 
 from bench.node_renderer import NodeRenderer  # noqa: E402
 from preview.render import FigureRenderer, RenderOptions  # noqa: E402
-from preview.synthetic import walker  # noqa: E402
+from support.synthetic import walker  # noqa: E402
 
 
 def median_ms(renderer, frames: int) -> float:

@@ -15,11 +15,12 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))   # support.*
 
 import imageio.v3 as iio  # noqa: E402
 
 from preview.render import FigureRenderer, RenderOptions  # noqa: E402
-from preview.synthetic import trotter, walker  # noqa: E402
+from support.synthetic import trotter, walker  # noqa: E402
 
 SHEETS = {
     "walker-front": (walker(60, 21), RenderOptions(size=(320, 320))),

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from preview.antialias import edge_pixels, luma, smooth_edges
-from preview.camera import fit_camera, perspective, project, screen_box
+from preview.camera import fit_camera, screen_box
+from support.projection import perspective, project
 
 WHITE, BLACK = (240, 240, 240), (20, 20, 20)
 

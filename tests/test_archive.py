@@ -8,7 +8,6 @@ import random
 import struct
 
 import pytest
-from gamefiles import hand_dat
 
 from conftest import assert_one_line_error, run_cli, run_main
 from preview.archive import (
@@ -22,6 +21,7 @@ from preview.archive import (
 )
 from preview.errors import ArchiveError, OutputError
 from preview.mot import Curve, Motion, write_mot
+from support.gamefiles import hand_dat
 
 MOT = write_mot(Motion(12, True, [Curve.make(0, "single", "rotation.x", [0], [0.5])]))
 MEMBERS = [(b"MD", b"scr\0" + bytes(60)), (b"MOT", MOT), (b"DDP", b"texture!")]

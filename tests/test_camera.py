@@ -12,12 +12,11 @@ from preview.camera import (
     follow_camera,
     moving_average,
     moving_max,
-    perspective,
-    project,
     should_follow,
     travel_and_extent,
 )
-from preview.synthetic import walker
+from support.projection import perspective, project
+from support.synthetic import walker
 
 YFOV = math.radians(35.0)
 

@@ -16,7 +16,7 @@ from preview.figure import (
     nice_step,
     sphere_template,
 )
-from preview.synthetic import walker
+from support.synthetic import walker
 
 
 def chain(frames=4, joints=5, seed=0):

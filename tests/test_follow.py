@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from preview.camera import perspective, project
 from preview.follow import decide_follow
 from preview.render import RenderOptions, _plan
-from preview.synthetic import walker
+from support.projection import perspective, project
+from support.synthetic import walker
 
 
 def long_walk(frames=450, turn_deg=0.0):

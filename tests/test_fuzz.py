@@ -2,7 +2,7 @@
 
 Property tests (hypothesis) feed the reader random bytes, writer-made files
 damaged in the places a real exporter or a disk gets wrong, and files whose
-data blocks overlap; :func:`fuzzing.check_outcome` is the oracle. The limits
+data blocks overlap; :func:`support.fuzzing.check_outcome` is the oracle. The limits
 tests build hostile files by hand and bound what the reader allocates for
 them. The long coverage-guided campaign is ``bench/fuzz.py``, run by
 ``pytest -m fuzz``.
@@ -18,14 +18,6 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from fuzzing import (
-    BLOCK_FAMILIES,
-    FAMILY_NAMES,
-    check_outcome,
-    claim_everything,
-    shared_block_file,
-    staircase_file,
-)
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -39,6 +31,14 @@ from preview.mot import (
     quantum,
     read_mot,
     write_mot,
+)
+from support.fuzzing import (
+    BLOCK_FAMILIES,
+    FAMILY_NAMES,
+    check_outcome,
+    claim_everything,
+    shared_block_file,
+    staircase_file,
 )
 
 # Bounded so the whole file stays within a few seconds per test on a shared

@@ -15,7 +15,6 @@ import tracemalloc
 import warnings
 
 import numpy as np
-from gamefiles import hand_dat
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -36,6 +35,7 @@ from preview.model import (
 )
 from preview.mot import Curve, Motion, write_mot
 from preview.skeleton import parse_skeleton
+from support.gamefiles import hand_dat
 
 FUZZ = settings(max_examples=int(os.environ.get("MOT_FUZZ_EXAMPLES", "200")), deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -8,13 +8,13 @@ import struct
 
 import numpy as np
 import pytest
-from gamefiles import hand_container, hand_mdb
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview.creature import creature_archive, creature_model, creature_motions
 from preview.model import read_model
 from preview.mot import Curve, Motion, write_mot
 from preview.skeleton import load_skeleton
+from support.creature import creature_archive, creature_model, creature_motions
+from support.gamefiles import hand_container, hand_mdb
 
 
 @pytest.fixture
@@ -159,7 +159,7 @@ def test_creature_is_a_skinned_model_of_a_few_hundred_vertices_in_strips():
 
 
 def test_creature_triangles_face_outwards():
-    from preview.creature import _tubes
+    from support.creature import _tubes
 
     model = read_model(creature_model(), file="creature.md")
     axes = np.array([(a, b) for a, b, *_ in _tubes()])

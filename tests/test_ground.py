@@ -7,7 +7,7 @@ import pytest
 
 from preview.figure import FAR_GROUND_COLOR, GROUND_COLORS, ground_grid, horizon_ring
 from preview.render import FigureRenderer, RenderOptions
-from preview.synthetic import walker
+from support.synthetic import walker
 
 SIZE = (96, 96)
 BACKGROUND = np.round(np.asarray(RenderOptions().background) * 255)

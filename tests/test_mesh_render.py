@@ -7,8 +7,6 @@ import numpy as np
 import pytest
 
 from conftest import run_cli, run_main
-from preview import camera as cam
-from preview.creature import creature_model, creature_motions
 from preview.mesh_render import MeshRenderer
 from preview.model import read_model
 from preview.mot import write_mot
@@ -16,6 +14,8 @@ from preview.pipeline import drawn_figure, model_renderer
 from preview.pose import joint_positions, local_matrices, world_matrices
 from preview.render import RenderOptions
 from preview.skin import Skin, posed_skin_matrices, skin_vertices
+from support.creature import creature_model, creature_motions
+from support.projection import perspective, project
 
 SIZE = (160, 160)
 BACKGROUND = np.round(np.asarray(RenderOptions().background) * 255)
@@ -44,8 +44,8 @@ def tail_bent(skeleton, angle=np.pi / 2):
 def pixels_of(points, renderer, frame=0):
     """Where world points (n, 3) land in the picture: (n, 2) column, row."""
     view = renderer.view
-    projection = cam.perspective(view.yfov, view.width / view.height, view.znear, view.zfar)
-    ndc = cam.project(points, view.poses[min(frame, len(view.poses) - 1)], projection)
+    projection = perspective(view.yfov, view.width / view.height, view.znear, view.zfar)
+    ndc = project(points, view.poses[min(frame, len(view.poses) - 1)], projection)
     return np.column_stack([(ndc[:, 0] + 1) / 2 * view.width, (1 - ndc[:, 1]) / 2 * view.height])
 
 

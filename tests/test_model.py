@@ -7,7 +7,6 @@ import tracemalloc
 
 import numpy as np
 import pytest
-from gamefiles import RESTART, hand_container, hand_mdb
 
 from preview.errors import ModelFormatError, UsageError
 from preview.model import (
@@ -21,6 +20,7 @@ from preview.model import (
     write_container,
     write_mdb,
 )
+from support.gamefiles import RESTART, hand_container, hand_mdb
 
 BONES = [(0.0, 1.0, 0.0, -1), (0.3, 0.5, 0.0, 0), (-0.3, 0.5, 0.0, 0), (0.0, 0.0, 0.4, 2)]
 QUAD = [(0, 0, 0, RESTART), (1, 0, 0, RESTART), (0, 1, 0, 0), (1, 1, 0, 1)]

@@ -16,9 +16,10 @@ import pytest
 from bench.node_renderer import NodeRenderer  # the benchmark's baseline, a cross-check of the pictures
 from preview import RenderError
 from preview import render as render_module
-from preview.render import FigureRenderer, RenderOptions, load_pyrender, render_frames
+from preview.render import FigureRenderer, RenderOptions, load_pyrender
 from preview.render import base as render_base
-from preview.synthetic import walker
+from support.rendering import render_frames
+from support.synthetic import walker
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = (128, 128)
@@ -44,7 +45,7 @@ def translated(direction, frames=8, step=0.3):
 
 
 def run_python(code: str, env=None, timeout=60):
-    full_env = dict(os.environ, PYTHONPATH=str(ROOT))
+    full_env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests")]))   # preview, support.*
     full_env.pop("PYOPENGL_PLATFORM", None)
     full_env.update(env or {})
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, env=full_env,
@@ -113,7 +114,7 @@ def test_without_the_shader_fix_programs_pile_up():
     result = run_python("""
         import OpenGL, numpy as np
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         p, par, col = walker(6, 21)
         r = FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32)))
         import pyrender.shader_program as sp
@@ -267,7 +268,7 @@ def test_missing_osmesa_says_what_to_install():
         ctypes.CDLL.__init__ = no_osmesa
         from preview import RenderError
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         try:
             FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32)))
         except RenderError as exc:
@@ -285,7 +286,7 @@ def test_a_foreign_pyopengl_platform_variable_is_overridden():
     result = run_python("""
         import os
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32))) as r:
             print(os.environ["PYOPENGL_PLATFORM"], r.render(1).shape)
     """, env={"PYOPENGL_PLATFORM": "glx"})
@@ -300,7 +301,7 @@ def test_egl_backend_draws_the_same_picture(tmp_path):
         import numpy as np
         from preview import RenderError
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         _, parents, colors = walker(1, 21)
         positions = np.load({str(tmp_path / "positions.npy")!r})
         try:

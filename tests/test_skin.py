@@ -5,7 +5,6 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from preview.creature import creature_model, creature_motions
 from preview.model import read_model
 from preview.pipeline import motion_pose
 from preview.pose import local_matrices, world_matrices
@@ -22,6 +21,7 @@ from preview.skin import (
     skinned_bounds,
     vertex_normals,
 )
+from support.creature import creature_model, creature_motions
 
 
 def creature():

@@ -59,7 +59,7 @@ from .platform import (  # noqa: F401
     load_pyrender,
     program_count,
 )
-from .stick import FigureRenderer, render_frames  # noqa: F401
+from .stick import FigureRenderer  # noqa: F401
 from .view import (  # noqa: F401
     AMBIENT,
     GAMMA,

@@ -15,7 +15,7 @@ from .. import camera as cam
 from ..figure import StickFigure
 from .antialias import smooth_edges, smooth_frames
 from .base import _primitive, _Renderer
-from .options import RenderOptions, antialias_mode
+from .options import antialias_mode
 from .platform import _Context, _vertex_buffer
 from .view import SHADOW_COLOR, _shadow_lift, _to_linear, shade
 

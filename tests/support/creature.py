@@ -19,8 +19,8 @@ import math
 
 import numpy as np
 
-from .model import BONE, MD_VERTEX, WEIGHT, MeshTables, strip_flags, write_container, write_mdb
-from .mot import Curve, Motion
+from preview.model import BONE, MD_VERTEX, WEIGHT, MeshTables, strip_flags, write_container, write_mdb
+from preview.mot import Curve, Motion
 
 # bone, parent (-1: the implicit root), offset from the parent (model units), tube radius
 BONES = [
@@ -193,8 +193,8 @@ def creature_motions() -> dict[str, Motion]:
 def creature_archive() -> bytes:
     """A ``.dat`` holding the creature's MD (``0000.md``) and its three motions (``0001.mot`` walk,
     ``0002.mot`` look, ``0003.mot`` wag)."""
-    from .archive import write_dat
-    from .mot import write_mot
+    from preview.archive import write_dat
+    from preview.mot import write_mot
 
     motions = creature_motions()
     return write_dat([("MD", creature_model())] + [("MOT", write_mot(motions[k])) for k in ("walk", "look", "wag")])
