@@ -40,6 +40,21 @@ def alive(pid: int) -> bool:
     return stat.rsplit(")", 1)[1].split()[0] != "Z"
 
 
+#: Seconds after which a wait is a hang, not a slow machine.
+HANG = 120
+
+
+def wait_until(condition, proc: subprocess.Popen | None, what: str) -> None:
+    """Poll ``condition()`` until it holds; fail if ``proc`` exits first or after :data:`HANG` seconds."""
+    deadline = time.monotonic() + HANG
+    while not condition():
+        if proc is not None and proc.poll() is not None:
+            pytest.fail(f"exited {proc.returncode} before {what}: {proc.communicate()}")
+        if time.monotonic() > deadline:
+            pytest.fail(f"waited {HANG} s for {what}")
+        time.sleep(0.05)
+
+
 def long_motion(path: Path, frames: int = 20_000) -> Path:
     """A motion that takes minutes to render, so a batch of it is surely still running when stopped."""
     curve = Curve.make(-1, "full", "rotation.y", [0, frames - 1], [0.0, frames / 50])
@@ -61,33 +76,25 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
                              "--jobs", "2", "--size", "32x32"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env, start_new_session=True)
     try:
-        deadline = time.monotonic() + 120
-        writing = deadline
-        while len([p for p in os.listdir(out) if p.endswith(".part")]) < 2:   # both workers are writing
-            assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-            if os.listdir(out) != ["a.gif", "b.gif"] and writing == deadline:
-                writing = time.monotonic()
-            if time.monotonic() - writing > 10:          # one is still starting on a busy machine: go on
-                break
-            time.sleep(0.05)
+        # Conditions, not timings: signal once both workers are writing (however long a busy machine
+        # takes to start them), then wait until they are gone. The deadlines only keep a hang from
+        # blocking the suite; a worker that went on instead of stopping would finish its render and
+        # replace an earlier output, which the checks below catch.
+        wait_until(lambda: len([p for p in os.listdir(out) if p.endswith(".part")]) >= 2, proc,
+                   "both workers writing")
         workers = children(proc.pid)
-        assert len(workers) >= 2
-        stopped = time.monotonic()
+        assert len(workers) >= 2, workers
         if how == "SIGTERM to the parent":
             proc.send_signal(signal.SIGTERM)
         elif how == "SIGINT to the group":
             os.killpg(proc.pid, signal.SIGINT)
         else:
             proc.send_signal(signal.SIGKILL)
-        stdout, stderr = proc.communicate(timeout=60)
-        while any(alive(w) for w in workers):
-            assert time.monotonic() - stopped < 20, f"workers still running: {[w for w in workers if alive(w)]}"
-            time.sleep(0.05)
-        took = time.monotonic() - stopped
+        stdout, stderr = proc.communicate(timeout=HANG)
+        wait_until(lambda: not any(alive(w) for w in workers), None, "the workers to go")
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
-    assert took < 15, took
     if how != "SIGKILL to the parent":
         assert proc.returncode == 130, (proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
