@@ -62,8 +62,10 @@ def run_cli(*args, cwd=None, input=None, timeout=120) -> subprocess.CompletedPro
 def run_main(*args, cwd=None) -> subprocess.CompletedProcess:
     """``mot-preview ARGS`` in this process (no interpreter start-up), as a CompletedProcess.
 
-    For commands that fail before rendering or are cheap; rendering commands
-    that need a fresh GL state use :func:`run_cli`.
+    What a process would show: stdout, stderr and the exit status, ``SystemExit``
+    (argparse's usage errors, ``--version``) included. Renders too: each command
+    opens and closes its own GL context. Each command keeps one test in a real
+    process (:func:`run_cli`), for what only a process shows (start-up, signals).
     """
     from preview.cli import main
 
@@ -73,7 +75,12 @@ def run_main(*args, cwd=None) -> subprocess.CompletedProcess:
         if cwd is not None:
             os.chdir(cwd)
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            code = main([str(a) for a in args])
+            try:
+                code = main([str(a) for a in args])
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
+                if exc.code is not None and not isinstance(exc.code, int):
+                    print(exc.code, file=sys.stderr)
     finally:
         os.chdir(old)
     return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())

@@ -1,4 +1,7 @@
-"""Rendering end to end through the command line, as a user runs it."""
+"""Rendering end to end through the command line, as a user runs it.
+
+The first test runs a real process; the rest call the same ``main`` in this one (conftest.run_main).
+"""
 
 from __future__ import annotations
 
@@ -38,8 +41,8 @@ def test_gif_has_every_frame_the_loop_flag_and_30fps_delays(tmp_path):
 def test_one_shot_plays_once_unless_told_to_loop(tmp_path):
     motion = ROOT / "assets/motions/wolf_pounce.mot"
     once, looped = tmp_path / "once.gif", tmp_path / "loop.gif"
-    assert run_cli(motion, "--skeleton", WOLF, "-o", once, "--size", "64x64", "--end", "5", "-q").returncode == 0
-    assert run_cli(motion, "--skeleton", WOLF, "-o", looped, "--size", "64x64", "--end", "5", "--loop",
+    assert run_main(motion, "--skeleton", WOLF, "-o", once, "--size", "64x64", "--end", "5", "-q").returncode == 0
+    assert run_main(motion, "--skeleton", WOLF, "-o", looped, "--size", "64x64", "--end", "5", "--loop",
                    "-q").returncode == 0
     assert gif_info(once)[3] is None and gif_info(looped)[3] == 0
     assert gif_info(once)[0] == 6
@@ -47,7 +50,7 @@ def test_one_shot_plays_once_unless_told_to_loop(tmp_path):
 
 def test_png_directory_and_frame_selection(tmp_path):
     out = tmp_path / "frames"
-    proc = run_cli(ROOT / "assets/motions/humanoid_walk.mot", "--skeleton", HUMANOID, "-o", f"{out}/",
+    proc = run_main(ROOT / "assets/motions/humanoid_walk.mot", "--skeleton", HUMANOID, "-o", f"{out}/",
                    "--size", "64x64", "--start", "4", "--end", "12", "--fps", "15", "-q")
     assert proc.returncode == 0, proc.stderr
     assert sorted(os.listdir(out)) == [f"frame_{i:04d}.png" for i in range(5)]  # frames 4, 6, 8, 10, 12
@@ -55,7 +58,7 @@ def test_png_directory_and_frame_selection(tmp_path):
 
 
 def test_png_pattern(tmp_path):
-    proc = run_cli(ROOT / "assets/motions/humanoid_walk.mot", "--skeleton", HUMANOID,
+    proc = run_main(ROOT / "assets/motions/humanoid_walk.mot", "--skeleton", HUMANOID,
                    "-o", tmp_path / "w_%03d.png", "--size", "48x48", "--end", "2", "-q")
     assert proc.returncode == 0, proc.stderr
     assert sorted(os.listdir(tmp_path)) == ["w_000.png", "w_001.png", "w_002.png"]
@@ -63,7 +66,7 @@ def test_png_pattern(tmp_path):
 
 def test_speed_halves_the_frames(tmp_path):
     out = tmp_path / "fast.gif"
-    run_cli(ROOT / "assets/motions/wolf_trot.mot", "--skeleton", WOLF, "-o", out, "--size", "48x48", "--speed", "2",
+    run_main(ROOT / "assets/motions/wolf_trot.mot", "--skeleton", WOLF, "-o", out, "--size", "48x48", "--speed", "2",
             "-q")
     assert gif_info(out)[0] == 13
 
@@ -72,7 +75,7 @@ def test_speed_halves_the_frames(tmp_path):
 @pytest.mark.parametrize("skeleton", [WOLF, HUMANOID], ids=["wolf", "humanoid"])
 def test_every_bundled_motion_renders_with_every_bundled_skeleton(tmp_path, motion, skeleton):
     out = tmp_path / "o.gif"
-    proc = run_cli(motion, "--skeleton", skeleton, "-o", out, "--size", "48x48", "-q")
+    proc = run_main(motion, "--skeleton", skeleton, "-o", out, "--size", "48x48", "-q")
     assert proc.returncode == 0, proc.stderr
     assert "Traceback" not in proc.stderr
     frames, size, _, _ = gif_info(out)
@@ -91,7 +94,7 @@ def test_root_moving_along_plus_x_moves_the_figure_right(tmp_path):
     path = tmp_path / "slide.mot"
     path.write_bytes(write_mot(motion))
     out = tmp_path / "slide"
-    proc = run_cli(path, "--skeleton", HUMANOID, "-o", f"{out}/", "--size", "96x96", "-q")
+    proc = run_main(path, "--skeleton", HUMANOID, "-o", f"{out}/", "--size", "96x96", "-q")
     assert proc.returncode == 0, proc.stderr
     xs = [centroid_x(out / f"frame_{i:04d}.png") for i in (0, 15, 30)]
     assert xs[0] + 5 < xs[1] < xs[2] - 5, xs
@@ -99,8 +102,7 @@ def test_root_moving_along_plus_x_moves_the_figure_right(tmp_path):
 
 def test_render_errors_are_one_line(tmp_path):
     motion = ROOT / "assets/motions/wolf_trot.mot"
-    # The first in a real process, as a user runs it; the rest fail before rendering: in-process.
-    assert_one_line_error(run_cli(motion, "-o", tmp_path / "a.gif"), "--skeleton")
+    assert_one_line_error(run_main(motion, "-o", tmp_path / "a.gif"), "--skeleton")
     assert_one_line_error(run_main(motion, "--skeleton", WOLF), "-o")
     assert_one_line_error(run_main(motion, "--skeleton", WOLF, "-o", tmp_path / "nodir" / "a.gif"), "does not exist")
     assert_one_line_error(run_main(motion, "--skeleton", WOLF, "-o", tmp_path / "a.gif", "--size", "100000x100000"),
@@ -119,7 +121,7 @@ def test_refuses_to_overwrite_its_input(tmp_path):
     motion = tmp_path / "m.gif"  # a motion file with a misleading name
     motion.write_bytes((ROOT / "assets/motions/wolf_alert.mot").read_bytes())
     before = motion.read_bytes()
-    assert_one_line_error(run_cli(motion, "--skeleton", WOLF, "-o", motion), "input")
+    assert_one_line_error(run_main(motion, "--skeleton", WOLF, "-o", motion), "input")
     assert motion.read_bytes() == before
 
 
@@ -128,6 +130,6 @@ def test_curves_for_missing_bones_are_reported_once(tmp_path):
                                Curve.make(90, "full", "rotation.y", [0, 2], [0, 1])])
     path = tmp_path / "m.mot"
     path.write_bytes(write_mot(motion))
-    proc = run_cli(path, "--skeleton", WOLF, "-o", tmp_path / "a.gif", "--size", "32x32", "-q")
+    proc = run_main(path, "--skeleton", WOLF, "-o", tmp_path / "a.gif", "--size", "32x32", "-q")
     assert proc.returncode == 0
     assert proc.stderr.count("no bone with .mot index 90") == 1
