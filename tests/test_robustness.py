@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ROOT, assert_one_line_error, run_cli
+from conftest import ROOT, assert_one_line_error, run_cli, run_main
 from preview.mot import Curve, Motion, write_mot
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
@@ -26,7 +26,7 @@ def mot(tmp_path, name, *curves, frames=3):
 
 
 def render(*args):
-    return run_cli(*args, "--size", "48x48", "-q")
+    return run_main(*args, "--size", "48x48", "-q")
 
 
 def test_nan_values_render_the_rest_pose_with_a_warning(tmp_path):
@@ -46,7 +46,7 @@ def test_zero_and_negative_scale_are_drawn_with_a_warning(tmp_path, value, words
 
 def test_keys_beyond_the_frame_count_warn_and_still_shape_the_curve(tmp_path):
     path = mot(tmp_path, "late.mot", Curve.make(-1, "full", "position.x", [0, 10], [0.0, 1.0]), frames=3)
-    proc = run_cli("dump", path)
+    proc = run_main("dump", path)
     assert proc.returncode == 0 and "past the last frame" in proc.stderr
     import json
     values = json.loads(proc.stdout)["channels"][0]["values"]
@@ -73,12 +73,12 @@ def test_interrupt_leaves_earlier_output_and_no_temporary_file(tmp_path, sig, st
     out = tmp_path / "out.gif"
     out.write_bytes(b"earlier output")
     proc = long_render(tmp_path, out)
-    deadline = time.time() + 60
+    deadline = time.monotonic() + 120       # a hang, not a busy machine
     while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):  # wait until frames are being written
-        assert time.time() < deadline and proc.poll() is None, proc.stderr.read() if proc.poll() else "timeout"
+        assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read() if proc.poll() else "timeout"
         time.sleep(0.05)
     proc.send_signal(sig)
-    stderr = proc.communicate(timeout=60)[1]
+    stderr = proc.communicate(timeout=120)[1]
     assert proc.returncode == status, stderr
     assert "interrupted" in stderr and "Traceback" not in stderr
     assert out.read_bytes() == b"earlier output"
@@ -128,16 +128,16 @@ def test_a_render_failure_midway_leaves_nothing_behind(tmp_path, monkeypatch, ca
 
 
 def test_exit_status_contract(tmp_path):
-    assert run_cli("info", TROT).returncode == 0
-    assert run_cli("info").returncode == 2  # usage
-    assert run_cli("frobnicate.mot", "--skeleton", WOLF, "-o", tmp_path / "a.gif").returncode == 2
-    assert run_cli("--version").returncode == 0
-    assert run_cli().returncode == 2
+    assert run_cli("frobnicate.mot", "--skeleton", WOLF, "-o", tmp_path / "a.gif").returncode == 2   # a process's
+    assert run_main("info", TROT).returncode == 0
+    assert run_main("info").returncode == 2  # usage
+    assert run_main("--version").returncode == 0
+    assert run_main().returncode == 2
     # 1 (check mismatch) is covered in test_cli_check.py, 130 above.
 
 
 def test_absurd_sizes_are_refused_before_anything_is_allocated(tmp_path):
-    proc = run_cli(TROT, "--skeleton", WOLF, "-o", tmp_path / "a.gif", "--size", "100000x100000")
+    proc = run_main(TROT, "--skeleton", WOLF, "-o", tmp_path / "a.gif", "--size", "100000x100000")
     assert_one_line_error(proc, "--size 100000x100000", "outside")
     assert list(tmp_path.iterdir()) == []
     np.testing.assert_equal(proc.stdout, "")
