@@ -40,7 +40,7 @@ def test_update_then_check_passes(tmp_path, make_golden):
     meta = json.loads((golden / "golden.json").read_text())
     assert [f["time"] for f in meta["frames"]] == [0, 30, 45.5]
     assert meta["render"]["size"] == [80, 64] and meta["render"]["azimuth"] == 20
-    proc = run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "rep")
+    proc = run_main("check", MOTION, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "rep")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "match: 3/3" in proc.stdout
     assert sorted(p.name for p in (tmp_path / "rep").iterdir()) == ["index.html", "report.json"]
@@ -54,7 +54,7 @@ def test_a_changed_motion_exits_1_with_a_report(tmp_path, make_golden):
     changed = tmp_path / "changed.mot"
     changed.write_bytes(write_mot(motion))
     report = tmp_path / "rep"
-    proc = run_cli("check", changed, "--skeleton", WOLF, "--golden", golden, "--report", report)
+    proc = run_main("check", changed, "--skeleton", WOLF, "--golden", golden, "--report", report)
     assert proc.returncode == 1, proc.stdout + proc.stderr
     fails = [line for line in proc.stdout.splitlines() if "FAIL frame" in line]
     assert fails and all("changed.mot: FAIL frame" in line for line in fails)
@@ -79,7 +79,7 @@ def test_a_frame_count_mismatch_is_a_failure_not_a_crash(tmp_path, make_golden):
     golden = make_golden(tmp_path)
     meta = json.loads((golden / "golden.json").read_text())
     (golden / meta["frames"][0]["file"]).unlink()
-    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden), "frame_0000.png")
+    assert_one_line_error(run_main("check", MOTION, "--skeleton", WOLF, "--golden", golden), "frame_0000.png")
     meta["frames"][0]["file"] = "frame_0001.png"
     (golden / "golden.json").write_text("{broken")
-    assert_one_line_error(run_cli("check", MOTION, "--skeleton", WOLF, "--golden", golden), "golden.json")
+    assert_one_line_error(run_main("check", MOTION, "--skeleton", WOLF, "--golden", golden), "golden.json")

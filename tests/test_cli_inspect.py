@@ -101,7 +101,7 @@ def test_dump_matches_an_independent_evaluation(tmp_path, seed):
     data, frame_count, curves = build_random_file(random.Random(seed))
     path = tmp_path / "r.mot"
     path.write_bytes(data)
-    proc = run_cli("dump", path)
+    proc = run_main("dump", path)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(proc.stdout)
     assert doc["frame_count"] == frame_count and doc["fps"] == 30
@@ -124,7 +124,7 @@ def sample_file(write_file):
 
 def test_info_prints_header_and_curve_table(write_file):
     path = sample_file(write_file)
-    proc = run_cli("info", path)
+    proc = run_cli("info", path)                 # the one real process for `info`
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert "10 frames" in lines[0] and "loops" in lines[0] and "3 curves" in lines[0] and "1 with unknown" in lines[0]
@@ -136,7 +136,7 @@ def test_info_prints_header_and_curve_table(write_file):
 
 
 def test_info_json(write_file):
-    proc = run_cli("info", "--json", sample_file(write_file))
+    proc = run_main("info", "--json", sample_file(write_file))
     doc = json.loads(proc.stdout)
     assert (doc["frame_count"], doc["loop"], doc["magic"]) == (10, True, "mtb3")
     full, single, unknown = doc["curves"]
@@ -146,7 +146,7 @@ def test_info_json(write_file):
 
 
 def test_dump_shape_and_unknown(write_file):
-    doc = json.loads(run_cli("dump", sample_file(write_file)).stdout)
+    doc = json.loads(run_main("dump", sample_file(write_file)).stdout)
     assert set(doc) == {"frame_count", "loop", "fps", "channels", "unknown"}
     assert doc["unknown"] == [{"bone": 0, "code": 33, "keys": 2}]
     x = doc["channels"][0]
@@ -156,7 +156,7 @@ def test_dump_shape_and_unknown(write_file):
 
 
 def test_dump_csv_has_a_row_per_frame(write_file):
-    proc = run_cli("dump", "--csv", sample_file(write_file))
+    proc = run_main("dump", "--csv", sample_file(write_file))
     rows = list(csv.reader(io.StringIO(proc.stdout)))
     assert rows[0] == ["frame", "bone-1.position.x", "bone2.rotation.y"]
     assert len(rows) == 11 and rows[10][0] == "9"
@@ -165,7 +165,7 @@ def test_dump_csv_has_a_row_per_frame(write_file):
 
 def test_warnings_go_to_stderr_and_data_to_stdout(write_file):
     path = write_file("noterm.mot", header(3, 1) + single_record(0, 0, 1.0))
-    proc = run_cli("dump", path)
+    proc = run_cli("dump", path)                 # the one real process for `dump`
     assert proc.returncode == 0
     assert json.loads(proc.stdout)["channels"][0]["values"] == [1.0, 1.0, 1.0]
     assert "warning" in proc.stderr and "terminator" in proc.stderr
@@ -174,8 +174,7 @@ def test_warnings_go_to_stderr_and_data_to_stdout(write_file):
 @pytest.mark.parametrize("command", ["info", "dump"])
 def test_errors_are_one_line_with_exit_status_2(write_file, tmp_path, command):
     bad = write_file("bad.mot", header(9, 2, magic=b"XXXX") + TERMINATOR * 2)
-    assert_one_line_error(run_cli(command, bad), "bad.mot: byte 0:", "expected magic")
-    # The first in a real process, as a user runs it; the rest in-process (nothing is rendered).
+    assert_one_line_error(run_main(command, bad), "bad.mot: byte 0:", "expected magic")
     assert_one_line_error(run_main(command, tmp_path / "nope.mot"), "nope.mot", "No such file")
     assert_one_line_error(run_main(command, tmp_path), "Is a directory")
     cut = write_file("cut.mot", header(9, 2) + record(0, 80, 1, 24) + TERMINATOR + bytes(5))
@@ -186,12 +185,12 @@ def test_errors_are_one_line_with_exit_status_2(write_file, tmp_path, command):
 def test_permission_error_is_one_line(write_file):
     path = sample_file(write_file)
     path.chmod(0)
-    assert_one_line_error(run_cli("info", path), "Permission denied")
+    assert_one_line_error(run_main("info", path), "Permission denied")
 
 
 def test_strict_turns_warnings_into_errors(write_file):
     path = write_file("noterm.mot", header(3, 1) + single_record(0, 0, 1.0))
-    assert_one_line_error(run_cli("info", "--strict", path), "byte 16", "terminator")
+    assert_one_line_error(run_main("info", "--strict", path), "byte 16", "terminator")
 
 
 def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
