@@ -18,7 +18,6 @@ from conftest import (
     gh_single_record,
     header,
     record,
-    run_cli,
     run_main,
     single_record,
 )
@@ -303,7 +302,7 @@ def test_cli_renders_a_godhand_file(tmp_path):
     path = tmp_path / "gh.mot"
     path.write_bytes(build_file("godhand"))
     out = tmp_path / "still.png"
-    proc = run_cli(path, "--skeleton", HUMANOID, "-o", out, "--end", "0", "--size", "48x48", "-q")
+    proc = run_main(path, "--skeleton", HUMANOID, "-o", out, "--end", "0", "--size", "48x48", "-q")
     assert proc.returncode == 0, proc.stderr
     from PIL import Image
     assert Image.open(out).size == (48, 48)

@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_cli, run_main
+from conftest import run_main
 from preview.mesh_render import MeshRenderer
 from preview.model import read_model
 from preview.mot import write_mot
@@ -188,12 +188,12 @@ def write_inputs(tmp_path):
     return md, mot
 
 
-def test_render_model_in_a_real_process(tmp_path):
+def test_render_model_through_the_command_line(tmp_path):
     from PIL import Image
 
     md, mot = write_inputs(tmp_path)
     out = tmp_path / "walk.gif"
-    proc = run_cli(mot, "--model", md, "--bones", "-o", out, "--size", "96x96", "--end", "7")
+    proc = run_main(mot, "--model", md, "--bones", "-o", out, "--size", "96x96", "--end", "7")
     assert proc.returncode == 0, proc.stderr
     assert "wrote" in proc.stderr and "warning" not in proc.stderr
     with Image.open(out) as gif:

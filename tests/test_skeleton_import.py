@@ -10,7 +10,7 @@ import pygltflib
 import pytest
 from scipy.spatial.transform import Rotation
 
-from conftest import TERMINATOR, assert_one_line_error, header, run_cli, run_main, single_record
+from conftest import TERMINATOR, assert_one_line_error, header, run_main, single_record
 from preview import SkeletonError, load_skeleton
 from preview.bvh import parse_bvh
 from preview.skeleton import NO_INDEX
@@ -286,7 +286,7 @@ def test_a_bvh_skeleton_drives_a_motion_directly(bvh_file):
     # Chest (.mot bone 0) turned 90° about Z: its children swing from +Y to −X.
     mot = bvh_file.with_name("turn.mot")
     mot.write_bytes(header(2, 2) + single_record(0, 5, math.pi / 2) + TERMINATOR)
-    proc = run_cli("dump", mot, "--skeleton", bvh_file)
+    proc = run_main("dump", mot, "--skeleton", bvh_file)
     assert proc.returncode == 0, proc.stderr
     joints = {j["name"]: np.array(j["positions"]) for j in json.loads(proc.stdout)["joints"]}
     np.testing.assert_allclose(joints["Chest"][1], [0, 100.5, -1], atol=1e-9)
