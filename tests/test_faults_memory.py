@@ -98,7 +98,7 @@ def read_mot_bytes(data: bytes) -> Motion:
 def test_dump_holds_one_channel_not_the_whole_document():
     from preview.dumpstream import write_json
 
-    motion = claiming_file(24)
+    motion = claiming_file(48, 8192)
     sink = Sink()
     tracemalloc.start()
     try:
@@ -106,9 +106,9 @@ def test_dump_holds_one_channel_not_the_whole_document():
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert sink.chars > 20_000_000
-    # The document would hold 24 × 65 534 Python floats in lists (~50 MB); one channel is ~3 MB.
-    assert peak < 12 * 2**20, peak
+    assert sink.chars > 5_000_000
+    # The document would hold 48 × 8192 Python floats in lists (~15 MB); one channel is under 1 MB.
+    assert peak < 4 * 2**20, peak
 
 
 def test_posing_memory_does_not_grow_with_the_frame_count():
