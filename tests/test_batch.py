@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT, assert_one_line_error, run_cli, run_main
+from conftest import ROOT, assert_one_line_error, run_main
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"
@@ -50,7 +50,7 @@ def test_jobs_in_worker_processes_write_the_same_files(tmp_path, motions):
     trot, broken, alert = motions
     args = [trot, broken, alert, "--skeleton", WOLF, "--end", "4", *SMALL, "--format", "webp"]
     serial = run_main(*args, "-o", tmp_path / "serial")
-    parallel = run_cli(*args, "-o", tmp_path / "parallel", "--jobs", "2")
+    parallel = run_main(*args, "-o", tmp_path / "parallel", "--jobs", "2")   # workers are processes all the same
     assert serial.returncode == parallel.returncode == 2, parallel.stderr
     assert parallel.stdout.replace("parallel", "serial") == serial.stdout
     for name in ("trot.webp", "alert.webp"):

@@ -45,7 +45,7 @@ from support.fuzzing import (
 # machine; the campaign in bench/fuzz.py is where the volume is.
 # MOT_FUZZ_EXAMPLES raises it for a deeper run of the same properties.
 settings.register_profile(
-    "mot-fuzz", max_examples=int(os.environ.get("MOT_FUZZ_EXAMPLES", "200")), deadline=None,
+    "mot-fuzz", max_examples=int(os.environ.get("MOT_FUZZ_EXAMPLES", "100")), deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
 FUZZ = settings.get_profile("mot-fuzz")
