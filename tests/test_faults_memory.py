@@ -111,7 +111,8 @@ def test_dump_holds_one_channel_not_the_whole_document():
     assert peak < 4 * 2**20, peak
 
 
-def test_posing_memory_does_not_grow_with_the_frame_count():
+def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
+    from preview import pipeline
     from preview.pipeline import pose_motion
     from preview.skeleton import parse_skeleton
 
@@ -119,8 +120,11 @@ def test_posing_memory_does_not_grow_with_the_frame_count():
     bones += [{"name": f"b{i}", "index": i - 1, "parent": f"b{i - 1}" if i > 1 else "root",
                "translation": [0, 0.1, 0]} for i in range(1, 128)]
     skeleton = parse_skeleton({"name": "chain", "bones": bones})
+    # Chunks of 256 frames (of 128 bones) instead of 2048: the same chunking at an eighth of the
+    # frames, so both lengths are several chunks long and posing them takes a second, not ten.
+    monkeypatch.setattr(pipeline, "POSE_CHUNK_JOINTS", 2**15)
     peaks = []
-    for frames in (2048, 16_384):
+    for frames in (512, 4096):
         motion = Motion(frames, True, [Curve.make(b, "full", "rotation.z", [0, frames - 1], [0.0, 1.0])
                                        for b in range(0, 127, 8)])
         tracemalloc.start()
@@ -131,7 +135,7 @@ def test_posing_memory_does_not_grow_with_the_frame_count():
             tracemalloc.stop()
         peaks.append(peak - positions.nbytes)
     # Beyond the (F, B, 3) result: the chunk's pose and matrices, the same for both lengths. All
-    # frames at once would need (F, B, 4, 4) twice over: 512 MiB at 16 384 frames.
+    # frames at once would need (F, B, 4, 4) twice over: 128 MiB at 4096 frames.
     assert peaks[1] < 1.5 * peaks[0] + 8 * 2**20, peaks
 
 
