@@ -11,7 +11,7 @@ import pytest
 from PIL import Image
 from test_write import Boom, failing, moving_square
 
-from conftest import ROOT, assert_one_line_error, run_cli, run_main
+from conftest import ROOT, assert_one_line_error, run_main
 from preview.errors import OutputError
 from preview.write import SheetWriter, even_size, open_writer, output_kind, sheet_layout, write_frames
 
@@ -139,13 +139,13 @@ def test_sheet_refuses_absurd_counts(tmp_path):
 # Through the command line, with the bundled wolf at 64 × 64
 
 
-def render(tmp_path, *args, run=run_main):
-    return run(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
+def render(tmp_path, *args):
+    return run_main(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
                "--size", "64x64", *args, cwd=tmp_path)
 
 
 def test_cli_sheet_of_evenly_spaced_captioned_frames(tmp_path):
-    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png", run=run_cli)
+    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png")
     assert proc.returncode == 0, proc.stderr
     assert "4 frames of 64×64 in a 2×2 grid" in proc.stderr
     with Image.open(tmp_path / "sheet.png") as im:
