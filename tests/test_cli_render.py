@@ -19,15 +19,6 @@ HUMANOID = ROOT / "assets" / "skeletons" / "humanoid.json"
 MOTIONS = sorted((ROOT / "assets" / "motions").glob("*.mot"))
 
 
-def gif_info(path):
-    with Image.open(path) as im:
-        delays = []
-        for i in range(im.n_frames):
-            im.seek(i)
-            delays.append(im.info["duration"])
-        return im.n_frames, im.size, delays, im.info.get("loop")
-
-
 def test_gif_has_every_frame_the_loop_flag_and_30fps_delays(tmp_path):
     out = tmp_path / "trot.gif"
     proc = run_cli(ROOT / "assets/motions/wolf_trot.mot", "--skeleton", WOLF, "-o", out, "--size", "96x80")

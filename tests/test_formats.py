@@ -18,24 +18,6 @@ from preview.write import SheetWriter, even_size, open_writer, output_kind, shee
 ASSETS = ROOT / "assets"
 
 
-def read_video(path):
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    w, h = meta["size"]
-    frames = [np.frombuffer(b, np.uint8).reshape(h, w, 3) for b in reader]
-    return meta, frames
-
-
-def read_animation(path):
-    with Image.open(path) as im:
-        frames, durations = [], []
-        for i in range(getattr(im, "n_frames", 1)):
-            im.seek(i)
-            frames.append(np.asarray(im.convert("RGB")))   # WebP sets the frame's duration once it is loaded
-            durations.append(im.info.get("duration"))
-        return frames, durations, im.info.get("loop"), im.format
-
-
 def test_mp4_is_h264_yuv420p_at_the_frame_rate(tmp_path):
     frames = moving_square(6, size=(48, 64))
     path = tmp_path / "a.mp4"

@@ -20,18 +20,6 @@ WOLF = ASSETS / "skeletons" / "wolf.json"
 SMALL = ["--size", "48x40"]
 
 
-def turned_neck(source, target, degrees=25, bone=4, keys=slice(None)):
-    """``source`` with the wolf's neck (or ``bone``) turned by ``degrees`` about Y at its ``keys``, written to
-    ``target``."""
-    motion = read_mot(source)
-    neck = [c for c in motion.curves if c.bone == bone and c.channel_name == "rotation.y"][0]
-    values = np.array(neck.values, dtype=np.float64)
-    values[keys] += np.radians(degrees)
-    neck.values = values.astype(np.asarray(neck.values).dtype)
-    target.write_bytes(write_mot(motion))
-    return target
-
-
 @pytest.fixture
 def checked(tmp_path):
     """A batch check of three motions, one of them changed since its golden set and one broken."""

@@ -12,26 +12,6 @@ from preview.errors import OutputError
 from preview.write import check_output_path, gif_delays_cs, open_writer, output_kind, write_frames
 
 
-def moving_square(n=12, size=(40, 64)):
-    frames = []
-    for i in range(n):
-        f = np.full((*size, 3), 240, np.uint8)
-        f[10:20, 2 + 3 * i:12 + 3 * i] = (213, 94, 0)
-        f[25:30, 5:60] = (0, 114, 178)
-        frames.append(f)
-    return frames
-
-
-def read_gif(path):
-    with Image.open(path) as im:
-        frames, delays = [], []
-        for i in range(im.n_frames):
-            im.seek(i)
-            delays.append(im.info["duration"])
-            frames.append(np.asarray(im.convert("RGB")))
-        return frames, delays, im.info.get("loop")
-
-
 def test_delays_average_a_thirtieth_of_a_second():
     delays = gif_delays_cs(30, 30)
     assert sorted(set(delays)) == [3, 4] and sum(delays) == 100
@@ -77,17 +57,6 @@ def test_png_directory_and_pattern(tmp_path):
     pattern = str(tmp_path / "f_%03d.png")
     write_frames(frames[:2], open_writer(pattern, "png-pattern", fps=30, loop=False))
     assert (tmp_path / "f_000.png").exists() and (tmp_path / "f_001.png").exists()
-
-
-class Boom(Exception):
-    pass
-
-
-def failing(frames, after):
-    for i, f in enumerate(frames):
-        if i == after:
-            raise Boom
-        yield f
 
 
 @pytest.mark.parametrize("kind, name", [("gif", "out.gif"), ("png-dir", "frames"), ("png-pattern", "f_%02d.png")])
