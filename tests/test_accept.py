@@ -6,9 +6,9 @@ import json
 import shutil
 
 import pytest
-from test_report import turned_neck
 
 from conftest import ROOT, run_main
+from support.motions import turned_neck
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"

@@ -9,6 +9,7 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT, assert_one_line_error, run_main
+from support.images import gif_info
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"
@@ -26,11 +27,6 @@ def motions(tmp_path):
     return trot, broken, alert
 
 
-def gif_frames(path):
-    with Image.open(path) as im:
-        return im.n_frames, im.size
-
-
 def test_render_several_into_a_directory(tmp_path, motions):
     trot, broken, alert = motions
     proc = run_main(trot, broken, alert, "--skeleton", WOLF, "-o", tmp_path / "out", "--end", "4", *SMALL)
@@ -41,8 +37,8 @@ def test_render_several_into_a_directory(tmp_path, motions):
     assert lines[1].startswith(f"{broken}: error: byte 24: record count")
     assert lines[2].startswith(f"{alert}: ok (wrote ")
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["alert.gif", "trot.gif"]
-    assert gif_frames(tmp_path / "out" / "trot.gif") == (5, (32, 32))
-    assert gif_frames(tmp_path / "out" / "alert.gif") == (5, (32, 32))   # --end 4 holds the single pose
+    assert gif_info(tmp_path / "out" / "trot.gif")[:2] == (5, (32, 32))
+    assert gif_info(tmp_path / "out" / "alert.gif")[:2] == (5, (32, 32))   # --end 4 holds the single pose
     assert "3 motions: 2 ok, 0 failed, 1 error" in proc.stderr
 
 

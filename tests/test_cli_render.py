@@ -13,6 +13,7 @@ from PIL import Image
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
 from preview.mot import Curve, Motion, write_mot
+from support.images import gif_info
 
 WOLF = ROOT / "assets" / "skeletons" / "wolf.json"
 HUMANOID = ROOT / "assets" / "skeletons" / "humanoid.json"

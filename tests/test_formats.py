@@ -5,15 +5,14 @@ from __future__ import annotations
 import json
 import os
 
-import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
-from test_write import Boom, failing, moving_square
 
 from conftest import ROOT, assert_one_line_error, run_main
 from preview.errors import OutputError
 from preview.write import SheetWriter, even_size, open_writer, output_kind, sheet_layout, write_frames
+from support.images import Boom, failing, moving_square, read_animation, read_video
 
 ASSETS = ROOT / "assets"
 

@@ -8,9 +8,9 @@ import shutil
 from importlib.metadata import entry_points
 
 import pytest
-from test_report import turned_neck
 
 from conftest import ROOT
+from support.motions import turned_neck
 
 pytest_plugins = "pytester"
 

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT, run_main
-from preview.mot import read_mot, write_mot
+from support.motions import turned_neck
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"

@@ -7,11 +7,11 @@ import shutil
 import xml.etree.ElementTree as ET
 
 import pytest
-from test_report import turned_neck
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
 from preview.errors import UsageError
 from preview.shard import parse_shard, shard_motions
+from support.motions import turned_neck
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"

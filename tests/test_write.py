@@ -10,6 +10,7 @@ from PIL import Image
 
 from preview.errors import OutputError
 from preview.write import check_output_path, gif_delays_cs, open_writer, output_kind, write_frames
+from support.images import Boom, failing, moving_square, read_gif
 
 
 def test_delays_average_a_thirtieth_of_a_second():
