@@ -133,9 +133,15 @@ def test_a_worker_that_dies_is_one_error_and_a_new_one_takes_the_next_job(tmp_pa
     args.argv = []
     jobs = batch_jobs(args, render_job)
     with Pool(1) as pool:
+        def writing() -> bool:
+            try:                        # the job may not have made the directory yet
+                return any(p.endswith(".part") for p in os.listdir(out))
+            except FileNotFoundError:
+                return False
+
         def kill_when_writing():
-            deadline = time.monotonic() + 120
-            while not any(p.endswith(".part") for p in os.listdir(out)) and time.monotonic() < deadline:
+            deadline = time.monotonic() + HANG
+            while not writing() and time.monotonic() < deadline:
                 time.sleep(0.02)
             for process, _ in list(pool.workers.values()):
                 process.kill()
