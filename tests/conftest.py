@@ -64,8 +64,8 @@ def run_main(*args, cwd=None) -> subprocess.CompletedProcess:
 
     What a process would show: stdout, stderr and the exit status, ``SystemExit``
     (argparse's usage errors, ``--version``) included. Renders too: each command
-    opens and closes its own GL context. Each command keeps one test in a real
-    process (:func:`run_cli`), for what only a process shows (start-up, signals).
+    opens and closes its own GL context. What only a process shows (start-up,
+    signals, a fresh GL state) needs :func:`run_cli`.
     """
     from preview.cli import main
 
