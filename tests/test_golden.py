@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import ROOT, run_cli, run_main
 from preview.compare import compare_sequences, verdict_lines, write_report
 from preview.golden import load_frames, load_meta, options_from_settings, save_golden
 from preview.mot import read_mot
@@ -115,10 +115,10 @@ def test_renders_are_identical_in_one_process_and_across_processes(tmp_path):
     second = render(motion, skeleton, [0, 30], options)
     assert all(np.array_equal(a, b) for a, b in zip(first, second))
     out = []
-    for k in range(2):
+    for k, run in enumerate((run_cli, run_main)):       # another process, then this one again
         directory = tmp_path / f"p{k}"
-        proc = run_cli(ASSETS / "motions/humanoid_jump.mot", "--skeleton", ASSETS / "skeletons/humanoid.json",
-                       "-o", f"{directory}/", "--size", "96x96", "--end", "30", "--speed", "30", "-q")
+        proc = run(ASSETS / "motions/humanoid_jump.mot", "--skeleton", ASSETS / "skeletons/humanoid.json",
+                   "-o", f"{directory}/", "--size", "96x96", "--end", "30", "--speed", "30", "-q")
         assert proc.returncode == 0, proc.stderr
         out.append([(directory / f"frame_{i:04d}.png").read_bytes() for i in (0, 1)])
     assert out[0] == out[1]
