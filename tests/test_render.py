@@ -109,24 +109,20 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def test_without_the_shader_fix_programs_pile_up():
+def test_without_the_shader_fix_programs_pile_up(monkeypatch):
     """The flat-count check above would catch the leak coming back."""
-    result = run_python("""
-        import OpenGL, numpy as np
-        from preview.render import FigureRenderer, RenderOptions
-        from support.synthetic import walker
-        p, par, col = walker(6, 21)
-        r = FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32)))
+    import OpenGL
+
+    p, par, col = walker(6, 21)
+    with FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32))) as r:
         import pyrender.shader_program as sp
+
         fixed = r.program_count
-        sp.OpenGL = OpenGL                        # undo the fix
+        monkeypatch.setattr(sp, "OpenGL", OpenGL)          # undo the fix, for this renderer only
         for f in range(1, 6):
             r.render(f)
-        print(fixed, r.program_count)
-    """)
-    assert result.returncode == 0, result.stderr
-    fixed, unfixed = map(int, result.stdout.split())
-    assert unfixed >= fixed + 5
+        unfixed = r.program_count
+    assert unfixed >= fixed + 5, (fixed, unfixed)
 
 
 def test_shader_cache_fix_is_applied_once():
