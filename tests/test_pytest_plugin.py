@@ -18,7 +18,9 @@ pytest_plugins = "pytester"
 @pytest.fixture(autouse=True)
 def loaded_once():
     """pytester's in-process runs unload the modules first imported inside them, and numpy, scikit-image and
-    PyOpenGL cannot be imported twice in one process: import them out here."""
+    PyOpenGL cannot be imported twice in one process: import them out here. Hypothesis can, but its
+    plugin imports it at the end of every run, a second a time: import it out here too."""
+    import hypothesis.internal.observability  # noqa: F401
     import skimage.metrics  # noqa: F401
 
     import preview.cli  # noqa: F401
