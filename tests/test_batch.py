@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from conftest import ROOT, assert_one_line_error, run_cli, run_main
+from conftest import ROOT, assert_one_line_error, run_main
+from support.images import gif_info
 
 ASSETS = ROOT / "assets"
 WOLF = ASSETS / "skeletons" / "wolf.json"
@@ -26,11 +27,6 @@ def motions(tmp_path):
     return trot, broken, alert
 
 
-def gif_frames(path):
-    with Image.open(path) as im:
-        return im.n_frames, im.size
-
-
 def test_render_several_into_a_directory(tmp_path, motions):
     trot, broken, alert = motions
     proc = run_main(trot, broken, alert, "--skeleton", WOLF, "-o", tmp_path / "out", "--end", "4", *SMALL)
@@ -41,8 +37,8 @@ def test_render_several_into_a_directory(tmp_path, motions):
     assert lines[1].startswith(f"{broken}: error: byte 24: record count")
     assert lines[2].startswith(f"{alert}: ok (wrote ")
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["alert.gif", "trot.gif"]
-    assert gif_frames(tmp_path / "out" / "trot.gif") == (5, (32, 32))
-    assert gif_frames(tmp_path / "out" / "alert.gif") == (5, (32, 32))   # --end 4 holds the single pose
+    assert gif_info(tmp_path / "out" / "trot.gif")[:2] == (5, (32, 32))
+    assert gif_info(tmp_path / "out" / "alert.gif")[:2] == (5, (32, 32))   # --end 4 holds the single pose
     assert "3 motions: 2 ok, 0 failed, 1 error" in proc.stderr
 
 
@@ -50,7 +46,7 @@ def test_jobs_in_worker_processes_write_the_same_files(tmp_path, motions):
     trot, broken, alert = motions
     args = [trot, broken, alert, "--skeleton", WOLF, "--end", "4", *SMALL, "--format", "webp"]
     serial = run_main(*args, "-o", tmp_path / "serial")
-    parallel = run_cli(*args, "-o", tmp_path / "parallel", "--jobs", "2")
+    parallel = run_main(*args, "-o", tmp_path / "parallel", "--jobs", "2")   # workers are processes all the same
     assert serial.returncode == parallel.returncode == 2, parallel.stderr
     assert parallel.stdout.replace("parallel", "serial") == serial.stdout
     for name in ("trot.webp", "alert.webp"):

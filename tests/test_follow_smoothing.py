@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from test_framing import TRAVELLING, forward_jump, lunge, straight_walk
 
 from preview.camera import (
     DEFAULT_MARGIN,
@@ -17,9 +16,9 @@ from preview.camera import (
     follow_camera,
     moving_average,
     moving_max,
-    perspective,
-    project,
 )
+from support.projection import perspective, project
+from support.travelling import TRAVELLING, forward_jump, lunge, straight_walk
 
 YFOV = math.radians(35.0)
 

@@ -5,35 +5,16 @@ from __future__ import annotations
 import json
 import os
 
-import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
-from test_write import Boom, failing, moving_square
 
-from conftest import ROOT, assert_one_line_error, run_cli, run_main
+from conftest import ROOT, assert_one_line_error, run_main
 from preview.errors import OutputError
 from preview.write import SheetWriter, even_size, open_writer, output_kind, sheet_layout, write_frames
+from support.images import Boom, failing, moving_square, read_animation, read_video
 
 ASSETS = ROOT / "assets"
-
-
-def read_video(path):
-    reader = imageio_ffmpeg.read_frames(str(path))
-    meta = next(reader)
-    w, h = meta["size"]
-    frames = [np.frombuffer(b, np.uint8).reshape(h, w, 3) for b in reader]
-    return meta, frames
-
-
-def read_animation(path):
-    with Image.open(path) as im:
-        frames, durations = [], []
-        for i in range(getattr(im, "n_frames", 1)):
-            im.seek(i)
-            frames.append(np.asarray(im.convert("RGB")))   # WebP sets the frame's duration once it is loaded
-            durations.append(im.info.get("duration"))
-        return frames, durations, im.info.get("loop"), im.format
 
 
 def test_mp4_is_h264_yuv420p_at_the_frame_rate(tmp_path):
@@ -139,13 +120,13 @@ def test_sheet_refuses_absurd_counts(tmp_path):
 # Through the command line, with the bundled wolf at 64 × 64
 
 
-def render(tmp_path, *args, run=run_main):
-    return run(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
+def render(tmp_path, *args):
+    return run_main(ASSETS / "motions" / "wolf_trot.mot", "--skeleton", ASSETS / "skeletons" / "wolf.json",
                "--size", "64x64", *args, cwd=tmp_path)
 
 
 def test_cli_sheet_of_evenly_spaced_captioned_frames(tmp_path):
-    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png", run=run_cli)
+    proc = render(tmp_path, "--sheet", "4", "-o", "sheet.png")
     assert proc.returncode == 0, proc.stderr
     assert "4 frames of 64×64 in a 2×2 grid" in proc.stderr
     with Image.open(tmp_path / "sheet.png") as im:

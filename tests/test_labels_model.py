@@ -4,8 +4,8 @@ mesh's own camera sees them."""
 import numpy as np
 
 from conftest import ROOT, run_main
-from preview.camera import perspective, project
 from preview.labels import TEXT
+from support.projection import perspective, project
 
 GAME = ROOT / "assets" / "game"
 SIZE = (320, 240)

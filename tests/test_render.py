@@ -16,9 +16,10 @@ import pytest
 from bench.node_renderer import NodeRenderer  # the benchmark's baseline, a cross-check of the pictures
 from preview import RenderError
 from preview import render as render_module
-from preview.render import FigureRenderer, RenderOptions, load_pyrender, render_frames
+from preview.render import FigureRenderer, RenderOptions, load_pyrender
 from preview.render import base as render_base
-from preview.synthetic import walker
+from support.rendering import render_frames
+from support.synthetic import walker
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = (128, 128)
@@ -44,7 +45,7 @@ def translated(direction, frames=8, step=0.3):
 
 
 def run_python(code: str, env=None, timeout=60):
-    full_env = dict(os.environ, PYTHONPATH=str(ROOT))
+    full_env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests")]))   # preview, support.*
     full_env.pop("PYOPENGL_PLATFORM", None)
     full_env.update(env or {})
     return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], cwd=ROOT, env=full_env,
@@ -108,24 +109,20 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def test_without_the_shader_fix_programs_pile_up():
+def test_without_the_shader_fix_programs_pile_up(monkeypatch):
     """The flat-count check above would catch the leak coming back."""
-    result = run_python("""
-        import OpenGL, numpy as np
-        from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
-        p, par, col = walker(6, 21)
-        r = FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32)))
+    import OpenGL
+
+    p, par, col = walker(6, 21)
+    with FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32))) as r:
         import pyrender.shader_program as sp
+
         fixed = r.program_count
-        sp.OpenGL = OpenGL                        # undo the fix
+        monkeypatch.setattr(sp, "OpenGL", OpenGL)          # undo the fix, for this renderer only
         for f in range(1, 6):
             r.render(f)
-        print(fixed, r.program_count)
-    """)
-    assert result.returncode == 0, result.stderr
-    fixed, unfixed = map(int, result.stdout.split())
-    assert unfixed >= fixed + 5
+        unfixed = r.program_count
+    assert unfixed >= fixed + 5, (fixed, unfixed)
 
 
 def test_shader_cache_fix_is_applied_once():
@@ -267,7 +264,7 @@ def test_missing_osmesa_says_what_to_install():
         ctypes.CDLL.__init__ = no_osmesa
         from preview import RenderError
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         try:
             FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32)))
         except RenderError as exc:
@@ -285,7 +282,7 @@ def test_a_foreign_pyopengl_platform_variable_is_overridden():
     result = run_python("""
         import os
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32))) as r:
             print(os.environ["PYOPENGL_PLATFORM"], r.render(1).shape)
     """, env={"PYOPENGL_PLATFORM": "glx"})
@@ -300,7 +297,7 @@ def test_egl_backend_draws_the_same_picture(tmp_path):
         import numpy as np
         from preview import RenderError
         from preview.render import FigureRenderer, RenderOptions
-        from preview.synthetic import walker
+        from support.synthetic import walker
         _, parents, colors = walker(1, 21)
         positions = np.load({str(tmp_path / "positions.npy")!r})
         try:

@@ -67,7 +67,7 @@ from .platform import (  # noqa: F401
 #: every command (``info`` too) most of a second; only drawing needs them.
 _LAZY = {
     "base": ("_material", "_primitive", "_Renderer", "_scene"),
-    "stick": ("FigureRenderer", "render_frames"),
+    "stick": ("FigureRenderer",),
     "view": ("AMBIENT", "GAMMA", "HORIZON_CHECKER_MARGIN", "KEY_LIGHT", "KEY_LIGHT_ABOVE", "KEY_LIGHT_LEFT",
              "SHADOW_COLOR", "_ground_gain", "_horizon_reach", "_plan", "_shadow_lift", "_to_linear", "_View",
              "key_light_axes", "shade"),
