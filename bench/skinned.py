@@ -32,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 from preview.mesh_render import MeshRenderer  # noqa: E402
 from preview.model import Model, ModelMesh  # noqa: E402
 from preview.pipeline import drawn_figure, figure_renderer, model_skin, pose_model  # noqa: E402
-from preview.pose import joint_positions, local_matrices, world_matrices  # noqa: E402
+from preview.pose import Pose  # noqa: E402
 from preview.render import RenderOptions  # noqa: E402
 from preview.skin import skin_vertices  # noqa: E402
 
@@ -50,7 +50,7 @@ def tube_mesh(skeleton, *, rings: int = 6, sides: int = 12, radius_of_length: fl
     parent p to child c lies at s = r / (rings − 1) of the way; its weight
     on c rises smoothly from 0 at s = 0.6 to 0.5 at s = 1, the rest on p.
     """
-    rest = joint_positions(world_matrices(local_matrices(skeleton.rest[None]), skeleton.parents))[0]
+    rest = Pose.rest(skeleton, placed=False).joints()[0]
     # Bones of no length (a socket on its parent) get no tube: it would have no axis.
     children = [b for b in range(len(skeleton)) if skeleton.parents[b] > 0
                 and np.linalg.norm(rest[b] - rest[skeleton.parents[b]]) > 1e-9]

@@ -353,13 +353,11 @@ def joint_error(motion: Motion, skeleton, pose: np.ndarray) -> float:
     """Largest joint distance between ``motion`` posed on ``skeleton`` and the source ``pose`` (F, B, 9),
     over the figure's size (the largest extent of its rest pose; 1 for a figure that is a point)."""
     from .pipeline import pose_motion
-    from .pose import joint_positions, local_matrices, world_matrices
+    from .pose import Pose
 
-    placement = skeleton.world_placement
-    source = joint_positions(world_matrices(local_matrices(pose), skeleton.parents, placement))
+    source = Pose.of(skeleton, pose).joints()
     decoded = pose_motion(motion, skeleton, warn=None, drawable=False)
-    rest = joint_positions(world_matrices(local_matrices(np.asarray(skeleton.rest)[None]), skeleton.parents,
-                                          placement))[0]
+    rest = Pose.rest(skeleton).joints()[0]
     size = float(np.ptp(rest, axis=0).max(initial=0.0)) or 1.0
     return float(np.linalg.norm(decoded - source, axis=-1).max(initial=0.0)) / size
 

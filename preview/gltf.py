@@ -54,10 +54,9 @@ def _figure_mesh(skeleton, positions: np.ndarray | None) -> dict:
     from .figure import default_radii
     from .figure_mesh import stick_figure_mesh as mesh_of
     from .pipeline import drawn_figure
-    from .pose import joint_positions, local_matrices, world_matrices
+    from .pose import Pose
 
-    rest = joint_positions(world_matrices(local_matrices(np.asarray(skeleton.rest)[None]), skeleton.parents,
-                                          skeleton.world_placement))           # (1, B, 3)
+    rest = Pose.rest(skeleton).joints()                                     # (1, B, 3)
     keep = np.flatnonzero(skeleton.drawn)
     if len(keep) == 0:
         return mesh_of(keep, rest[:, :0], np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0))
@@ -80,12 +79,12 @@ def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
     """
     from . import __version__
     from .pipeline import motion_pose
-    from .pose import joint_positions, local_matrices, world_matrices
+    from .pose import Pose
     from .sample import default_frames
 
     frames = default_frames(motion)
     pose, channels = motion_pose(motion, skeleton, frames, warn=warn)       # (F, B, 9)
     check_bind_pose(skeleton)
-    positions = joint_positions(world_matrices(local_matrices(pose), skeleton.parents, skeleton.world_placement))
+    positions = Pose.of(skeleton, pose).joints()
     return gltf_document(motion, skeleton, frames, pose, channels, _figure_mesh(skeleton, positions), name=name,
                          generator=f"mot-preview {__version__}")

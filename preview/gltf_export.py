@@ -120,10 +120,9 @@ class _Blob:
 
 def check_bind_pose(skeleton) -> np.ndarray:
     """(B, 4, 4) rest world matrices; :class:`SkeletonError` when one cannot be inverted (a zero scale)."""
-    from .pose import local_matrices, world_matrices
+    from .pose import Pose
 
-    rest = np.asarray(skeleton.rest, dtype=np.float64)
-    rest_world = world_matrices(local_matrices(rest[None]), skeleton.parents, skeleton.world_placement)[0]
+    rest_world = Pose.rest(skeleton).world()[0]
     det = np.linalg.det(rest_world[:, :3, :3])
     if np.any(~np.isfinite(det) | (np.abs(det) < 1e-12)):
         bad = skeleton.names[int(np.flatnonzero(~np.isfinite(det) | (np.abs(det) < 1e-12))[0])]

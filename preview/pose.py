@@ -3,6 +3,10 @@
     channels (F, C) ──pose_channels──▶ pose (F, B, 9) ──local_matrices──▶ (F, B, 4, 4)
           ──world_matrices──▶ (F, B, 4, 4) ──joint_positions──▶ (F, B, 3)
 
+:class:`Pose` holds the three steps after the first as one value, the way
+scipy's ``Rotation`` holds N rotations: ``Pose.of(skeleton, values).joints()``,
+``.world()``, ``.local()``, sliced by frames (``pose[a:b]``, :meth:`Pose.chunks`).
+
 A pose row holds one bone's nine ``.mot`` channels (``mot.CHANNEL_NAMES``):
 translation x y z relative to the parent (model units), Euler rotation x y z
 (radians, applied X then Y then Z about fixed axes, R = Rz·Ry·Rx), scale
@@ -12,10 +16,20 @@ the bones, parents first.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 CHANNELS = 9
+#: Joint-frames posed at once by :meth:`Pose.chunks` and the pipeline: a chunk's (frames, B, 9) pose and
+#: (frames, B, 4, 4) matrices stay at 32 MiB each whatever the motion's length.
+POSE_CHUNK_JOINTS = 2**18
+
+
+def chunk_frames(bones: int, joints: int = POSE_CHUNK_JOINTS) -> int:
+    """Frames per chunk for a skeleton of ``bones`` bones: ``joints`` joint-frames, at least one frame."""
+    return max(1, joints // max(int(bones), 1))
 
 
 def pose_channels(skeleton, keys, values) -> tuple[np.ndarray, list[int]]:
@@ -116,3 +130,72 @@ def world_matrices(local: np.ndarray, parents: np.ndarray, placement: np.ndarray
 def joint_positions(world: np.ndarray) -> np.ndarray:
     """Where each bone's origin lies: (..., 4, 4) world matrices -> (..., 3) float64, model units."""
     return np.ascontiguousarray(np.asarray(world)[..., :3, 3])
+
+
+class Pose:
+    """F frames of one skeleton's pose, one object for all of them (as scipy's ``Rotation`` holds N).
+
+    ``values``: (F, B, 9) float64 channel values (translation, Euler XYZ
+    radians, scale; the rows of :func:`pose_channels`). ``parents``: (B,)
+    int, parents first. ``placement``: (4, 4) the roots' frame
+    (``Skeleton.world_placement``), or None for the identity.
+
+    Nothing is cached: :meth:`joints` computes :meth:`world`, which computes
+    :meth:`local`, so a caller that needs two of them keeps the matrices it
+    has. Indexing by frames (an int, a slice or an index array) gives another
+    Pose; :meth:`chunks` walks a long one a bounded number of joint-frames
+    at a time.
+    """
+
+    __slots__ = ("values", "parents", "placement")
+
+    def __init__(self, values, parents, placement=None):
+        values = np.asarray(values, dtype=np.float64)
+        parents = np.asarray(parents, dtype=np.int64)
+        if values.ndim != 3 or values.shape[1:] != (len(parents), CHANNELS):
+            raise ValueError(f"pose values must be (frames, {len(parents)}, {CHANNELS}), got {values.shape}")
+        self.values = values
+        self.parents = parents
+        self.placement = None if placement is None else np.asarray(placement, dtype=np.float64)
+
+    @classmethod
+    def of(cls, skeleton, values, *, placed: bool = True) -> Pose:
+        """``values`` (F, B, 9) on ``skeleton``'s hierarchy; ``placed``: under its ``world_placement``
+        (the rig as drawn, dumped and exported), else with the roots at the origin (skin matrices)."""
+        return cls(values, skeleton.parents, skeleton.world_placement if placed else None)
+
+    @classmethod
+    def rest(cls, skeleton, *, placed: bool = True) -> Pose:
+        """The skeleton's rest pose as a one-frame Pose."""
+        return cls.of(skeleton, np.asarray(skeleton.rest, dtype=np.float64)[None], placed=placed)
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    @property
+    def bone_count(self) -> int:
+        return len(self.parents)
+
+    def __getitem__(self, frames) -> Pose:
+        if isinstance(frames, (int, np.integer)):
+            frames = slice(int(frames), int(frames) + 1 if frames != -1 else None)
+        return Pose(self.values[frames], self.parents, self.placement)
+
+    def local(self) -> np.ndarray:
+        """(F, B, 4, 4) each bone relative to its parent (:func:`local_matrices`)."""
+        return local_matrices(self.values)
+
+    def world(self) -> np.ndarray:
+        """(F, B, 4, 4) each bone's frame in the world (:func:`world_matrices`)."""
+        return world_matrices(self.local(), self.parents, self.placement)
+
+    def joints(self) -> np.ndarray:
+        """(F, B, 3) float64 world joint positions, model units (:func:`joint_positions`)."""
+        return joint_positions(self.world())
+
+    def chunks(self, joints: int = POSE_CHUNK_JOINTS) -> Iterator[tuple[int, Pose]]:
+        """``(first frame, Pose of the next frames)`` in order, ``joints`` joint-frames (at least one
+        frame) each, so that a chunk's matrices stay bounded however long the pose."""
+        step = chunk_frames(self.bone_count, joints)
+        for first in range(0, len(self), step):
+            yield first, self[first:first + step]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .pose import local_matrices, world_matrices
+from .pose import Pose
 
 #: Joint 0, the first root (parents come first): where unweighted vertices go.
 ROOT = 0
@@ -33,8 +33,7 @@ CHUNK_VERTICES = 1 << 17
 
 def bind_matrices(skeleton) -> np.ndarray:
     """World matrices (B, 4, 4) float64 of ``skeleton``'s rest pose: the pose its meshes are bound in."""
-    rest = np.asarray(skeleton.rest, dtype=np.float64)[None]
-    return world_matrices(local_matrices(rest), skeleton.parents)[0]
+    return Pose.rest(skeleton, placed=False).world()[0]
 
 
 def skin_matrices(world: np.ndarray, bind: np.ndarray) -> np.ndarray:

@@ -221,10 +221,10 @@ def parse_skeleton(obj, *, file: str | None = None) -> Skeleton:
     nameless = [k for k, i in enumerate(order) if not bones[i].get("side") and NAMELESS.fullmatch(names[k])]
     if len(nameless) > 1:
         # Nothing in these names tells a side: the rest pose does, for bones that mirror each other.
-        from ..pose import joint_positions, local_matrices, world_matrices
+        from ..pose import Pose
 
         up = UP_AXES.get(obj.get("up", "y"), np.eye(4)) @ (np.eye(4) if placement is None else placement)
-        rest_world = joint_positions(world_matrices(local_matrices(rest[order][None]), parents, up))[0]
+        rest_world = Pose(rest[order][None], parents, up).joints()[0]
         for k, side in mirror_sides(rest_world, nameless, parents).items():
             sides[k] = side
     colors = np.array([given_colors[i] or SIDE_COLORS[side] for i, side in zip(order, sides)],
