@@ -2,6 +2,7 @@
 
     world positions (F, B, 3) ──fit_camera──▶ camera pose (4, 4)
                               ──follow_camera──▶ camera poses (F, 4, 4)   (should_follow decides which)
+    joint chunks ──Reach.of──▶ Reach (F, 6) per-frame extremes ──fit_reach / follow_reach──▶ the same poses
 
 Pure numpy, no GL. A pose is a camera-to-world matrix in the OpenGL/pyrender
 convention: the camera looks down its local -Z, local +X is the picture's
@@ -20,11 +21,18 @@ The fixed fit is done once over all joints of all frames, so the camera
 never jitters and every joint stays inside the picture in every frame. A
 travelling motion (the root goes farther than the figure's extent) is
 followed instead, along a smoothed path, at a smoothed distance.
+
+Both fits read the joints only through six numbers per frame (a
+:class:`Reach`: the largest ``w ± u/t`` and ``w ± v/t`` and the least and
+largest depth ``w`` in camera axes, see :func:`_fit`), so a long motion is
+fitted from its joints a chunk of frames at a time without holding them.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -81,14 +89,57 @@ def _fit(points: np.ndarray, axes: np.ndarray, *, yfov: float, aspect: float, di
     holds vertically; the camera takes the farther of the two.
     """
     tx, ty = _tangents(yfov=yfov, aspect=aspect, zoom=zoom, margin=margin, distance=distance)
-    local = points.reshape(-1, 3) @ axes                 # (n, 3): u, v, w
-    u, v, w = local[:, 0], local[:, 1], local[:, 2]
-    ax, bx = (w + u / tx).max(), (w - u / tx).max()
-    ay, by = (w + v / ty).max(), (w - v / ty).max()
+    return fit_reach(Reach.of(points.reshape(1, -1, 3), axes, tx, ty), distance=distance, zoom=zoom, pad=pad)
+
+
+#: The columns of :attr:`Reach.extremes`.
+REACH_COLUMNS = ("max w + u/tx", "max w - u/tx", "max w + v/ty", "max w - v/ty", "min w", "max w")
+
+
+@dataclass(frozen=True)
+class Reach:
+    """Per-frame extremes of a figure's joints seen along one camera orientation: all a fit needs.
+
+    ``axes``: (3, 3) :func:`camera_axes`; ``tx``, ``ty``: the half-field
+    tangents the margin leaves (:func:`_tangents`). ``extremes``: (F, 6)
+    float64, per frame the :data:`REACH_COLUMNS` of its joints' (u, v, w)
+    in camera axes, metres. Subtracting a per-frame point from every joint
+    (the follow camera's anchor) shifts each column by that point's own
+    value, so the fits apply it to these numbers afterwards.
+    """
+
+    axes: np.ndarray
+    tx: float
+    ty: float
+    extremes: np.ndarray
+
+    @classmethod
+    def of(cls, points, axes, tx: float, ty: float) -> Reach:
+        """The reach of ``points`` (F, n, 3), world metres, n >= 1."""
+        local = np.asarray(points, dtype=np.float64) @ axes                  # (F, n, 3): u, v, w
+        u, v, w = local[..., 0], local[..., 1], local[..., 2]
+        extremes = np.stack([(w + u / tx).max(axis=1), (w - u / tx).max(axis=1), (w + v / ty).max(axis=1),
+                             (w - v / ty).max(axis=1), w.min(axis=1), w.max(axis=1)], axis=1)
+        return cls(np.asarray(axes, dtype=np.float64), float(tx), float(ty), extremes)
+
+    @classmethod
+    def concatenate(cls, parts: Iterable[Reach]) -> Reach:
+        """One reach of consecutive chunks' reaches, in order (same axes and tangents)."""
+        parts = list(parts)
+        return cls(parts[0].axes, parts[0].tx, parts[0].ty, np.concatenate([p.extremes for p in parts]))
+
+
+def fit_reach(reach: Reach, *, distance=None, zoom: float = 1.0, pad: float = 0.0) -> np.ndarray:
+    """Camera position (3,), world metres, that frames every frame of ``reach`` at once (see :func:`_fit`);
+    ``distance``, ``zoom`` and ``pad`` as for :func:`fit_camera`."""
+    tx, ty, axes = reach.tx, reach.ty, reach.axes
+    e = reach.extremes
+    ax, bx, ay, by = e[:, 0].max(), e[:, 1].max(), e[:, 2].max(), e[:, 3].max()
+    w_min, w_max = e[:, 4].min(), e[:, 5].max()
     cu, cv = tx * (ax - bx) / 2.0, ty * (ay - by) / 2.0
     # A joint sphere of radius pad at depth d needs roughly pad·(1 + 1/t) more distance.
     cw = max((ax + bx) / 2.0 + pad * (1.0 + 1.0 / tx), (ay + by) / 2.0 + pad * (1.0 + 1.0 / ty))
-    target_w = (w.min() + w.max()) / 2.0                  # middle of the figure in depth
+    target_w = (w_min + w_max) / 2.0                      # middle of the figure in depth
     if distance is None:
         reach = max(cw - target_w, MIN_DISTANCE)         # a motion that is a single point still gets a view
     else:
@@ -195,24 +246,43 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     """
     tx, ty = _tangents(yfov=yfov, aspect=aspect, zoom=zoom, margin=margin, distance=distance)
     points = np.asarray(positions, dtype=np.float64)
-    anchor = np.zeros((points.shape[0], 1, 3))
-    anchor[:, 0, [0, 2]] = moving_average(points[:, root, [0, 2]], window)
-    axes = camera_axes(azimuth_deg, elevation_deg)
-    local = (points - anchor) @ axes                                   # (F, B, 3): u, v, w per frame
-    u, v, w = local[..., 0], local[..., 1], local[..., 2]
+    reach = Reach.of(points, camera_axes(azimuth_deg, elevation_deg), tx, ty)
+    return follow_reach(reach, points[:, root], distance=distance, zoom=zoom, pad=pad, window=window)
+
+
+def follow_reach(reach: Reach, root, *, distance=None, zoom: float = 1.0, pad: float = 0.0,
+                 window: int = FOLLOW_WINDOW) -> np.ndarray:
+    """:func:`follow_camera` from the motion's :class:`Reach` and its root joint's path ``root`` (F, 3).
+
+    The anchor (the root's smoothed horizontal path) is subtracted from the
+    joints linearly, so from each frame's extremes: a joint at (u, v, w)
+    relative to the anchor (au, av, aw) is at (u − au, …), and ``max(w + u/t)``
+    drops by ``aw + au/t``. What a frame needs for its distance, the largest
+    ``w + |u − cu|/t`` over its joints, is ``max(A − cu/t, B + cu/t)`` with
+    A, B the frame's ``max(w ± u/t)``; the same vertically.
+    """
+    tx, ty, axes = reach.tx, reach.ty, reach.axes
+    frames = len(reach.extremes)
+    anchor = np.zeros((frames, 3))
+    anchor[:, [0, 2]] = moving_average(np.asarray(root, dtype=np.float64)[:, [0, 2]], window)
+    au, av, aw = (anchor @ axes).T
+    e = reach.extremes
+    ax, bx = e[:, 0] - (aw + au / tx), e[:, 1] - (aw - au / tx)        # per frame, relative to the anchor
+    ay, by = e[:, 2] - (aw + av / ty), e[:, 3] - (aw - av / ty)
+    w_min, w_max = e[:, 4] - aw, e[:, 5] - aw
     # Each frame's own centring (see _fit), smoothed.
-    cu = moving_average(tx * ((w + u / tx).max(axis=1) - (w - u / tx).max(axis=1)) / 2.0, window)
-    cv = moving_average(ty * ((w + v / ty).max(axis=1) - (w - v / ty).max(axis=1)) / 2.0, window)
-    target_w = moving_average((w.min(axis=1) + w.max(axis=1)) / 2.0, window)
+    cu = moving_average(tx * (ax - bx) / 2.0, window)
+    cv = moving_average(ty * (ay - by) / 2.0, window)
+    target_w = moving_average((w_min + w_max) / 2.0, window)
     if distance is None:
-        need = np.maximum(w + np.abs(u - cu[:, None]) / tx + pad * (1.0 + 1.0 / tx),
-                          w + np.abs(v - cv[:, None]) / ty + pad * (1.0 + 1.0 / ty)).max(axis=1)
-        reach = np.maximum(moving_average(moving_max(need - target_w, window), window), MIN_DISTANCE)
+        need = np.maximum(np.maximum(ax - cu / tx, bx + cu / tx) + pad * (1.0 + 1.0 / tx),
+                          np.maximum(ay - cv / ty, by + cv / ty) + pad * (1.0 + 1.0 / ty))
+        reach_w = np.maximum(moving_average(moving_max(need - target_w, window), window), MIN_DISTANCE)
     else:
-        reach = np.full(len(points), float(distance))
-    cw = target_w + reach / zoom
-    poses = np.broadcast_to(_pose(axes, np.zeros(3)), (points.shape[0], 4, 4)).copy()
-    poses[:, :3, 3] = anchor[:, 0] + np.column_stack([cu, cv, cw]) @ axes.T
+        reach_w = np.full(frames, float(distance))
+    cw = target_w + reach_w / zoom
+    poses = np.broadcast_to(_pose(axes, np.zeros(3)), (frames, 4, 4)).copy()
+    poses[:, :3, 3] = anchor + np.column_stack([cu, cv, cw]) @ axes.T
     return poses
 
 
@@ -247,9 +317,15 @@ def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
     one, which keeps depth precision.
     """
     depth = np.concatenate([depths(poses, points).ravel() for points in point_sets])
-    far = float(depth.max()) + pad
     ahead = depth[depth > 0]
-    near = float(ahead.min()) - pad if ahead.size else far * 1e-3
+    return planes_from_depths(float(depth.max()), float(ahead.min()) if ahead.size else math.inf, pad=pad)
+
+
+def planes_from_depths(farthest: float, nearest_ahead: float, *, pad: float = 0.0) -> tuple[float, float]:
+    """:func:`clip_planes` from the depth range alone: ``farthest`` the largest depth of any point,
+    ``nearest_ahead`` the least positive one (``inf`` when no point is in front of a camera)."""
+    far = farthest + pad
+    near = nearest_ahead - pad if math.isfinite(nearest_ahead) else far * 1e-3
     near = max(near * 0.9, far * 1e-3)
     return near, max(far * 1.05, near * 2.0)
 

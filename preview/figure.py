@@ -1,6 +1,7 @@
 """Stick-figure geometry: joints as spheres, bones as tapered octahedra, a ground grid.
 
-    world positions (F, B, 3) ──StickFigure.update(frame)──▶ vertices (N,) VERTEX
+    Figure (world positions (F, B, 3) or joint chunks, parents, colours, radii)
+          ──StickFigure.update(frame)──▶ vertices (N,) VERTEX
 
 Pure numpy (plus trimesh to make the two templates): no GL. Every mesh here is
 a record array of :data:`VERTEX`, the interleaved layout pyrender uploads for a
@@ -18,7 +19,9 @@ Units are metres, Y up, like the positions that come in.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import trimesh
@@ -44,6 +47,99 @@ BONE_WIDTH_OF_LENGTH = 0.22
 BONE_WAIST = 0.15
 #: Bones shorter than this (metres) count as zero-length.
 MIN_BONE_LENGTH = 1e-6
+
+
+class JointSource(Protocol):
+    """Joint positions made on demand, a few frames at a time (:class:`preview.pipeline.PosedMotion`)."""
+
+    frame_count: int
+    joint_count: int
+    chunk_frames: int         # frames a chunk holds: what :class:`JointFrames` asks for at once
+
+    def chunk(self, first: int, stop: int) -> np.ndarray:
+        """(stop − first, joint_count, 3) float64 world positions of frames first … stop − 1."""
+
+
+class Figure(NamedTuple):
+    """What a stick figure shows: one value in place of four parallel arrays.
+
+    ``positions``: (F, D, 3) float64 world joint positions, metres, Y up, or
+    a :class:`JointSource` that makes them a chunk of frames at a time (so a
+    long motion is never held). ``parents``: (D,) int, −1 for a root,
+    parents first. ``colors``: (D, 3) display RGB in 0..1. ``radii``: (D,)
+    joint radii, metres, NaN (or None for all) for the default.
+    """
+
+    positions: object
+    parents: np.ndarray
+    colors: np.ndarray
+    radii: np.ndarray | None = None
+
+    @property
+    def frame_count(self) -> int:
+        p = self.positions
+        return int(p.frame_count) if hasattr(p, "chunk") else int(np.shape(p)[0])
+
+    @property
+    def joint_count(self) -> int:
+        return len(self.parents)
+
+    def chunks(self, frames: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+        """``(first frame, positions (n, D, 3))`` over every frame in order, ``frames`` frames each
+        (default: the source's own chunk size, or a bounded number of joint-frames of an array)."""
+        p = self.positions
+        if frames is None:
+            frames = p.chunk_frames if hasattr(p, "chunk") else max(1, CHUNK_JOINTS // max(self.joint_count, 1))
+        for first in range(0, self.frame_count, frames):
+            stop = min(first + frames, self.frame_count)
+            yield first, (p.chunk(first, stop) if hasattr(p, "chunk") else
+                          np.asarray(p[first:stop], dtype=np.float64))
+
+
+def as_figure(positions, parents=None, colors=None, radii=None) -> Figure:
+    """``positions`` when it is a :class:`Figure` already, else the four arrays as one."""
+    if isinstance(positions, Figure):
+        return positions
+    if not hasattr(positions, "chunk"):
+        positions = np.asarray(positions, dtype=np.float64)
+    return Figure(positions, np.asarray(parents), colors, radii)
+
+
+#: Joint-frames of an array figure reduced at once (as :data:`preview.pose.POSE_CHUNK_JOINTS`).
+CHUNK_JOINTS = 2**18
+
+
+class JointFrames:
+    """Frame-by-frame access to a :class:`JointSource`: ``frames[f]`` is frame f's (D, 3) positions.
+
+    Holds the one chunk the last frame asked for came from, so a renderer walking the frames in order
+    makes each chunk once; a frame elsewhere (a contact sheet's, a GIF palette's samples) makes its chunk.
+    """
+
+    def __init__(self, source: JointSource):
+        self.source = source
+        self.shape = (int(source.frame_count), int(source.joint_count), 3)
+        self._first, self._chunk = 0, np.zeros((0, self.shape[1], 3))
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, frame) -> np.ndarray:
+        frame = int(frame)
+        if frame < 0:
+            frame += self.shape[0]
+        if not 0 <= frame < self.shape[0]:
+            raise IndexError(f"frame {frame} out of range 0..{self.shape[0] - 1}")
+        if not self._first <= frame < self._first + len(self._chunk):
+            step = max(1, int(self.source.chunk_frames))
+            self._first = frame - frame % step
+            self._chunk = self.source.chunk(self._first, min(self._first + step, self.shape[0]))
+        return self._chunk[frame - self._first]
+
+
+def frames_of(positions):
+    """What a renderer indexes by frame: the (F, D, 3) array itself, or :class:`JointFrames` of a source."""
+    return JointFrames(positions) if hasattr(positions, "chunk") else np.asarray(positions, dtype=np.float64)
 
 
 def sphere_template(subdivisions: int = 1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -121,16 +217,24 @@ def default_radii(positions: np.ndarray, parents: np.ndarray, radii: np.ndarray 
     at :data:`JOINT_RADIUS_OF_BONE` of the longest bone touching the joint (its
     own or one of its children's); a joint that no bone touches is not capped.
     """
+    if radii is not None and np.isfinite(np.asarray(radii, dtype=np.float64)).all():
+        return np.array(radii, dtype=np.float64).reshape(len(parents))        # nothing to default
+    return radii_from(bone_lengths(positions, parents), figure_size(positions), parents, radii)
+
+
+def radii_from(lengths: np.ndarray, size: float, parents: np.ndarray, radii: np.ndarray | None = None) -> np.ndarray:
+    """:func:`default_radii` from its two reductions of the motion: ``lengths`` (B,) of
+    :func:`bone_lengths` and ``size``, :func:`figure_size`."""
     parents = np.asarray(parents)
     n = len(parents)
-    lengths = bone_lengths(positions, parents)
+    lengths = np.asarray(lengths, dtype=np.float64)
     local = lengths.copy()
     has_parent = parents >= 0
     np.maximum.at(local, parents[has_parent], lengths[has_parent])   # a parent sees its children's bones
     alone = ~has_parent
     alone[parents[has_parent]] = False
     local[alone] = np.inf
-    default = np.minimum(JOINT_RADIUS_OF_SIZE * figure_size(positions), JOINT_RADIUS_OF_BONE * local)
+    default = np.minimum(JOINT_RADIUS_OF_SIZE * size, JOINT_RADIUS_OF_BONE * local)
     if radii is None:
         return default
     radii = np.asarray(radii, dtype=np.float64).reshape(n)
@@ -188,8 +292,9 @@ class StickFigure:
 
     Parameters
     ----------
-    positions : (F, B, 3) float
-        World joint positions, metres, Y up.
+    positions : (F, B, 3) float, or a :class:`JointSource` or :class:`JointFrames`
+        World joint positions, metres, Y up; a source is read a chunk at a time
+        (:class:`JointFrames`), and then ``radii`` must be given in full.
     parents : (B,) int
         Parent of each joint, -1 for a root; parents come before children.
     colors : (B, 3) float in 0..1
@@ -223,10 +328,15 @@ class StickFigure:
     def __init__(self, positions, parents, colors, radii=None, *, sphere_subdivisions: int = 1,
                  roll_reference=(0.0, 0.0, -1.0), shadow_y: float | None = None,
                  shadow_color=(0.42, 0.42, 0.44)):
-        positions = np.ascontiguousarray(positions, dtype=np.float64)
+        if hasattr(positions, "chunk"):
+            positions = JointFrames(positions)
+        elif not isinstance(positions, JointFrames):
+            positions = np.ascontiguousarray(positions, dtype=np.float64)
         parents = np.asarray(parents, dtype=np.int64)
-        if positions.ndim != 3 or positions.shape[2] != 3 or positions.shape[1] != len(parents):
+        if len(positions.shape) != 3 or positions.shape[2] != 3 or positions.shape[1] != len(parents):
             raise ValueError(f"positions must be (F, {len(parents)}, 3), got {positions.shape}")
+        if isinstance(positions, JointFrames) and (radii is None or not np.isfinite(radii).all()):
+            raise ValueError("a figure read a chunk at a time needs every joint's radius (view planning gives them)")
         colors = np.asarray(colors, dtype=np.float64).reshape(len(parents), 3)
         self.positions = positions
         self.parents = parents

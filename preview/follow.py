@@ -1,6 +1,7 @@
 """Whether the default camera follows the figure, said once.
 
-    world positions (F, B, 3), RenderOptions(follow=None) ──decide_follow──▶ RenderOptions(follow=True|False)
+    world positions (F, B, 3) or their FigureSummary, RenderOptions(follow=None)
+          ──decide_follow──▶ RenderOptions(follow=True|False)
 
 Pure: the decision is :func:`preview.camera.should_follow` (the root travels
 farther than the figure's own extent over the frames shown); this module
@@ -19,13 +20,18 @@ from .camera import travel_and_extent
 def decide_follow(positions, options, *, warn: Callable[[str], None] | None = None):
     """``options`` with ``follow`` decided: as given if True or False, else by the motion.
 
-    ``positions``: (F, B, 3), the drawn joints (``options.root`` indexes them).
-    When the camera is made to follow by this decision, ``warn`` gets one
-    line saying so and how to turn it off.
+    ``positions``: (F, B, 3), the drawn joints (``options.root`` indexes them),
+    or their :class:`~preview.summary.FigureSummary` made for ``options``
+    (whose proxy stands in for them, the root first). When the camera is made
+    to follow by this decision, ``warn`` gets one line saying so and how to
+    turn it off.
     """
-    if options.follow is not None or not 0 <= options.root < positions.shape[1] or len(positions) == 0:
+    summary = hasattr(positions, "proxy")
+    joints, frames = (positions.joint_count, positions.frame_count) if summary else positions.shape[:2]
+    if options.follow is not None or not 0 <= options.root < joints or frames == 0:
         return options
-    travel, extent = travel_and_extent(positions, options.root)
+    travel, extent = travel_and_extent(positions.proxy(), 0) if summary else travel_and_extent(positions,
+                                                                                                options.root)
     follow = travel > extent
     if follow and warn:
         warn(f"the figure travels {travel:.3g} units, farther than its own extent ({extent:.3g}): "

@@ -18,9 +18,11 @@ from collections.abc import Callable, Iterator
 import numpy as np
 
 from .errors import PreviewError
+from .figure import Figure
 from .log import warn as log_warn
 from .mot import Motion
-from .pose import joint_positions, local_matrices, pose_channels, world_matrices
+from .pose import POSE_CHUNK_JOINTS as _POSE_CHUNK_JOINTS
+from .pose import Pose, chunk_frames, pose_channels
 from .sample import Channels, default_frames, sample_channels
 
 
@@ -55,9 +57,9 @@ def motion_pose(motion: Motion, skeleton, times=None, *, channels: Channels | No
     return pose, channels
 
 
-#: Joint-frames posed at once: a chunk's (frames, B, 9) pose and (frames, B, 4, 4) matrices stay
-#: at 32 MiB each whatever the motion's length; only the (F, B, 3) joint positions grow with it.
-POSE_CHUNK_JOINTS = 2**18
+#: Joint-frames posed at once (:data:`preview.pose.POSE_CHUNK_JOINTS`): a chunk's (frames, B, 9) pose and
+#: (frames, B, 4, 4) matrices stay at 32 MiB each whatever the motion's length.
+POSE_CHUNK_JOINTS = _POSE_CHUNK_JOINTS
 #: Most joint positions (frames × bones) one pose holds: (F, B, 3) float64 is 24 bytes each,
 #: 768 MiB at the limit. 65 535 frames of a 512-bone skeleton fit; a 65 536-bone one, 512 frames.
 MAX_JOINT_FRAMES = 2**25
@@ -69,6 +71,130 @@ def check_pose_size(frames: int, bones: int, source: str | None = None) -> None:
         raise PoseError(f"{frames} frames × {bones} bones is {frames * bones} joint positions, more than the "
                         f"{MAX_JOINT_FRAMES} one pose holds ({MAX_JOINT_FRAMES * 24 // 2**20} MiB); show fewer "
                         f"frames (--start, --end, --fps) or use a skeleton with fewer bones", file=source)
+
+
+class PosedMotion:
+    """``motion`` posed on ``skeleton`` at frames ``times``, made a chunk of frames at a time when asked.
+
+    A :class:`~preview.figure.JointSource`: :meth:`chunk` samples the curves
+    at those frames, poses them and returns the world joints (n, D, 3), so
+    a renderer fed this holds one chunk, not the motion; :meth:`poses`
+    walks every chunk in order. ``joints``: the skeleton bones whose joints
+    it gives (default all, D = B; :meth:`drawn` picks some). ``channels``:
+    already sampled curves to pose instead of sampling (their frames are the
+    frames). Nothing is checked or reported here: :func:`checked_poses` does
+    that, once, on a first pass.
+    """
+
+    def __init__(self, motion: Motion, skeleton, times=None, *, channels: Channels | None = None, joints=None):
+        self.motion, self.skeleton, self._channels = motion, skeleton, channels
+        if channels is not None:
+            self.frames = np.asarray(channels.frames, dtype=np.float64)
+        else:
+            self.frames = default_frames(motion) if times is None else np.asarray(times, dtype=np.float64).reshape(-1)
+        self.joints = None if joints is None else np.asarray(joints, dtype=np.int64)
+        self.frame_count = len(self.frames)
+        self.joint_count = len(skeleton.names) if joints is None else len(self.joints)
+        self.chunk_frames = chunk_frames(len(skeleton.names))
+
+    def drawn(self, joints) -> PosedMotion:
+        """The same motion giving only the joints of skeleton bones ``joints`` (D,)."""
+        return PosedMotion(self.motion, self.skeleton, self.frames, channels=self._channels, joints=joints)
+
+    def sampled(self, first: int, stop: int) -> Channels:
+        """The curves at frames ``first … stop − 1``: :class:`~preview.sample.Channels`."""
+        if self._channels is not None:
+            c = self._channels
+            return Channels(c.frames[first:stop], c.keys, c.values[first:stop], c.curves)
+        return sample_channels(self.motion, self.frames[first:stop])
+
+    def pose(self, first: int, stop: int) -> tuple[Pose, Channels]:
+        """Frames ``first … stop − 1`` as a :class:`~preview.pose.Pose` of every bone, and their curves."""
+        channels = self.sampled(first, stop)
+        values, _ = pose_channels(self.skeleton, channels.keys, channels.values)
+        return Pose.of(self.skeleton, values), channels
+
+    def chunk(self, first: int, stop: int) -> np.ndarray:
+        """(stop − first, D, 3) float64 world joint positions, model units."""
+        return _joints(self.pose(first, stop)[0], self.joints)
+
+    def poses(self):
+        """``(first frame, Pose, Channels)`` of every chunk of :attr:`chunk_frames` frames, in order."""
+        for first in range(0, self.frame_count, self.chunk_frames):
+            yield (first, *self.pose(first, min(first + self.chunk_frames, self.frame_count)))
+
+
+def _joints(pose: Pose, joints=None) -> np.ndarray:
+    # Extreme rest or motion values (1e307 offsets, 1e300 scale) overflow to inf or NaN in
+    # the products; that is reported in words (checked_poses), not as numpy's RuntimeWarnings.
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        positions = pose.joints()
+    return positions if joints is None else positions[:, joints]
+
+
+def checked_poses(posed: PosedMotion, *, warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                  drawable: bool = True):
+    """:meth:`PosedMotion.poses` with the checks and reports of :func:`pose_motion`, chunk by chunk.
+
+    Yields ``(first frame, Pose, world joints (n, B, 3))`` of every bone. After
+    the last chunk (so only when the whole motion has been walked) it reports
+    through ``warn`` and raises :class:`PoseError` as :func:`pose_motion` says.
+    """
+    skeleton = posed.skeleton
+    bones = len(skeleton.names)
+    zero, negative = np.zeros(bones, dtype=bool), np.zeros(bones, dtype=bool)
+    missing: list[int] = []
+    non_finite = non_finite_joints = 0
+    first_undrawable = first_non_finite = None
+    finite_all, farthest, single, origin = True, 0.0, True, None
+    for first, pose, chunk in posed.poses():
+        missing = _missing(skeleton, chunk)
+        non_finite += int((~np.isfinite(chunk.values)).sum())
+        scale = pose.values[..., 6:9]
+        zero |= (scale == 0).any(axis=(0, 2))
+        negative |= (scale < 0).any(axis=(0, 2))
+        positions = _joints(pose)
+        # Checked chunk by chunk: whole-array temporaries would be as large as the positions.
+        finite = np.isfinite(positions).all(axis=2)                                    # (chunk, B)
+        undrawable = ~finite | (np.abs(positions) > MAX_DRAWABLE).any(axis=2)
+        if first_undrawable is None and undrawable.any():
+            frame, bone = (int(v[0]) for v in np.nonzero(undrawable))
+            first_undrawable = (first + frame, bone, positions[frame, bone].tolist())
+        if first_non_finite is None and not finite.all():
+            frame, bone = (int(v[0]) for v in np.nonzero(~finite))
+            first_non_finite = (first + frame, bone)
+        non_finite_joints += int((~finite).sum())
+        if positions.size:
+            finite_all = finite_all and bool(finite.all())
+            if finite_all:
+                farthest = max(farthest, float(np.abs(positions).max()))
+            if origin is None:
+                origin = positions[0, 0].copy()
+            single = single and bool((positions == origin).all())
+        yield first, pose, positions
+    if warn:
+        _report_channels(missing, non_finite, warn)
+    if first_undrawable is not None:
+        frame, bone, where = first_undrawable
+        if drawable:
+            raise PoseError(f"joint {skeleton.names[bone]!r} at output frame {frame} is at "
+                            f"{where}, beyond what can be drawn (±{MAX_DRAWABLE:g} "
+                            f"units); check the motion's position and scale curves and the skeleton's rest pose",
+                            file=source)
+        if warn and first_non_finite is not None:
+            frame, bone = first_non_finite
+            warn(f"{non_finite_joints} joint positions overflow to infinity or NaN (first: joint "
+                 f"{skeleton.names[bone]!r} at frame {frame}); they are written as null")
+    if warn:
+        for message in pose_warnings(zero, negative, farthest if finite_all else math.inf,
+                                     single and origin is not None, skeleton):
+            warn(message)
+
+
+def _missing(skeleton, channels: Channels) -> list[int]:
+    """The sorted ``.mot`` bone indices of curves the skeleton has no bone for (as :func:`pose_channels`)."""
+    keys = np.asarray(channels.keys, dtype=np.int64).reshape(-1, 2)
+    return sorted(set(keys[skeleton.bones_for_indices(keys[:, 0]) < 0, 0].tolist()))
 
 
 def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
@@ -87,59 +213,14 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     Frames are sampled and posed :data:`POSE_CHUNK_JOINTS` joint-frames at a time, so
     memory beyond the result stays flat in the frame count; more than
     :data:`MAX_JOINT_FRAMES` frames × bones raise :class:`PoseError` first.
+    To render without holding the result, give a :class:`PosedMotion` to
+    :func:`figure_renderer` instead.
     """
-    if channels is not None:
-        frames = channels.frames
-    else:
-        frames = default_frames(motion) if times is None else np.asarray(times, dtype=np.float64).reshape(-1)
-    bones = len(skeleton.names)
-    check_pose_size(len(frames), bones, source)
-    positions = np.empty((len(frames), bones, 3))
-    zero, negative = np.zeros(bones, dtype=bool), np.zeros(bones, dtype=bool)
-    missing: list[int] = []
-    non_finite = non_finite_joints = 0
-    first_undrawable = first_non_finite = None
-    step = max(1, POSE_CHUNK_JOINTS // max(bones, 1))
-    for first in range(0, len(frames), step):
-        part = slice(first, first + step)
-        if channels is not None:
-            chunk = Channels(channels.frames[part], channels.keys, channels.values[part], channels.curves)
-        else:
-            chunk = sample_channels(motion, frames[part])
-        pose, missing = pose_channels(skeleton, chunk.keys, chunk.values)
-        non_finite += int((~np.isfinite(chunk.values)).sum())
-        scale = pose[..., 6:9]
-        zero |= (scale == 0).any(axis=(0, 2))
-        negative |= (scale < 0).any(axis=(0, 2))
-        # Extreme rest or motion values (1e307 offsets, 1e300 scale) overflow to inf or NaN in
-        # the products; that is reported below in words, not as numpy's RuntimeWarnings.
-        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-            positions[part] = joint_positions(world_matrices(local_matrices(pose), skeleton.parents,
-                                                                   skeleton.world_placement))
-        # Checked chunk by chunk too: whole-array temporaries would be as large as the result.
-        finite = np.isfinite(positions[part]).all(axis=2)                             # (chunk, B)
-        undrawable = ~finite | (np.abs(positions[part]) > MAX_DRAWABLE).any(axis=2)
-        if first_undrawable is None and undrawable.any():
-            first_undrawable = tuple(int(v[0]) + o for v, o in zip(np.nonzero(undrawable), (first, 0)))
-        if first_non_finite is None and not finite.all():
-            first_non_finite = tuple(int(v[0]) + o for v, o in zip(np.nonzero(~finite), (first, 0)))
-        non_finite_joints += int((~finite).sum())
-    if warn:
-        _report_channels(missing, non_finite, warn)
-    if first_undrawable is not None:
-        frame, bone = first_undrawable
-        if drawable:
-            raise PoseError(f"joint {skeleton.names[bone]!r} at output frame {frame} is at "
-                            f"{positions[frame, bone].tolist()}, beyond what can be drawn (±{MAX_DRAWABLE:g} "
-                            f"units); check the motion's position and scale curves and the skeleton's rest pose",
-                            file=source)
-        if warn and first_non_finite is not None:
-            frame, bone = first_non_finite
-            warn(f"{non_finite_joints} joint positions overflow to infinity or NaN (first: joint "
-                 f"{skeleton.names[bone]!r} at frame {frame}); they are written as null")
-    if warn:
-        for message in pose_warnings(zero, negative, positions, skeleton):
-            warn(message)
+    posed = PosedMotion(motion, skeleton, times, channels=channels)
+    check_pose_size(posed.frame_count, len(skeleton.names), source)
+    positions = np.empty((posed.frame_count, len(skeleton.names), 3))
+    for first, _, joints in checked_poses(posed, warn=warn, source=source, drawable=drawable):
+        positions[first:first + len(joints)] = joints
     return positions
 
 
@@ -158,11 +239,14 @@ FAR = 1e5
 MAX_DRAWABLE = 1e12
 
 
-def pose_warnings(zero: np.ndarray, negative: np.ndarray, positions: np.ndarray, skeleton) -> list[str]:
+def pose_warnings(zero: np.ndarray, negative: np.ndarray, farthest: float, single_point: bool,
+                  skeleton) -> list[str]:
     """What would make the picture misleading or empty, in words; [] when all is well.
 
     ``zero``, ``negative``: (B,) bool, bones with a zero or negative scale
-    factor in some frame; ``positions`` (F, B, 3). Zero scale collapses the
+    factor in some frame; ``farthest``: the largest |coordinate| of any
+    joint in any frame (``inf`` when some is not finite); ``single_point``:
+    every joint of every frame is at one point. Zero scale collapses the
     bones below onto their joint; negative scale mirrors them; both are drawn
     as given (the game would do the same), with a warning.
     """
@@ -175,30 +259,18 @@ def pose_warnings(zero: np.ndarray, negative: np.ndarray, positions: np.ndarray,
         out.append(f"zero scale on {bones(zero)}: the bones below collapse onto the joint")
     if negative.any():
         out.append(f"negative scale on {bones(negative)}: the bones below are mirrored")
-    step = max(1, POSE_CHUNK_JOINTS // max(positions.shape[1], 1))     # no whole-array temporaries
-    chunks = [positions[i:i + step] for i in range(0, len(positions), step)]
-    finite = all(bool(np.isfinite(c).all()) for c in chunks)
-    reach = max((float(np.abs(c).max(initial=0.0)) for c in chunks), default=0.0) if finite else math.inf
-    if reach > FAR:
-        if finite:
-            out.append(f"joints reach {reach:.3g} units from the origin; the fitted picture will show the "
+    if farthest > FAR:
+        if math.isfinite(farthest):
+            out.append(f"joints reach {farthest:.3g} units from the origin; the fitted picture will show the "
                        f"figure tiny")
-    elif len(positions) and all(bool((c == positions[0, 0]).all()) for c in chunks):
+    elif single_point:
         out.append("every joint is at the same point in every frame: the picture shows a single dot")
     return out
 
 
-def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | None = None):
-    """What the stick figure shows: (positions (F, D, 3), parents (D,), colors (D, 3), radii (D,)).
-
-    Bones marked ``"draw": false`` are left out; a drawn bone whose parent is
-    left out starts a new chain (no segment to it). A skeleton that draws no
-    bone at all raises :class:`~preview.errors.SkeletonError`. A ``radius``
-    larger than the whole figure would hide it (and a huge one leave the
-    picture blank): it is drawn at the figure's size, with a warning.
-    """
+def _drawn_bones(skeleton):
+    """``(kept bone indices (D,), parents (D,), colors (D, 3), radii (D,) world units)`` of the drawn bones."""
     from .errors import SkeletonError
-    from .figure import figure_size
 
     keep = np.flatnonzero(skeleton.drawn)
     if len(keep) == 0:
@@ -207,40 +279,82 @@ def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | 
     new[keep] = np.arange(len(keep))
     parents = skeleton.parents[keep]
     parents = np.where(parents >= 0, new[np.maximum(parents, 0)], -1)
-    shown = positions[:, keep]
     # Radius hints are in model units; the picture is in world units.
     scale = abs(float(np.linalg.det(skeleton.world_placement[:3, :3]))) ** (1 / 3)
     radii = np.array(skeleton.radii[keep], dtype=np.float64) * scale
-    largest = figure_size(shown)
+    return keep, parents, skeleton.colors[keep], radii
+
+
+def _capped_radii(radii: np.ndarray, largest: float, names, warn: Callable[[str], None] | None) -> np.ndarray:
+    """``radii`` with those larger than the whole figure (``largest``, its size) drawn at its size."""
     too_big = np.isfinite(radii) & (radii > largest)
     if too_big.any():
         b = int(np.flatnonzero(too_big)[0])
         if warn:
-            warn(f"radius {radii[b]:g} of {skeleton.names[keep[b]]!r}"
+            warn(f"radius {radii[b]:g} of {names[b]!r}"
                  + (f" and {int(too_big.sum()) - 1} more" if too_big.sum() > 1 else "")
                  + f" is larger than the whole figure ({largest:.3g} units); drawn at {largest:.3g}")
+        radii = radii.copy()
         radii[too_big] = largest
-    return shown, parents, skeleton.colors[keep], radii
+    return radii
 
 
-def figure_renderer(positions: np.ndarray, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr):
+def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | None = None) -> Figure:
+    """What the stick figure shows: a :class:`~preview.figure.Figure` (positions (F, D, 3), parents (D,),
+    colors (D, 3), radii (D,)), which unpacks as those four.
+
+    Bones marked ``"draw": false`` are left out; a drawn bone whose parent is
+    left out starts a new chain (no segment to it). A skeleton that draws no
+    bone at all raises :class:`~preview.errors.SkeletonError`. A ``radius``
+    larger than the whole figure would hide it (and a huge one leave the
+    picture blank): it is drawn at the figure's size, with a warning.
+    """
+    from .figure import figure_size
+
+    keep, parents, colors, radii = _drawn_bones(skeleton)
+    shown = positions[:, keep]
+    names = [skeleton.names[k] for k in keep]
+    return Figure(shown, parents, colors, _capped_radii(radii, figure_size(shown), names, warn))
+
+
+def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
+                    source: str | None = None):
     """A :class:`~preview.render.FigureRenderer` for a posed skeleton (a context manager).
+
+    ``positions``: the world joints (F, B, 3) of :func:`pose_motion`, or a
+    :class:`PosedMotion`, which is then posed a chunk at a time: once to
+    check and report it as :func:`pose_motion` does (``warn``, ``source``)
+    and to plan the view from per-frame reductions, then again frame by frame
+    as the renderer draws, so memory stays flat in the frame count.
 
     With ``options.follow`` None (the default) the camera follows a motion
     whose root travels farther than the figure's extent; ``warn`` is told so
     once (:func:`preview.follow.decide_follow`), as it is of radii too large to draw.
     """
+    from .figure import figure_size
     from .follow import decide_follow
     from .render import FigureRenderer, RenderOptions
+    from .render.view import view_summary
 
-    drawn = drawn_figure(positions, skeleton, warn)
-    return FigureRenderer(*drawn, decide_follow(drawn[0], options or RenderOptions(), warn=warn))
+    options = options or RenderOptions()
+    keep, parents, colors, radii = _drawn_bones(skeleton)
+    if isinstance(positions, PosedMotion):
+        check_pose_size(positions.frame_count, len(skeleton.names), source)
+        shown, chunks = positions.drawn(keep), ((first, joints[:, keep]) for first, _, joints in
+                                                checked_poses(positions, warn=warn, source=source))
+    else:
+        shown, chunks = np.asarray(positions)[:, keep], None
+    figure = Figure(shown, parents, colors, radii)
+    summary = view_summary(figure, options, chunks)                  # the one pass over the whole motion
+    figure = figure._replace(radii=_capped_radii(radii, figure_size(summary.proxy()),
+                                                 [skeleton.names[k] for k in keep], warn))
+    return FigureRenderer(figure, options=decide_follow(summary, options, warn=warn), summary=summary)
 
 
-def render_positions(positions: np.ndarray, skeleton, options=None, *,
-                     warn: Callable[[str], None] | None = _stderr) -> Iterator[np.ndarray]:
-    """Render precomputed joint positions (F, B, 3) frame by frame as (H, W, 3) uint8."""
-    with figure_renderer(positions, skeleton, options, warn=warn) as renderer:
+def render_positions(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
+                     source: str | None = None) -> Iterator[np.ndarray]:
+    """Render joint positions (F, B, 3), or a :class:`PosedMotion`, frame by frame as (H, W, 3) uint8."""
+    with figure_renderer(positions, skeleton, options, warn=warn, source=source) as renderer:
         yield from renderer.frames()
 
 
@@ -248,10 +362,10 @@ def render_motion(motion: Motion, skeleton, times=None, options=None, *,
                   warn: Callable[[str], None] | None = _stderr, source: str | None = None) -> Iterator[np.ndarray]:
     """Pose and render: one (H, W, 3) uint8 picture per entry of ``times``.
 
-    ``warn`` and ``source`` as for :func:`pose_motion`.
+    Posed a chunk of frames at a time (:class:`PosedMotion`), so memory does
+    not grow with the motion. ``warn`` and ``source`` as for :func:`pose_motion`.
     """
-    yield from render_positions(pose_motion(motion, skeleton, times, warn=warn, source=source), skeleton, options,
-                                warn=warn)
+    yield from render_positions(PosedMotion(motion, skeleton, times), skeleton, options, warn=warn, source=source)
 
 
 # --------------------------------------------------------------------------- skinned models
@@ -291,12 +405,21 @@ def pose_model(motion: Motion, model, times=None, *, skeleton=None, channels: Ch
     from .skin import posed_skin_matrices
 
     skeleton = model.skeleton if skeleton is None else skeleton
-    if channels is None:
-        channels = sample_channels(motion, times)
-    positions = pose_motion(motion, skeleton, times, channels=channels, warn=warn, source=source)
-    pose, _ = motion_pose(motion, skeleton, times, channels=channels, warn=None)   # warned about just above
-    matrices, unmapped = posed_skin_matrices(world_matrices(local_matrices(pose), skeleton.parents), skeleton,
-                                             model.skeleton)
+    posed = PosedMotion(motion, skeleton, times, channels=channels)
+    check_pose_size(posed.frame_count, len(skeleton.names), source)
+    positions = np.empty((posed.frame_count, len(skeleton.names), 3))
+    matrices, unmapped = None, []
+    # Sampled and posed once, a chunk at a time: the joints for the camera, the skin matrices for the mesh
+    # (from world matrices without the rig's placement, which the mesh's own vertices are bound in).
+    for first, pose, joints in checked_poses(posed, warn=warn, source=source):
+        part = slice(first, first + len(joints))
+        positions[part] = joints
+        chunk, unmapped = posed_skin_matrices(Pose(pose.values, pose.parents).world(), skeleton, model.skeleton)
+        if matrices is None:
+            matrices = np.empty((posed.frame_count, *chunk.shape[1:]))
+        matrices[part] = chunk
+    if matrices is None:                          # no frames
+        matrices = np.empty((0, len(model.skeleton.names), 4, 4))
     if unmapped and warn:
         bind = model.skeleton
         indices = [str(int(bind.indices[bind.names.index(name)])) for name in unmapped]
@@ -324,8 +447,9 @@ def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=
     drawn = drawn_figure(positions, skeleton, warn)
     # A game model's root stays on the origin and its first drawn bone carries the motion: the camera
     # decides whether to follow, and follows, that bone, as it does for the stick figure.
-    options = decide_follow(drawn[0], options or RenderOptions(), warn=warn)
-    root = drawn[0][:, options.root] if 0 <= options.root < drawn[0].shape[1] else positions[:, 0]
+    options = decide_follow(drawn.positions, options or RenderOptions(), warn=warn)
+    shown = drawn.positions
+    root = shown[:, options.root] if 0 <= options.root < shown.shape[1] else positions[:, 0]
     return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None)
 
 

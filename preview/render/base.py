@@ -1,6 +1,7 @@
 """The renderer base class: input checks, view, scene, frame loop, context manager.
 
-    positions (F, B, 3), parents, colours, radii + RenderOptions ──Renderer──▶ pictures (H, W, 3) uint8
+    Figure (positions (F, B, 3) or joint chunks, parents, colours, radii) + RenderOptions
+          ──Renderer──▶ pictures (H, W, 3) uint8
 
 What a subclass provides (:class:`_Renderer` calls them in this order):
 
@@ -15,7 +16,11 @@ What a subclass provides (:class:`_Renderer` calls them in this order):
   may be overridden to overlap work between frames (the stick figure's does);
 * ``_stop()``: free the context; called once, by :meth:`_Renderer.close`.
 
-The constructor plans the view before any GL work (bad input is a
+The figure comes as a :class:`~preview.figure.Figure` (or its four arrays);
+its positions may be a :class:`~preview.figure.JointSource`, read one chunk
+of frames at a time (``self.positions[frame]`` is a
+:class:`~preview.figure.JointFrames` then), so a renderer holds O(F) numbers
+of a long motion, not its joints. The constructor plans the view before any GL work (bad input is a
 RenderError with no context made), then starts, builds and draws frame 0 so
 that uploads and shader compilation happen before the first real frame; any
 failure on the way closes what was made.
@@ -29,6 +34,7 @@ from collections.abc import Iterable, Iterator
 import numpy as np
 
 from ..errors import RenderError
+from ..figure import as_figure, frames_of
 from .options import RenderOptions
 from .platform import load_pyrender, program_count
 from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes
@@ -68,13 +74,16 @@ def _scene(pyrender, view: _View, options: RenderOptions):
 class _Renderer:
     """What both renderers share: input checks, view, scene, frame loop, context manager."""
 
-    def __init__(self, positions, parents, colors, radii=None, options: RenderOptions | None = None):
+    def __init__(self, positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
+                 summary=None):
         self.options = options = options if options is not None else RenderOptions()
-        self.view = _plan(positions, parents, colors, radii, options)     # refuses bad input before any GL
-        self.positions = np.asarray(positions, dtype=np.float64)
-        self.parents = np.asarray(parents, dtype=np.int64)
-        self.colors = np.clip(np.asarray(colors, dtype=np.float64).reshape(len(self.parents), 3), 0.0, 1.0)
-        self.frame_count = self.positions.shape[0]
+        figure = as_figure(positions, parents, colors, radii)
+        # Refuses bad input before any GL; ``summary``: the figure's reductions if made already.
+        self.view = _plan(figure, options=options, summary=summary)
+        self.positions = frames_of(figure.positions)         # positions[frame] -> (B, 3)
+        self.parents = np.asarray(figure.parents, dtype=np.int64)
+        self.colors = np.clip(np.asarray(figure.colors, dtype=np.float64).reshape(len(self.parents), 3), 0.0, 1.0)
+        self.frame_count = figure.frame_count
         self._closed = True
         self._pyrender = load_pyrender(options.backend)
         self._start()

@@ -39,7 +39,7 @@ import dataclasses
 import numpy as np
 
 from ..errors import RenderError
-from ..figure import VERTEX, StickFigure
+from ..figure import VERTEX, Figure, StickFigure
 from ..skin import Skin, box_corners, skin_vertices, skinned_bounds
 from .base import _material
 from .options import RenderOptions
@@ -62,9 +62,9 @@ class MeshRenderer(FigureRenderer):
     :class:`~preview.render.RenderOptions`; ``follow`` tracks ``root``.
     ``root``: (F, 3) the point a following camera tracks (the skeleton's
     root joint); default the middle of each frame's box.
-    ``figure``: ``(positions (F, D, 3), parents (D,), colors (D, 3), radii (D,))``
-    of a stick figure to draw over the mesh (as
-    :func:`preview.pipeline.drawn_figure` gives them), or None.
+    ``figure``: a :class:`~preview.figure.Figure` (positions (F, D, 3),
+    parents, colours, radii) to draw over the mesh (as
+    :func:`preview.pipeline.drawn_figure` gives it), or None.
     ``two_sided``: draw the triangles' back faces too; default: only for
     a mesh that is not closed.
 
@@ -83,7 +83,7 @@ class MeshRenderer(FigureRenderer):
             raise RenderError("skin matrices contain NaN or infinity")
         self.skin, self.matrices = skin, matrices
         self.two_sided = (not skin.closed) if two_sided is None else bool(two_sided)
-        self._figure_input = figure
+        self._figure_input = figure = None if figure is None else Figure(*figure)
         frames = len(matrices)
         bounds = skinned_bounds(skin, matrices)                          # (F, 2, 3)
         anchor = bounds.mean(axis=1) if root is None else np.array(root, dtype=np.float64).reshape(frames, 3)
@@ -92,7 +92,7 @@ class MeshRenderer(FigureRenderer):
         if figure is not None:
             # The camera keeps the figure's joints in the picture too, but the floor stays under the
             # mesh: a joint below the mesh (a root on the origin, say) counts at the mesh's lowest height.
-            joints = np.array(figure[0], dtype=np.float64).reshape(frames, -1, 3)
+            joints = np.array(figure.positions, dtype=np.float64).reshape(frames, -1, 3)
             joints[..., 1] = np.maximum(joints[..., 1], bounds[:, None, 0, 1])
             points.append(joints)
         points = np.concatenate(points, axis=1)           # what the camera, floor and clip planes must see
@@ -173,7 +173,7 @@ class _Overlay:
         self.owner = owner
         pyrender, options = owner._pyrender, owner.options
         # The figure's own plan gives its joint sizes and sphere detail, as FigureRenderer would draw it.
-        own = _plan(positions, parents, colors, radii, dataclasses.replace(options, follow=False))
+        own = _plan(Figure(positions, parents, colors, radii), options=dataclasses.replace(options, follow=False))
         fig = self.figure = StickFigure(positions, parents, _to_linear(np.clip(colors, 0.0, 1.0)), own.radii,
                                         sphere_subdivisions=own.sphere_subdivisions,
                                         roll_reference=-owner.view.poses[0, :3, 2])

@@ -1,6 +1,6 @@
 """The stick-figure renderer, the fast path: one primitive for the figure, rewritten in place per frame.
 
-    world positions (F, B, 3) ──FigureRenderer.render(frame)──▶ pixels (H, W, 3) uint8
+    Figure (world positions (F, B, 3) or joint chunks) ──FigureRenderer.render(frame)──▶ pixels (H, W, 3) uint8
 
 See :mod:`preview.render` for how a frame is drawn and why.
 """
@@ -23,7 +23,10 @@ from .view import SHADOW_COLOR, _shadow_lift, _to_linear, shade
 class FigureRenderer(_Renderer):
     """Renders one motion's stick figure frame by frame, with one GL context and one scene.
 
-    ``positions``: (F, B, 3) world joint positions, metres, Y up. ``parents``:
+    ``FigureRenderer(figure, options=…)`` with a :class:`~preview.figure.Figure`, or
+    ``FigureRenderer(positions, parents, colors, radii, options)``:
+    ``positions``: (F, B, 3) world joint positions, metres, Y up (or a
+    :class:`~preview.figure.JointSource`, read a chunk at a time). ``parents``:
     (B,) int, -1 for roots, parents before children. ``colors``: (B, 3) in
     0..1 per bone (joint b and the bone from its parent to b). ``radii``:
     (B,) joint radii in metres, NaN for the default (scaled to the figure).
@@ -112,7 +115,7 @@ class FigureRenderer(_Renderer):
         return cam.screen_box(points, pose, yfov=view.yfov, size=(view.width, view.height),
                               pad=float(view.radii.max(initial=0.0)), margin=4)
 
-def render_frames(positions, parents, colors, radii=None, options: RenderOptions | None = None,
+def render_frames(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None,
                   indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
     """Pictures (H, W, 3) uint8 of a motion, one per frame (or per index in ``indices``).
 

@@ -1,6 +1,7 @@
 """View planning and lighting: everything decided about a picture before GL starts.
 
-    positions (F, B, 3) + RenderOptions ──plan──▶ View (cameras, clip planes, joint sizes, floor, light)
+    Figure + RenderOptions ──view_summary──▶ FigureSummary (one pass over the joints' chunks)
+          ──_plan──▶ View (cameras, clip planes, joint sizes, floor, light)
 
 Camera placement itself is :mod:`preview.camera`; this module turns the
 options and the motion into one :class:`_View` per renderer, and holds the
@@ -17,7 +18,8 @@ import numpy as np
 
 from .. import camera as cam
 from ..errors import RenderError
-from ..figure import Ground, default_radii, figure_size, ground_grid, ground_y, horizon_ring
+from ..figure import Ground, as_figure, default_radii, figure_size, ground_grid, horizon_ring, radii_from
+from ..summary import FigureSummary, summarise
 from .options import RenderOptions, antialias_mode, check_size
 
 # --------------------------------------------------------------------------- look
@@ -69,49 +71,98 @@ class _View:
     horizon: tuple[np.ndarray, np.ndarray] | None = None   # floor beyond the checker: (8,) VERTEX, (8, 3)
 
 
-def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
+def summary_key(options: RenderOptions, joints: int) -> tuple:
+    """What a :class:`~preview.summary.FigureSummary` made for ``options`` depends on: the camera's
+    orientation and field, the picture's shape and the root joint (of ``joints``) it follows."""
+    width, height = check_size(options.size)
+    root = options.root if 0 <= options.root < joints else None
+    return (float(options.azimuth), float(options.elevation), float(options.yfov), width / height, root)
+
+
+def view_summary(figure, options: RenderOptions, chunks=None) -> FigureSummary:
+    """The reductions of ``figure``'s joints that :func:`_plan` reads for ``options``, in one pass over
+    ``chunks`` (default: :meth:`Figure.chunks <preview.figure.Figure.chunks>`)."""
+    figure = as_figure(figure)
+    key = summary_key(options, figure.joint_count)
+    yfov, aspect, root = math.radians(key[2]), key[3], key[4]
+    try:
+        tangents = cam._tangents(yfov=yfov, aspect=aspect, zoom=options.zoom, margin=cam.DEFAULT_MARGIN,
+                                 distance=options.distance)
+        axes = cam.camera_axes(options.azimuth, options.elevation)
+    except ValueError:
+        tangents = axes = None                          # _plan says what is wrong, in its order
+    radii = figure.radii
+    lengths = radii is None or not np.isfinite(np.asarray(radii, dtype=np.float64)).all()
+    return summarise(figure.chunks() if chunks is None else chunks, figure.parents, root=root, axes=axes,
+                     tangents=tangents, lengths=lengths, key=key)
+
+
+def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
+          summary: FigureSummary | None = None) -> _View:
+    """The view of a :class:`~preview.figure.Figure` (or its four arrays) for ``options``.
+
+    The joints are read through a :class:`~preview.summary.FigureSummary`
+    (``summary`` when it was made for these options, else one pass over the
+    figure's chunks), so a figure whose positions come a chunk at a time is
+    planned without holding them.
+    """
+    figure = as_figure(positions, parents, colors, radii)
+    options = options if options is not None else RenderOptions()
     width, height = check_size(options.size)
     antialias_mode(options.antialias)
-    positions = np.asarray(positions, dtype=np.float64)
+    positions, parents, colors, radii = figure
     parents = np.asarray(parents)
-    if positions.ndim != 3 or positions.shape[-1] != 3 or positions.shape[0] == 0:
-        raise RenderError(f"positions must be (F, B, 3) with F >= 1, got {positions.shape}")
-    if parents.shape != (positions.shape[1],):
-        raise RenderError(f"parents must be ({positions.shape[1]},), got {parents.shape}")
-    if not np.isfinite(positions).all():
-        raise RenderError("positions contain NaN or infinity")
-    joints = positions.shape[1]
+    shape = (figure.frame_count, positions.joint_count, 3) if hasattr(positions, "chunk") else np.shape(positions)
+    if len(shape) != 3 or shape[-1] != 3 or shape[0] == 0:
+        raise RenderError(f"positions must be (F, B, 3) with F >= 1, got {tuple(shape)}")
+    if parents.shape != (shape[1],):
+        raise RenderError(f"parents must be ({shape[1]},), got {parents.shape}")
+    joints = shape[1]
     if np.any((parents < -1) | (parents >= joints) | (parents == np.arange(joints))):
         raise RenderError(f"parents must be -1 or another joint's index 0..{joints - 1}")
     if np.shape(colors) != (joints, 3):
         raise RenderError(f"colors must be ({joints}, 3), got {np.shape(colors)}")
     if radii is not None and np.shape(radii) != (joints,):
         raise RenderError(f"radii must be ({joints},), got {np.shape(radii)}")
-    if options.follow is not False and not 0 <= options.root < positions.shape[1]:
-        raise RenderError(f"root joint {options.root} out of range 0..{positions.shape[1] - 1}")
-    follow = cam.should_follow(positions, options.root) if options.follow is None else bool(options.follow)
-    radii = default_radii(positions, parents, radii)
+    if summary is None or summary.key != summary_key(options, joints) or (
+            summary.lengths is None and (radii is None or not np.isfinite(radii).all())):
+        summary = view_summary(figure, options)
+    if not summary.finite:
+        raise RenderError("positions contain NaN or infinity")
+    if options.follow is not False and not 0 <= options.root < joints:
+        raise RenderError(f"root joint {options.root} out of range 0..{joints - 1}")
+    proxy = summary.proxy()                       # the joints' per-frame boxes and root path, (F, 3, 3)
+    follow = cam.should_follow(proxy, 0) if options.follow is None else bool(options.follow)
+    size = figure_size(proxy)
+    radii = default_radii(proxy, parents, radii) if summary.lengths is None else \
+        radii_from(summary.lengths, size, parents, radii)
     yfov = math.radians(options.yfov)
     pad = float(radii.max(initial=0.0))
-    fit = dict(azimuth_deg=options.azimuth, elevation_deg=options.elevation, distance=options.distance,
-               zoom=options.zoom, yfov=yfov, aspect=width / height, pad=pad)
+    fit = dict(distance=options.distance, zoom=options.zoom, pad=pad)
     try:
+        if summary.reach is None:                 # the options were refused when it was made: say why
+            cam._tangents(yfov=yfov, aspect=width / height, zoom=options.zoom, margin=cam.DEFAULT_MARGIN,
+                          distance=options.distance)
         if follow:
-            poses = cam.follow_camera(positions, root=options.root, **fit)
+            poses = cam.follow_reach(summary.reach, summary.root, **fit)
         else:
-            poses = cam.fit_camera(positions, **fit)[None]
+            poses = cam._pose(summary.reach.axes, cam.fit_reach(summary.reach, **fit))[None]
     except ValueError as exc:
         raise RenderError(f"camera: {exc}") from None
+    farthest, nearest = _joint_depths(poses, summary, figure, follow)
     ground = gy = None
-    seen = [positions if follow else positions.reshape(-1, 3)]   # per frame when the camera moves
     if options.ground:
-        gy = ground_y(positions, radii)
+        gy = float((summary.lowest - radii).min())
         # With the floor going on to the horizon, the checker reaches farther too, so where it
         # gives way to the plain floor is small in the picture.
-        ground = ground_grid(positions, gy, margin=HORIZON_CHECKER_MARGIN * figure_size(positions)
-                             if options.horizon else None)
-        seen.append(ground.vertices["position"])
-    znear, zfar = cam.clip_planes(poses, *seen, pad=pad)
+        ground = ground_grid(proxy, gy, margin=HORIZON_CHECKER_MARGIN * size if options.horizon else None)
+        floor_depth = cam.depths(poses, ground.vertices["position"])
+        ahead = floor_depth[floor_depth > 0]
+        farthest_seen = max(farthest, float(floor_depth.max()))
+        nearest = min(nearest, float(ahead.min()) if ahead.size else math.inf)
+    else:
+        farthest_seen = farthest
+    znear, zfar = cam.planes_from_depths(farthest_seen, nearest, pad=pad)
     horizon = None
     if ground is not None and options.horizon:
         horizon = horizon_ring(ground, _horizon_reach(poses, ground, yfov, height))
@@ -121,13 +172,43 @@ def _plan(positions, parents, colors, radii, options: RenderOptions) -> _View:
         floor = cam.nearest_floor_depth(poses, ground.height, yfov=yfov, aspect=width / height)
         znear = max(min(znear, 0.9 * floor), zfar * 1e-3)
         zfar = max(zfar, 1.05 * float(cam.depths(poses, horizon[0]["position"]).max()))
-    figure_depth = float(cam.depths(poses, seen[0]).max()) + pad
+    figure_depth = farthest + pad
     # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
-    dist = float(np.linalg.norm(poses[0, :3, 3] - positions[0].mean(axis=0)))
+    dist = float(np.linalg.norm(poses[0, :3, 3] - summary.first.mean(axis=0)))
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
     level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
     light = key_light_axes(options.azimuth, options.elevation)[:, 2]
     return _View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light, horizon)
+
+
+def _joint_depths(poses: np.ndarray, summary: FigureSummary, figure, follow: bool) -> tuple[float, float]:
+    """The largest depth of any joint from its camera(s), and the least positive one (``inf`` if none).
+
+    A joint's depth is the camera's own depth along its back axis less the
+    joint's (the reach's ``w``), so the extremes give both while every joint
+    is in front of its camera, the usual case (a fitted camera frames them
+    all). A camera placed among the joints (``--distance``, ``--zoom``) has
+    some behind it, and the least positive depth is then found from the
+    joints themselves, a chunk at a time.
+    """
+    back, origin = poses[:, :3, 2], poses[:, :3, 3]
+    own = np.einsum("fk,fk->f", origin, back)                       # (P,) P = F or 1
+    e = summary.reach.extremes
+    if follow:
+        far, near = own - e[:, 4], own - e[:, 5]
+    else:
+        far, near = own - e[:, 4].min(), own - e[:, 5].max()
+    farthest, nearest = float(far.max()), float(near.min())
+    if nearest > 0:
+        return farthest, nearest
+    nearest = math.inf
+    for first, chunk in figure.chunks():
+        depth = cam.depths(poses[first:first + len(chunk)], chunk) if follow else \
+            cam.depths(poses, chunk.reshape(-1, 3))
+        ahead = depth[depth > 0]
+        if ahead.size:
+            nearest = min(nearest, float(ahead.min()))
+    return farthest, nearest
 
 
 #: Checker beyond the motion, in figure sizes, when the floor reaches the horizon (else one).

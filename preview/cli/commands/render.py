@@ -30,7 +30,7 @@ def render_file(args) -> str:
     Everything is checked before any rendering: the output path and format,
     the picture options, the motion and the skeleton.
     """
-    from ...pipeline import figure_renderer, model_renderer, pose_motion
+    from ...pipeline import PosedMotion, figure_renderer, model_renderer
     from ...write import check_buffered, check_output_path, even_size, open_writer, output_kind, write_frames
 
     if args.sheet is not None:
@@ -51,8 +51,9 @@ def render_file(args) -> str:
     w, h = options.size
     check_buffered(kind, w, h, len(times), args.output)      # WebP/APNG hold every frame: refuse up front
     if model is None:
-        positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
-        renderer = figure_renderer(positions, skeleton, options, warn=warn)
+        # Posed a chunk of frames at a time, checked and planned in a first pass: memory flat in frames.
+        renderer = figure_renderer(PosedMotion(motion, skeleton, times), skeleton, options, warn=warn,
+                                   source=args.motion)
     else:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
                                   source=args.motion, model_source=args.model)
