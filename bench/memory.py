@@ -2,15 +2,16 @@
 
     python bench/memory.py            # up to 65 535 frames (about a quarter of an hour)
     python bench/memory.py --quick    # up to 7 200 frames (a couple of minutes)
+    python bench/memory.py --quick --baseline REV    # each row also for git revision REV: before / after
 
 Each row runs one ``mot-preview`` command in its own process through
 ``bench/peak.py`` and prints that process's peak resident memory (VmHWM):
 
 - GIF and MP4 at 64×64 of a 21-bone wolf, 1 800 … 65 535 frames (streamed
-  formats: the peak should not grow with the frame count beyond the joint
-  positions, 21 × 24 bytes a frame);
+  formats: posed a chunk of frames at a time, twice, so the peak grows only
+  by the O(F) per-frame camera path and reductions, about 150 bytes a frame);
 - GIF at 16×16 of a chain of 16 … 1 024 bones, and of 129 bones up to 65 535
-  frames (the joint positions are the one thing that grows: F × B × 24 bytes);
+  frames (flat in the frame count the same way, whatever the bone count);
 - ``dump --compact`` of a 2 kB file claiming 65 534 frames × 252 curves, to
   /dev/null (streamed: one channel at a time).
 
@@ -21,9 +22,11 @@ time, barely depends on that.
 from __future__ import annotations
 
 import argparse
+import io
 import json
 import subprocess
 import sys
+import tarfile
 import tempfile
 from pathlib import Path
 
@@ -61,25 +64,41 @@ def chain_file(directory: Path, bones: int) -> Path:
     return path
 
 
-def peak_mib(*args) -> str:
-    """Run ``mot-preview ARGS`` through bench/peak.py; its peak RSS in MiB (or why it failed)."""
+def _peak_mib(*args, code: Path = ROOT) -> str:
+    """Run ``mot-preview ARGS`` through bench/peak.py, with the package found in ``code``; its peak RSS
+    in MiB (or why it failed)."""
     with tempfile.NamedTemporaryFile(suffix=".txt") as out:
         proc = subprocess.run([sys.executable, str(ROOT / "bench/peak.py"), out.name, "-m", "preview",
                                *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                              cwd=ROOT)
+                              cwd=code)
         if proc.returncode != 0:
             return f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1][:60]}"
-        return f"{int(Path(out.name).read_text()) / 1024:.0f}"
+        return f"{int(Path(out.name).read_text().split()[0]) / 1024:.0f}"    # VmHWM kB, then CPU seconds
+
+
+def export_revision(revision: str, directory: Path) -> Path:
+    """The ``preview`` package as it was at git ``revision``, unpacked under ``directory``."""
+    data = subprocess.run(["git", "archive", revision, "preview"], cwd=ROOT, check=True, capture_output=True).stdout
+    with tarfile.open(fileobj=io.BytesIO(data)) as tar:
+        tar.extractall(directory, filter="data")
+    return directory
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="up to 7 200 frames only")
+    parser.add_argument("--baseline", metavar="REV", help="also run every row on the package at git revision REV")
     args = parser.parse_args()
     frame_counts = [1800, 7200] if args.quick else [1800, 16384, 65535]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        before = export_revision(args.baseline, tmp / "before") if args.baseline else None
+
+        def peak_mib(*command) -> str:                       # this row now, and at the baseline revision
+            now = _peak_mib(*command)
+            return f"{_peak_mib(*command, code=before):>9} {now:>9}" if before else now
+
         for kind in ("gif", "mp4"):
             for frames in frame_counts:
                 m = motion_file(tmp, frames)
@@ -96,7 +115,8 @@ def main() -> None:
         claim = motion_file(tmp, 65534, curves=252)
         rows.append((f"dump --compact ({claim.stat().st_size // 1024} kB file, 252 curves)", "-", 65534,
                      peak_mib("dump", claim, "--compact")))   # stdout goes to /dev/null
-    print(f"{'command':44} {'bones':>6} {'frames':>7} {'peak MiB':>9}")
+    head = f"{'before':>9} {'peak MiB':>9}" if args.baseline else f"{'peak MiB':>9}"
+    print(f"{'command':44} {'bones':>6} {'frames':>7} {head}")
     for what, bones, frames, peak in rows:
         print(f"{what:44} {bones!s:>6} {frames:>7} {peak:>9}")
 

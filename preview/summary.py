@@ -10,10 +10,9 @@ root joint's position and the six extremes of a :class:`~preview.camera.Reach`
 length. So a long motion is planned from chunks of frames posed one after
 the other, and memory does not grow with F × D.
 
-Each reduction is exact: a minimum, maximum or median of the same numbers
-the whole array would give (the median of a bone whose length never changes
-is that length; a bone whose length changes keeps its per-frame lengths,
-the only part that grows with the frame count, and only for such bones).
+Each reduction is the same minimum, maximum or median the whole array would
+give, exactly; only the median bone lengths of a very long motion with many
+bones come from an evenly spaced sample of its frames (:class:`_Lengths`).
 """
 
 from __future__ import annotations
@@ -54,43 +53,50 @@ class FigureSummary:
         return np.stack([corner, self.box[:, 0], self.box[:, 1]], axis=1)
 
 
+#: Bone lengths (frames × bones) kept for the medians: 16 MiB. Up to this every length is kept and each
+#: median is exact (65 535 frames of 32 bones, every bundled motion); beyond it every second kept frame
+#: is dropped, as often as needed, so the medians come from an evenly spaced sample of the frames.
+LENGTHS_BUDGET = 2**21
+
+
 class _Lengths:
-    """Running median bone lengths: a bone's lengths are kept only once they differ from frame 0's."""
+    """Running median bone lengths in bounded memory (:data:`LENGTHS_BUDGET`).
+
+    Rotations change a rigid bone's length by rounding, a different few
+    units in the last place in every frame, so no tally of distinct values
+    stays small: the lengths themselves are kept, those of every
+    ``stride``-th frame, and the stride doubles whenever they would exceed
+    the budget. A median is exact while the stride is 1; after that it is
+    the median of frames 0, s, 2s, …, which for a rigid bone differs from
+    the exact one by rounding only.
+    """
 
     def __init__(self, parents: np.ndarray):
         parents = np.asarray(parents)
         self.joints = len(parents)
         self.child = np.flatnonzero(parents >= 0)
         self.parent = parents[self.child]
-        self.base: np.ndarray | None = None           # (K,) frame 0's lengths
-        self.varying = np.zeros(len(self.child), dtype=bool)
-        self.kept: list[tuple[int, np.ndarray, np.ndarray]] = []   # (first, bone columns, (n, k) lengths)
+        self.parts: list[np.ndarray] = []              # (rows, K) lengths of frames 0, stride, 2·stride, …
+        self.rows = 0
+        self.stride = 1
+        self.frames = 0
 
-    def add(self, first: int, chunk: np.ndarray):
-        lengths = np.linalg.norm(chunk[:, self.child] - chunk[:, self.parent], axis=-1)     # (n, K)
-        if self.base is None:
-            self.base = lengths[0].copy()
-        # NaN never equals itself: a bone that is NaN somewhere is kept, and its median is NaN as before.
-        self.varying |= (lengths != self.base).any(axis=0)
-        columns = np.flatnonzero(self.varying)
-        if len(columns):
-            self.kept.append((first, columns, lengths[:, columns]))
+    def add(self, chunk: np.ndarray):
+        frames = self.frames + np.arange(len(chunk))
+        take = chunk[frames % self.stride == 0]
+        self.frames += len(chunk)
+        if not len(self.child) or not len(take):
+            return
+        self.parts.append(np.linalg.norm(take[:, self.child] - take[:, self.parent], axis=-1))
+        self.rows += len(take)
+        while self.rows * len(self.child) > LENGTHS_BUDGET and self.rows > 1:
+            kept = np.concatenate(self.parts)[::2]     # frames that are multiples of twice the stride
+            self.parts, self.rows, self.stride = [kept], len(kept), self.stride * 2
 
-    def medians(self, frames: int) -> np.ndarray:
+    def medians(self) -> np.ndarray:
         out = np.zeros(self.joints)
-        if self.base is None:
-            return out
-        medians = self.base.copy()
-        columns = np.flatnonzero(self.varying)
-        if len(columns):
-            # Frames before a bone first changed had frame 0's length exactly.
-            full = np.repeat(self.base[columns][None], frames, axis=0)
-            where = np.full(len(self.varying), -1)
-            where[columns] = np.arange(len(columns))
-            for first, kept, values in self.kept:
-                full[first:first + len(values), where[kept]] = values
-            medians[columns] = np.median(full, axis=0)
-        out[self.child] = medians
+        if self.parts:
+            out[self.child] = np.median(np.concatenate(self.parts), axis=0)
         return out
 
 
@@ -126,9 +132,9 @@ def summarise(chunks: Iterable[tuple[int, np.ndarray]], parents, *, root: int | 
         if axes is not None:
             reaches.append(Reach.of(chunk, axes, *tangents))
         if bones is not None:
-            bones.add(first, chunk)
+            bones.add(chunk)
     if first_frame is None:
         raise ValueError("a figure needs at least one frame")
     return FigureSummary(frames, len(parents), np.concatenate(boxes), np.concatenate(paths) if paths else None,
                          Reach.concatenate(reaches) if reaches else None, lowest,
-                         bones.medians(frames) if bones is not None else None, first_frame, finite, key)
+                         bones.medians() if bones is not None else None, first_frame, finite, key)
