@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import os
 import subprocess
 import sys
 import tarfile
@@ -68,9 +69,12 @@ def _peak_mib(*args, code: Path = ROOT) -> str:
     """Run ``mot-preview ARGS`` through bench/peak.py, with the package found in ``code``; its peak RSS
     in MiB (or why it failed)."""
     with tempfile.NamedTemporaryFile(suffix=".txt") as out:
+        # peak.py's own folder, not the working directory, heads sys.path: PYTHONPATH puts ``code`` before the
+        # installed package.
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, [str(code), os.environ.get("PYTHONPATH")])))
         proc = subprocess.run([sys.executable, str(ROOT / "bench/peak.py"), out.name, "-m", "preview",
                                *map(str, args)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                              cwd=code)
+                              cwd=code, env=env)
         if proc.returncode != 0:
             return f"exit {proc.returncode}: {proc.stderr.strip().splitlines()[-1][:60]}"
         return f"{int(Path(out.name).read_text().split()[0]) / 1024:.0f}"    # VmHWM kB, then CPU seconds

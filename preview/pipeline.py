@@ -63,6 +63,10 @@ POSE_CHUNK_JOINTS = _POSE_CHUNK_JOINTS
 #: Most joint positions (frames × bones) one pose holds: (F, B, 3) float64 is 24 bytes each,
 #: 768 MiB at the limit. 65 535 frames of a 512-bone skeleton fit; a 65 536-bone one, 512 frames.
 MAX_JOINT_FRAMES = 2**25
+#: Joint-frames a :class:`PosedMotion` poses at once: its temporaries (pose, Euler rotations, local and
+#: world matrices, about 500 bytes a joint-frame) stay near 16 MiB, the constant a streamed render holds
+#: above its pictures; posing costs per chunk a Python step per bone, small beside drawing the frames.
+STREAM_CHUNK_JOINTS = 2**15
 
 
 def check_pose_size(frames: int, bones: int, source: str | None = None) -> None:
@@ -95,7 +99,7 @@ class PosedMotion:
         self.joints = None if joints is None else np.asarray(joints, dtype=np.int64)
         self.frame_count = len(self.frames)
         self.joint_count = len(skeleton.names) if joints is None else len(self.joints)
-        self.chunk_frames = chunk_frames(len(skeleton.names))
+        self.chunk_frames = chunk_frames(len(skeleton.names), STREAM_CHUNK_JOINTS)
 
     def drawn(self, joints) -> PosedMotion:
         """The same motion giving only the joints of skeleton bones ``joints`` (D,)."""
