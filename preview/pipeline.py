@@ -103,7 +103,9 @@ class PosedMotion:
 
     def drawn(self, joints) -> PosedMotion:
         """The same motion giving only the joints of skeleton bones ``joints`` (D,)."""
-        return PosedMotion(self.motion, self.skeleton, self.frames, channels=self._channels, joints=joints)
+        drawn = PosedMotion(self.motion, self.skeleton, self.frames, channels=self._channels, joints=joints)
+        drawn.chunk_frames = self.chunk_frames
+        return drawn
 
     def sampled(self, first: int, stop: int) -> Channels:
         """The curves at frames ``first … stop − 1``: :class:`~preview.sample.Channels`."""

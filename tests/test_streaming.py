@@ -275,3 +275,23 @@ def test_planning_memory_is_flat_in_the_frame_count(monkeypatch):
     bones = 129
     small, large = planning_peak(1000, bones, 100), planning_peak(4000, bones, 100)
     assert large - small < 0.25 * 3000 * bones * 24, f"{(large - small) / 2**20:.1f} MiB more"
+
+
+def test_a_renderer_fed_chunk_by_chunk_draws_the_pictures_of_the_whole_array():
+    """The stick-figure renderer reading a PosedMotion 5 frames at a time (palette-style jumps included)
+    draws exactly what it draws from the joints held whole."""
+    from preview.pipeline import figure_renderer
+
+    motion, skeleton = asset("wolf_trot.mot", "wolf.json")
+    times = np.arange(0, 24, 1.5)
+    options = RenderOptions(size=(48, 40), azimuth=30)
+    whole = pose_motion(motion, skeleton, times, warn=None)
+    posed = PosedMotion(motion, skeleton, times)
+    posed.chunk_frames = 5
+    with figure_renderer(whole, skeleton, options, warn=None) as held, \
+            figure_renderer(posed, skeleton, options, warn=None) as streamed_renderer:
+        assert streamed_renderer.positions.source.chunk_frames == 5
+        order = [7, 2, 15, *range(len(times))]
+        for a, b in zip(held.frames(order), streamed_renderer.frames(order)):
+            np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(held.view.poses, streamed_renderer.view.poses)
