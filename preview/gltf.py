@@ -49,20 +49,28 @@ def stick_figure_mesh(skeleton, positions: np.ndarray | None = None) -> dict:
     return {**mesh, "color": srgb_to_linear(mesh["color"])}
 
 
-def _figure_mesh(skeleton, positions: np.ndarray | None) -> dict:
-    """The sRGB stick-figure mesh of ``skeleton``'s drawn bones, joints sized for ``positions``."""
-    from .figure import default_radii
+def _figure_mesh(skeleton, pose=None) -> dict:
+    """The sRGB stick-figure mesh of ``skeleton``'s drawn bones, joints sized for ``pose``: a
+    :class:`~preview.pose.Pose` (its joints made a chunk at a time), (F, B, 3) positions, or None
+    (the rest pose)."""
+    from .figure import default_radii, figure_size, radii_from
     from .figure_mesh import stick_figure_mesh as mesh_of
     from .pipeline import drawn_figure
     from .pose import Pose
+    from .summary import summarise
 
     rest = Pose.rest(skeleton).joints()                                     # (1, B, 3)
     keep = np.flatnonzero(skeleton.drawn)
     if len(keep) == 0:
         return mesh_of(keep, rest[:, :0], np.zeros(0, dtype=np.int64), np.zeros((0, 3)), np.zeros(0))
     rest_d, parents_d, colors_d, radii_d = drawn_figure(rest, skeleton)
-    posed_d = rest_d if positions is None else drawn_figure(np.asarray(positions), skeleton)[0]
-    return mesh_of(keep, rest_d, parents_d, colors_d, default_radii(posed_d, parents_d, radii_d))
+    if not isinstance(pose, Pose):
+        posed_d = rest_d if pose is None else drawn_figure(np.asarray(pose), skeleton).positions
+        return mesh_of(keep, rest_d, parents_d, colors_d, default_radii(posed_d, parents_d, radii_d))
+    # The joint sizes a render would give, from per-frame reductions: the (F, B, 3) joints are not held.
+    summary = summarise(((first, part.joints()[:, keep]) for first, part in pose.chunks()), parents_d)
+    return mesh_of(keep, rest_d, parents_d, colors_d,
+                   radii_from(summary.lengths, figure_size(summary.proxy()), parents_d, radii_d))
 
 
 def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
@@ -85,6 +93,6 @@ def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
     frames = default_frames(motion)
     pose, channels = motion_pose(motion, skeleton, frames, warn=warn)       # (F, B, 9)
     check_bind_pose(skeleton)
-    positions = Pose.of(skeleton, pose).joints()
-    return gltf_document(motion, skeleton, frames, pose, channels, _figure_mesh(skeleton, positions), name=name,
+    mesh = _figure_mesh(skeleton, Pose.of(skeleton, pose))        # joint sizes from the pose a chunk at a time
+    return gltf_document(motion, skeleton, frames, pose, channels, mesh, name=name,
                          generator=f"mot-preview {__version__}")
