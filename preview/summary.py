@@ -124,15 +124,18 @@ def summarise(chunks: Iterable[tuple[int, np.ndarray]], parents, *, root: int | 
         if first_frame is None:
             first_frame = chunk[0].copy()
         finite = finite and bool(np.isfinite(chunk).all())
-        boxes.append(np.stack([chunk.min(axis=1), chunk.max(axis=1)], axis=1))
-        low = chunk[..., 1].min(axis=0)
-        lowest = low if lowest is None else np.minimum(lowest, low)
-        if root is not None:
-            paths.append(chunk[:, root].copy())
-        if axes is not None:
-            reaches.append(Reach.of(chunk, axes, *tangents))
-        if bones is not None:
-            bones.add(chunk)
+        # Joints that overflowed are refused after this pass (PoseError, RenderError), in words; their
+        # reductions are never used, so numpy need not warn about them.
+        with np.errstate(over="ignore", invalid="ignore"):
+            boxes.append(np.stack([chunk.min(axis=1), chunk.max(axis=1)], axis=1))
+            low = chunk[..., 1].min(axis=0)
+            lowest = low if lowest is None else np.minimum(lowest, low)
+            if root is not None:
+                paths.append(chunk[:, root].copy())
+            if axes is not None:
+                reaches.append(Reach.of(chunk, axes, *tangents))
+            if bones is not None:
+                bones.add(chunk)
     if first_frame is None:
         raise ValueError("a figure needs at least one frame")
     return FigureSummary(frames, len(parents), np.concatenate(boxes), np.concatenate(paths) if paths else None,
