@@ -6,24 +6,35 @@
     for frame in render_model_motion(motion, model, times):   # a game model's mesh, skinned
         ...
 
+    posed = PosedMotion(motion, skeleton, times)             # joints made a chunk of frames at a time
+    with figure_renderer(posed, skeleton, options) as r:       # checked and planned in one first pass
+        ...
+
 Only :func:`render_motion` and :func:`render_model_motion` touch GL (through
-:mod:`preview.render` and :mod:`preview.mesh_render`).
+:mod:`preview.render` and :mod:`preview.mesh_render`). A stick-figure render
+never holds the motion's (F, B, 3) joints: :class:`PosedMotion` poses a chunk
+of frames when asked, :func:`checked_poses` checks and reports the pose as
+:func:`pose_motion` does in the first pass, and the view is planned from the
+per-frame reductions of that pass (:mod:`preview.summary`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .errors import PreviewError
-from .figure import Figure
 from .log import warn as log_warn
 from .mot import Motion
 from .pose import POSE_CHUNK_JOINTS as _POSE_CHUNK_JOINTS
 from .pose import Pose, chunk_frames, pose_channels
 from .sample import Channels, default_frames, sample_channels
+
+if TYPE_CHECKING:                       # figure imports trimesh: only where a figure is made
+    from .figure import Figure
 
 
 class PoseError(PreviewError):
@@ -315,7 +326,7 @@ def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | 
     larger than the whole figure would hide it (and a huge one leave the
     picture blank): it is drawn at the figure's size, with a warning.
     """
-    from .figure import figure_size
+    from .figure import Figure, figure_size
 
     keep, parents, colors, radii = _drawn_bones(skeleton)
     shown = positions[:, keep]
@@ -337,7 +348,7 @@ def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], 
     whose root travels farther than the figure's extent; ``warn`` is told so
     once (:func:`preview.follow.decide_follow`), as it is of radii too large to draw.
     """
-    from .figure import figure_size
+    from .figure import Figure, figure_size
     from .follow import decide_follow
     from .render import FigureRenderer, RenderOptions
     from .render.view import view_summary
