@@ -1,6 +1,6 @@
 """The stick-figure renderer, the fast path: one primitive for the figure, rewritten in place per frame.
 
-    world positions (F, B, 3) ──FigureRenderer.render(frame)──▶ pixels (H, W, 3) uint8
+    Figure (world positions (F, B, 3) or joint chunks) ──FigureRenderer.render(frame)──▶ pixels (H, W, 3) uint8
 
 See :mod:`preview.render` for how a frame is drawn and why.
 """
@@ -23,7 +23,10 @@ from .view import SHADOW_COLOR, _shadow_lift, _to_linear, shade
 class FigureRenderer(_Renderer):
     """Renders one motion's stick figure frame by frame, with one GL context and one scene.
 
-    ``positions``: (F, B, 3) world joint positions, metres, Y up. ``parents``:
+    ``FigureRenderer(figure, options=…)`` with a :class:`~preview.figure.Figure`, or
+    ``FigureRenderer(positions, parents, colors, radii, options)``:
+    ``positions``: (F, B, 3) world joint positions, metres, Y up (or a
+    :class:`~preview.figure.JointSource`, read a chunk at a time). ``parents``:
     (B,) int, -1 for roots, parents before children. ``colors``: (B, 3) in
     0..1 per bone (joint b and the bone from its parent to b). ``radii``:
     (B,) joint radii in metres, NaN for the default (scaled to the figure).

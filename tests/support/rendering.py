@@ -1,6 +1,6 @@
 """A motion's pictures in one call, for tests.
 
-    world positions (F, B, 3) ──render_frames──▶ pictures (H, W, 3) uint8, one per frame
+    a Figure, or world positions (F, B, 3) ──render_frames──▶ pictures (H, W, 3) uint8, one per frame
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import numpy as np
 from preview.render import FigureRenderer, RenderOptions
 
 
-def render_frames(positions, parents, colors, radii=None, options: RenderOptions | None = None,
+def render_frames(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None,
                   indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
     """Pictures (H, W, 3) uint8 of a motion, one per frame (or per index in ``indices``).
 

@@ -29,7 +29,7 @@ def render_file(args) -> str:
     Everything is checked before any rendering: the output path and format,
     the picture options, the motion and the skeleton.
     """
-    from ...pipeline import drawn_figure, figure_renderer, model_renderer, pose_motion
+    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
     from ...write import check_output_fits, check_output_path, open_writer, output_kind, write_frames, writer_class
 
     if args.sheet is not None:
@@ -52,8 +52,9 @@ def render_file(args) -> str:
     check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
     label_joints = None                                     # the stick figure's own joints
     if model is None:
-        positions = pose_motion(motion, skeleton, times, warn=warn, source=args.motion)
-        renderer = figure_renderer(positions, skeleton, options, warn=warn)
+        # Posed a chunk of frames at a time, checked and planned in a first pass: memory flat in frames.
+        renderer = figure_renderer(PosedMotion(motion, skeleton, times), skeleton, options, warn=warn,
+                                   source=args.motion)
     else:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
                                   source=args.motion, model_source=args.model)
