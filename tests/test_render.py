@@ -109,7 +109,8 @@ def _rss_mb() -> float:
 
 
 def test_without_the_shader_fix_programs_pile_up():
-    """The flat-count check above would catch the leak coming back."""
+    """The flat-count check above would catch the leak coming back in pyrender's own pass (a scene's
+    first frame; later ones replay it, preview.render.drawlist, and look no program up)."""
     result = run_python("""
         import OpenGL, numpy as np
         from preview.render import FigureRenderer, RenderOptions
@@ -120,7 +121,7 @@ def test_without_the_shader_fix_programs_pile_up():
         fixed = r.program_count
         sp.OpenGL = OpenGL                        # undo the fix
         for f in range(1, 6):
-            r.render(f)
+            r._gl.renderer.render(r.scene, r._gl.flags)
         print(fixed, r.program_count)
     """)
     assert result.returncode == 0, result.stderr

@@ -27,6 +27,7 @@ import types
 import numpy as np
 
 from ..errors import RenderError
+from .drawlist import DrawList
 
 
 class Platform:
@@ -243,11 +244,21 @@ class _Context:
         if not multisample:
             renderer._configure_main_framebuffer = types.MethodType(_single_sampled_framebuffer, renderer)
         renderer._read_main_framebuffer = types.MethodType(_color_reader(pixels, multisample), renderer)
+        self._draw_list = None
 
     def render(self, scene) -> np.ndarray:
-        """Draw ``scene``; the (H, W, 3) uint8 picture, top row first, a new array."""
+        """Draw ``scene``; the (H, W, 3) uint8 picture, top row first, a new array.
+
+        The first frame of a scene (and the first after its meshes change) is
+        pyrender's own pass, which uploads and compiles; later ones replay it
+        (:class:`preview.render.drawlist.DrawList`), the same picture.
+        """
         self.platform.make_current()
-        return self.renderer.render(scene, self.flags)
+        if self._draw_list is not None and self._draw_list.matches(scene):
+            return self._draw_list.draw(scene)
+        pixels = self.renderer.render(scene, self.flags)
+        self._draw_list = DrawList(self.renderer, scene, self.flags)
+        return pixels
 
     def close(self):
         if self.renderer is not None:
