@@ -1,26 +1,28 @@
-"""pyrender's flat forward pass, replayed: the same GL calls per frame without its per-frame Python.
+"""pyrender's flat forward pass, replayed: the same drawing per frame without its per-frame Python.
 
     pyrender scene (after one pyrender render) ──DrawList.draw──▶ the same framebuffer contents
 
 After pyrender has drawn a scene once (uploading its meshes and textures and
-compiling its programs), every later frame of a preview makes the same GL
-calls with the same arguments, except the camera's matrices and the vertex
-data we rewrite in place. pyrender still works them out from scratch each
-frame: the program for every primitive from its flags and defines, a
-``glGetUniformLocation`` per uniform per primitive, the node order, the
-material's textures and factors; at 480 × 480 that is about half of what the
-stick figure costs a frame on top of llvmpipe's own drawing (measured in
-``docs/picture.md``). :class:`DrawList` looks each primitive's program,
-uniform locations, vertex array and material state up once and then issues
-what ``pyrender.Renderer._forward_pass`` issues for the ``FLAT`` flag (no
-lights, no shadows, no segmentation): the same uniforms with the same values,
-the same state, the same draws in the same order. The picture is the same
-bit for bit (a test draws both ways and compares).
+compiling its programs), every later frame of a preview draws the same
+primitives with the same programs and state; only the camera's matrices and
+the vertex data we rewrite in place change. pyrender still works everything
+out from scratch each frame: the program for every primitive from its flags
+and defines, a ``glGetUniformLocation`` per uniform per primitive, the node
+order, the material's textures and factors, about 60 GL calls through
+PyOpenGL's wrappers (each followed by a ``glGetError``). :class:`DrawList`
+looks each primitive's program, uniform locations, vertex array and material
+state up once, and then sets what ``pyrender.Renderer._forward_pass`` sets for
+the ``FLAT`` flag (no lights, no shadows, no segmentation) — the same uniform
+values, the same state, the same draws in the same order — skipping every
+call that would set a value GL already holds (a program keeps its uniforms, a
+context its state). The picture is the same bit for bit (tests draw both ways
+and compare).
 
-It replays a scene whose set of meshes and primitives is what it was when the
-list was made; visibility, the background colour, node and camera poses may
-change (they are read each frame). A renderer that changes more makes a new
-list (:meth:`DrawList.matches`).
+A list replays a scene whose set of meshes and primitives is what it was when
+the list was made; visibility, the background colour, node and camera poses
+may change (they are read each frame). :meth:`DrawList.matches` tells when a
+new list is needed. Nothing else may change the context's drawing state
+between two replays (read-backs and buffer uploads do not).
 """
 
 from __future__ import annotations
@@ -29,9 +31,12 @@ import ctypes
 
 import numpy as np
 
+# What a uniform is set with, as pyrender's ShaderProgram.set_uniform chooses it.
+_MAT4, _VEC, _FLOAT, _INT = "mat4", "vec", "float", "int"
+
 
 class _Item:
-    """One primitive as pyrender binds and draws it: program, uniform locations, vertex array, state."""
+    """One primitive as pyrender binds and draws it: program, uniforms, vertex array, state."""
 
     def __init__(self, renderer, primitive, flags):
         from OpenGL import GL
@@ -39,17 +44,17 @@ class _Item:
         from pyrender.material import MetallicRoughnessMaterial, SpecularGlossinessMaterial
 
         program = renderer._get_primitive_program(primitive, flags, ProgramFlags.USE_MATERIAL)
-        self.program = int(program._program_id)
-        pid = self.program
+        self.program = pid = int(program._program_id)
 
         def location(name):
             return int(GL.glGetUniformLocation(pid, name))
 
-        self.camera = (location("V"), location("P"), location("cam_pos"))
+        self.view, self.projection, self.eye = location("V"), location("P"), location("cam_pos")
         self.model = location("M")
         material = primitive.material
-        # Textures in pyrender's binding order: each gets the next texture unit.
-        textures = []
+        # Textures in pyrender's binding order, each on the next texture unit, and the
+        # material's factors as set_uniform converts them (1-D arrays to float32 vectors).
+        self.textures, self.uniforms = [], []
         tf = material.tex_flags
         for flag, attribute, name in (
                 (TexFlags.NORMAL, "normalTexture", "normal_texture"),
@@ -61,9 +66,9 @@ class _Item:
                 (TexFlags.SPECULAR_GLOSSINESS, "specularGlossinessTexture", "specular_glossiness_texture")):
             if tf & flag:
                 texture = getattr(material, attribute)
-                textures.append((len(textures), texture.tex_type, int(texture._texid), location(f"material.{name}")))
-        self.textures = textures
-        # The material's factors, as set_uniform converts them (1-D arrays to float32 vectors).
+                unit = len(self.textures)
+                self.textures.append((unit, int(texture.tex_type), int(texture._texid)))
+                self.uniforms.append((location(f"material.{name}"), _INT, unit))
         factors = [("emissive_factor", material.emissiveFactor)]
         if isinstance(material, MetallicRoughnessMaterial):
             factors += [("base_color_factor", material.baseColorFactor), ("metallic_factor", material.metallicFactor),
@@ -71,20 +76,16 @@ class _Item:
         elif isinstance(material, SpecularGlossinessMaterial):
             factors += [("diffuse_factor", material.diffuseFactor), ("specular_factor", material.specularFactor),
                         ("glossiness_factor", material.glossinessFactor)]
-        self.factors = []
         for name, value in factors:
-            loc = location(f"material.{name}")
-            if loc == -1:          # not in this program: pyrender's set_uniform skips it too
-                continue
             if isinstance(value, np.ndarray):
-                self.factors.append((_VECTOR[value.shape[0]], loc, value.astype(np.float32)))
+                self.uniforms.append((location(f"material.{name}"), _VEC, value.astype(np.float32)))
             elif isinstance(value, float):
-                self.factors.append((GL.glUniform1f, loc, value))
+                self.uniforms.append((location(f"material.{name}"), _FLOAT, value))
         self.blend = (GL.GL_SRC_ALPHA, GL.GL_ONE_MINUS_SRC_ALPHA) if material.alphaMode == "BLEND" else \
             (GL.GL_ONE, GL.GL_ZERO)
-        self.wireframe = bool(material.wireframe)
+        self.polygon = GL.GL_LINE if material.wireframe else GL.GL_FILL
         self.cull = not material.doubleSided
-        self.points = primitive.mode == GLTF.POINTS
+        self.point_size = float(renderer.point_size) if primitive.mode == GLTF.POINTS else None
         self.vertex_array = int(primitive._vaid)
         self.mode = int(primitive.mode)
         self.instances = 1 if primitive.poses is None else len(primitive.poses)
@@ -92,27 +93,17 @@ class _Item:
         self.vertex_count = len(primitive.positions)
 
 
-def _matrix(loc, value):
-    from OpenGL import GL
-    if loc != -1:
-        GL.glUniformMatrix4fv(loc, 1, GL.GL_TRUE, np.asarray(value, dtype=np.float32))
-
-
-_VECTOR: dict = {}
-
-
 class DrawList:
     """pyrender's ``FLAT | OFFSCREEN`` forward pass over one scene, with everything that cannot change
     between frames looked up once. Make it after ``renderer.render(scene, flags)`` has run once."""
 
     def __init__(self, renderer, scene, flags):
-        from OpenGL import GL
-        if not _VECTOR:
-            _VECTOR.update({1: GL.glUniform1fv, 2: GL.glUniform2fv, 3: GL.glUniform3fv, 4: GL.glUniform4fv})
         self.renderer = renderer
         self.flags = flags
-        self._primitives = frozenset(id(p) for m in scene.meshes for p in m.primitives)
-        self._items = {id(p): _Item(renderer, p, flags) for m in scene.meshes for p in m.primitives}
+        primitives = [p for m in scene.meshes for p in m.primitives]
+        self._primitives = frozenset(id(p) for p in primitives)
+        self._items = {id(p): _Item(renderer, p, flags) for p in primitives}
+        self._held: dict = {}       # what GL holds now, as this list last set it: key -> value
 
     def matches(self, scene) -> bool:
         """Whether ``scene`` holds the primitives this list was made for, and only those."""
@@ -121,62 +112,100 @@ class DrawList:
     def draw(self, scene) -> np.ndarray:
         """Draw ``scene`` as ``renderer.render(scene, flags)`` would and return what it returns."""
         from OpenGL import GL
-        renderer, flags = self.renderer, self.flags
-        renderer._configure_forward_pass_viewport(flags)
-        GL.glClearColor(*scene.bg_color)
+        renderer = self.renderer
+        # Bound every frame: a multisampled read-back binds another draw framebuffer. Viewport
+        # and depth test stay as pyrender's pass set them.
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, renderer._main_fb_ms)
+        self._state("clear", tuple(float(c) for c in scene.bg_color), GL.glClearColor)
         GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-        GL.glEnable(GL.GL_MULTISAMPLE)
+        self._state("multisample", (GL.GL_MULTISAMPLE,), GL.glEnable)
         V, P = renderer._get_camera_matrices(scene)
-        cam_pos = scene.get_pose(scene.main_camera_node)[:3, 3].astype(np.float32)
         V, P = np.asarray(V, dtype=np.float32), np.asarray(P, dtype=np.float32)
-        used = False
+        eye = scene.get_pose(scene.main_camera_node)[:3, 3].astype(np.float32)
         for node in renderer._sorted_mesh_nodes(scene):
-            mesh = node.mesh
-            if not mesh.is_visible:
+            if not node.mesh.is_visible:
                 continue
-            pose = None
-            for primitive in mesh.primitives:
+            pose = np.asarray(scene.get_pose(node), dtype=np.float32)
+            for primitive in node.mesh.primitives:
                 item = self._items[id(primitive)]
-                GL.glUseProgram(item.program)
-                used = True
-                view, projection, eye = item.camera
-                _matrix(view, V)
-                _matrix(projection, P)
-                if eye != -1:
-                    GL.glUniform3fv(eye, 1, cam_pos)
-                if pose is None:
-                    pose = np.asarray(scene.get_pose(node), dtype=np.float32)
-                _matrix(item.model, pose)
+                program = item.program
+                self._state("program", (program,), GL.glUseProgram)
+                self._uniform(program, item.view, _MAT4, V)
+                self._uniform(program, item.projection, _MAT4, P)
+                self._uniform(program, item.eye, _VEC, eye)
+                self._uniform(program, item.model, _MAT4, pose)
+                for unit, target, texture in item.textures:
+                    self._state(("texture", unit), (unit, target, texture), _bind_texture)
+                for loc, kind, value in item.uniforms:
+                    self._uniform(program, loc, kind, value)
+                self._state("blend", item.blend, _blend)
+                self._state("polygon", (GL.GL_FRONT_AND_BACK, item.polygon), GL.glPolygonMode)
+                self._state("cull", (item.cull,), _cull)
+                self._state("points", (item.point_size,), _points)
                 GL.glBindVertexArray(item.vertex_array)
-                for unit, target, texture, loc in item.textures:
-                    GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
-                    GL.glBindTexture(target, texture)
-                    if loc != -1:
-                        GL.glUniform1i(loc, unit)
-                for function, loc, value in item.factors:
-                    if function is GL.glUniform1f:
-                        function(loc, value)
-                    else:
-                        function(loc, 1, value)
-                GL.glEnable(GL.GL_BLEND)
-                GL.glBlendFunc(*item.blend)
-                GL.glPolygonMode(GL.GL_FRONT_AND_BACK, GL.GL_LINE if item.wireframe else GL.GL_FILL)
-                if item.cull:
-                    GL.glEnable(GL.GL_CULL_FACE)
-                    GL.glCullFace(GL.GL_BACK)
-                else:
-                    GL.glDisable(GL.GL_CULL_FACE)
-                GL.glDisable(GL.GL_PROGRAM_POINT_SIZE)
-                if item.points:
-                    GL.glEnable(GL.GL_PROGRAM_POINT_SIZE)
-                    GL.glPointSize(renderer.point_size)
                 if item.count is not None:
                     GL.glDrawElementsInstanced(item.mode, item.count, GL.GL_UNSIGNED_INT, ctypes.c_void_p(0),
                                                item.instances)
                 else:
                     GL.glDrawArraysInstanced(item.mode, 0, item.vertex_count, item.instances)
                 GL.glBindVertexArray(0)
-        if used:
-            GL.glUseProgram(0)
+        # pyrender leaves program 0 in use; so do we, so that what follows sees what it would.
+        self._state("program", (0,), GL.glUseProgram)
         GL.glFlush()
-        return renderer._read_main_framebuffer(scene, flags)
+        return renderer._read_main_framebuffer(scene, self.flags)
+
+    def _state(self, key, value: tuple, function) -> None:
+        """``function(*value)`` unless the last call for ``key`` set the same ``value``."""
+        if self._held.get(key) != value:
+            function(*value)
+            self._held[key] = value
+
+    def _uniform(self, program: int, loc: int, kind: str, value) -> None:
+        """Set uniform ``loc`` of ``program`` (bound) unless it holds ``value`` already; -1 (a name
+        the program lacks) is skipped, as pyrender's set_uniform skips it."""
+        if loc == -1:
+            return
+        from OpenGL import GL
+        held = value.tobytes() if isinstance(value, np.ndarray) else value
+        key = (program, loc)
+        if self._held.get(key) == held:
+            return
+        if kind == _MAT4:
+            GL.glUniformMatrix4fv(loc, 1, GL.GL_TRUE, value)
+        elif kind == _VEC:
+            (GL.glUniform1fv, GL.glUniform2fv, GL.glUniform3fv, GL.glUniform4fv)[value.shape[0] - 1](loc, 1, value)
+        elif kind == _FLOAT:
+            GL.glUniform1f(loc, value)
+        else:
+            GL.glUniform1i(loc, value)
+        self._held[key] = held
+
+
+def _bind_texture(unit: int, target: int, texture: int) -> None:
+    from OpenGL import GL
+    GL.glActiveTexture(GL.GL_TEXTURE0 + unit)
+    GL.glBindTexture(target, texture)
+
+
+def _blend(source: int, destination: int) -> None:
+    from OpenGL import GL
+    GL.glEnable(GL.GL_BLEND)
+    GL.glBlendFunc(source, destination)
+
+
+def _cull(cull: bool) -> None:
+    from OpenGL import GL
+    if cull:
+        GL.glEnable(GL.GL_CULL_FACE)
+        GL.glCullFace(GL.GL_BACK)
+    else:
+        GL.glDisable(GL.GL_CULL_FACE)
+
+
+def _points(size: float | None) -> None:
+    from OpenGL import GL
+    if size is None:
+        GL.glDisable(GL.GL_PROGRAM_POINT_SIZE)
+    else:
+        GL.glEnable(GL.GL_PROGRAM_POINT_SIZE)
+        GL.glPointSize(size)
