@@ -1,11 +1,11 @@
 """Benchmark: mot-preview against the straightforward pyrender loop, measured in the same run.
 
-    python bench/run.py            # 600 frames, 60 bones, 480x480 (a few minutes)
-    python bench/run.py --quick    # 120 frames, fewer repeats (under a minute)
+    python bench/run.py            # per-frame parts at 600 frames, whole commands 3 times (15-20 minutes)
+    python bench/run.py --quick    # per-frame parts at 120 frames, whole commands once (about 5 minutes)
 
 The workload is built with the project's own writer: a 60-bone skeleton and
-a 600-frame motion whose curves use all four families. Printed, as medians
-over repeated runs:
+a motion whose curves use all four families. Printed, as medians over
+repeated runs:
 
 - decode + sample + FK: ``read_mot`` → ``sample_channels`` → world joints;
 - render ms/frame: ours (``FigureRenderer``) and the baseline
@@ -15,16 +15,19 @@ over repeated runs:
   their ratio (the default picture's cost);
 - encode ms/frame: ours (streaming GIF with one palette, unfiltered PNG at
   zlib level 1) and the baseline (imageio's default GIF and PNG writers);
-- whole command for every output (GIF, PNG directory, MP4, WebP, a 9-frame
-  contact sheet): wall time, CPU time and peak resident memory of
-  ``mot-preview`` against a script doing the straightforward thing
-  (``bench/baseline.py``);
-- the ratios baseline / ours, per frame and per whole command;
-- last, the skinned mesh of ``--model`` against the stick figure (``bench/skinned.py``).
+- whole command at 600 frames (``--whole-frames``), whatever ``--quick``
+  says, for every output (GIF, PNG directory, MP4, WebP, a 9-frame contact
+  sheet): wall time, CPU time and peak resident memory of ``mot-preview``
+  against a script doing the straightforward thing (``bench/baseline.py``),
+  the two alternated, and their ratios — the numbers the README states;
+- the skinned mesh of ``--model`` against the stick figure (``bench/skinned.py``);
+- without ``--quick``, peak memory of ours for GIF, PNG and MP4 at 1800
+  frames, to set beside the 600-frame rows (flat in frame count).
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
 ratio is of two medians measured in the same run; CPU time moves less than
-wall time when other work competes for the cores.
+wall time when other work competes for the cores, and the load average is
+printed before and after the whole commands.
 """
 
 from __future__ import annotations
@@ -130,17 +133,19 @@ def time_per_frame(fn, count: int, clock=time.perf_counter) -> list[float]:
 
 
 def long_and_large(work: Path, skel_path: Path, skeleton_json: dict, args, repeats: int) -> None:
-    """Memory of a long GIF and PNG run, and decode + sample time of a file with many long curves."""
-    long_frames = 600 if args.quick else 1800
-    long_path = work / "long.mot"
-    long_path.write_bytes(write_mot(make_motion(skeleton_json, long_frames, np.random.default_rng(2))))
+    """Memory of long GIF, PNG and MP4 runs (not with ``--quick``), and decode + sample time of a file
+    with many long curves."""
     size = f"{args.size}x{args.size}"
-    print(f"\nlong input: {long_frames} frames, {size}            wall s   peak RSS MB")
-    for kind, out in (("GIF", str(work / "long.gif")), ("PNG", str(work / "longpng") + "/"),
-                      ("MP4", str(work / "long.mp4"))):
-        wall, rss, _ = run_command(["-m", "preview", str(long_path), "--skeleton", str(skel_path), "-o", out,
-                                 "--size", size, "-q"])
-        print(f"  ours {kind:33s} {wall:7.2f} {rss:11.0f}")
+    if not args.quick:
+        long_frames = 1800
+        long_path = work / "long.mot"
+        long_path.write_bytes(write_mot(make_motion(skeleton_json, long_frames, np.random.default_rng(2))))
+        print(f"\nlong input: {long_frames} frames, {size}            wall s   peak RSS MB")
+        for kind, out in (("GIF", str(work / "long.gif")), ("PNG", str(work / "longpng") + "/"),
+                          ("MP4", str(work / "long.mp4"))):
+            wall, rss, _ = run_command(["-m", "preview", str(long_path), "--skeleton", str(skel_path), "-o", out,
+                                        "--size", size, "-q"])
+            print(f"  ours {kind:33s} {wall:7.2f} {rss:11.0f}")
 
     rng = np.random.default_rng(3)
     curves = []
@@ -159,6 +164,11 @@ def long_and_large(work: Path, skel_path: Path, skeleton_json: dict, args, repea
           f"{1000 * median(times):.0f} ms")
 
 
+def load() -> str:
+    """The 1-, 5- and 15-minute load averages, for the record: other work shares the cores."""
+    return " ".join(f"{x:.1f}" for x in os.getloadavg())
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="120 frames, fewer repeats: under a minute")
@@ -166,6 +176,7 @@ def main(argv=None) -> int:
     ap.add_argument("--bones", type=int, default=60)
     ap.add_argument("--size", type=int, default=480)
     ap.add_argument("--repeats", type=int, help="repeats of each whole command (default 3, 1 with --quick)")
+    ap.add_argument("--whole-frames", type=int, default=600, help="motion length of the whole commands (600)")
     args = ap.parse_args(argv)
     frames = args.frames or (120 if args.quick else 600)
     repeats = args.repeats or (1 if args.quick else 3)
@@ -246,18 +257,25 @@ def main(argv=None) -> int:
     print(f"\nsmooth edges, ours, CPU ms/frame: {plain:.2f} without, {smooth:.2f} with (default) = "
           f"{smooth / plain:.2f}x")
 
-    # Whole commands in fresh processes, every output format, ours and the baseline alternated.
+    # Whole commands in fresh processes, every output format, ours and the baseline alternated,
+    # on a motion of --whole-frames frames (the per-frame parts above may use a shorter one).
+    whole_frames = args.whole_frames
+    whole_path = mot_path
+    if whole_frames != frames:
+        whole_path = work / "whole.mot"
+        whole_path.write_bytes(write_mot(make_motion(skeleton_json, whole_frames, np.random.default_rng(1))))
     env_note = os.environ.get("PYTHONPATH")
     os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + env_note if env_note else "")
     sheet = 9
     outputs = (("GIF", "c.gif"), ("PNG dir", "cpng/"), ("MP4", "c.mp4"), ("WebP", "c.webp"),
                (f"sheet {sheet}", "sheet.png"))
     whole = {}
+    load_before = load()
     for kind, name in outputs:
         out, is_sheet = f"{work}/{name}", kind.startswith("sheet")      # a Path would drop the trailing /
-        ours = ["-m", "preview", str(mot_path), "--skeleton", str(skel_path), "-o", out,
+        ours = ["-m", "preview", str(whole_path), "--skeleton", str(skel_path), "-o", out,
                 "--size", f"{args.size}x{args.size}", "-q"] + (["--sheet", str(sheet)] if is_sheet else [])
-        base = [str(ROOT / "bench" / "baseline.py"), str(mot_path), str(skel_path), f"{work}/b{name}",
+        base = [str(ROOT / "bench" / "baseline.py"), str(whole_path), str(skel_path), f"{work}/b{name}",
                 str(args.size)] + ([str(sheet)] if is_sheet else [])
         runs = {"baseline": [], "ours": []}
         for _ in range(repeats):
@@ -265,9 +283,11 @@ def main(argv=None) -> int:
                 runs[who].append(run_command(cmd))
         for who, rs in runs.items():
             whole[who, kind] = (median([r[0] for r in rs]), max(r[1] for r in rs), median([r[2] for r in rs]))
-    print(f"\nwhole command, {frames} frames (median of {repeats})     wall s   CPU s   ms/frame   peak RSS MB")
+    print(f"\nwhole command, {whole_frames} frames, {args.size}x{args.size} (median of {repeats}; load average "
+          f"{load_before} before, {load()} after)")
+    print("                                          wall s   CPU s   ms/frame   peak RSS MB")
     for (who, kind), (wall, rss, cpu) in whole.items():
-        print(f"  {who + ' ' + kind:38s} {wall:7.2f} {cpu:7.2f} {1000 * wall / frames:9.2f} {rss:11.0f}")
+        print(f"  {who + ' ' + kind:38s} {wall:7.2f} {cpu:7.2f} {1000 * wall / whole_frames:9.2f} {rss:11.0f}")
 
     ours_gif_frame = render_ms["ours"] + gif_ms
     base_gif_frame = render_ms["baseline"] + base_gif_ms
@@ -277,7 +297,7 @@ def main(argv=None) -> int:
     print(f"  render + PNG encode          {render_ms['baseline'] + base_png_ms:.2f} / "
           f"{render_ms['ours'] + png_ms:.2f} ms = "
           f"{(render_ms['baseline'] + base_png_ms) / (render_ms['ours'] + png_ms):.1f}x")
-    print("ratio baseline / ours, whole command     wall             CPU")
+    print(f"ratio baseline / ours, whole command, {whole_frames} frames     wall             CPU")
     for kind, _ in outputs:
         (bw, _, bc), (ow, _, oc) = whole["baseline", kind], whole["ours", kind]
         print(f"  {kind:12s} {bw:7.2f} / {ow:6.2f} s = {bw / ow:5.1f}x   {bc:7.2f} / {oc:6.2f} s = {bc / oc:5.1f}x")
