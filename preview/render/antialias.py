@@ -89,6 +89,20 @@ def _edges(padded: np.ndarray, border: int) -> tuple[np.ndarray, np.ndarray]:
     return index, (y + b) * padded.shape[1] + (x + b)
 
 
+def _pad_edge(picture: np.ndarray, border: int) -> np.ndarray:
+    """``np.pad(picture, border, mode="edge")`` of a 2-D picture, without np.pad's general
+    machinery (3x as fast at these sizes, a tenth of the filter's time)."""
+    height, width = picture.shape
+    b = border
+    out = np.empty((height + 2 * b, width + 2 * b), dtype=picture.dtype)
+    out[b:b + height, b:b + width] = picture
+    out[:b, b:b + width] = picture[0]
+    out[b + height:, b:b + width] = picture[-1]
+    out[:, :b] = out[:, b:b + 1]
+    out[:, b + width:] = out[:, b + width - 1:b + width]
+    return out
+
+
 #: Flat-offset rows of the 3 × 3 neighbourhood, in the order m, n, s, w, e, nw, ne, sw, se.
 _NEIGHBOURS = ((0, 0), (-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1))
 
@@ -140,11 +154,14 @@ def smooth_frames(frames: Iterable[tuple[np.ndarray, tuple[int, int, int, int] |
             yield pending.popleft().result()
 
 
+_PIXEL = np.dtype((np.void, 3))
+
+
 def _smooth(pixels: np.ndarray, box: tuple[int, int, int, int], out: np.ndarray) -> None:
     """:func:`smooth_edges` of the ``box`` of contiguous ``pixels`` (H, W, 3) uint8, into ``out``."""
     height, width = pixels.shape[:2]
     left, top, right, bottom = box
-    padded = np.pad(luma(pixels[top:bottom, left:right]).astype(np.int16), _BORDER, mode="edge")
+    padded = _pad_edge(luma(pixels[top:bottom, left:right]).astype(np.int16), _BORDER)
     index, at = _edges(padded, _BORDER)
     if index.size == 0:
         return
@@ -155,7 +172,8 @@ def _smooth(pixels: np.ndarray, box: tuple[int, int, int, int], out: np.ndarray)
     row = padded.shape[1]
     # Luma (0..1) of each edge pixel's 3 × 3 neighbourhood, one gather: (9, k).
     offsets = np.array([dy * row + dx for dy, dx in _NEIGHBOURS])
-    near = flat_luma[offsets[:, None] + at[None, :]].astype(np.float32) * np.float32(1.0 / 255.0)
+    # (np.take gathers several times faster than fancy indexing here.)
+    near = np.take(flat_luma, offsets[:, None] + at[None, :]).astype(np.float32) * np.float32(1.0 / 255.0)
     m, n, s, w, e, nw, ne, sw, se = near
     cross = near[:5]
     rng = cross.max(axis=0) - cross.min(axis=0)
@@ -190,7 +208,7 @@ def _smooth(pixels: np.ndarray, box: tuple[int, int, int, int], out: np.ndarray)
     for step in SEARCH_STEPS:
         dist += step * active
         where = start + dist * step_along
-        sample = (flat_luma[where] + flat_luma[where + pair]) - target       # int16 + int16 -> float32
+        sample = (np.take(flat_luma, where) + np.take(flat_luma, where + pair)) - target   # int16 + int16 -> float32
         np.copyto(delta, sample, where=active)
         active &= np.abs(delta) < reach
         if not active.any():
@@ -216,6 +234,8 @@ def _smooth(pixels: np.ndarray, box: tuple[int, int, int, int], out: np.ndarray)
     inside = (y + step_y >= 0) & (y + step_y < height) & (x + step_x >= 0) & (x + step_x < width)
     neighbour = index + (step_y * width + step_x) * inside
     flat = pixels.reshape(-1, 3)
-    here = flat[index].astype(np.uint16)
-    there = flat[neighbour].astype(np.uint16)
-    out.reshape(-1, 3)[index] = ((here * (256 - weight) + there * weight + 128) >> 8).astype(np.uint8)
+    here = np.take(flat, index, axis=0).astype(np.uint16)
+    there = np.take(flat, neighbour, axis=0).astype(np.uint16)
+    blended = ((here * (256 - weight) + there * weight + 128) >> 8).astype(np.uint8)
+    # Written as whole 3-byte pixels (a void view), which numpy scatters faster than rows of three.
+    out.reshape(-1).view(_PIXEL)[index] = blended.reshape(-1).view(_PIXEL)
