@@ -25,6 +25,10 @@ How a frame is drawn (:class:`FigureRenderer`, the fast path):
   flat-shaded bones and floor and looks the same on joints a few pixels wide;
 * only the colour buffer is read back (pyrender also reads depth and converts
   it to metres on the CPU);
+* after a scene's first frame, pyrender's pass is replayed
+  (:class:`~preview.render.drawlist.DrawList`): the same uniforms, state and
+  draws, looked up once, only what changed set again — 4 wrapped GL calls a
+  frame instead of about 60, the same pixels;
 * one GL context, one renderer, one scene for all frames.
 
 The straightforward way (one scene node per joint and per bone, node poses
