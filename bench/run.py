@@ -24,6 +24,14 @@ repeated runs:
 - without ``--quick``, peak memory of ours for GIF, PNG and MP4 at 1800
   frames, to set beside the 600-frame rows (flat in frame count).
 
+Last measured (``--quick``, the project's 2-core machine shared with other
+work, load average 8.5 → 6.5; baseline / ours, wall and CPU seconds, 600
+frames at 480x480): GIF 160.2 / 12.9 s = 12.4x (CPU 50.7 / 5.9 s = 8.6x),
+PNG directory 100.8 / 27.5 s = 3.7x (CPU 43.7 / 6.4 s = 6.8x; the same
+command took 4.5 s a minute later), MP4 167.8 / 14.1 s = 11.9x (CPU 5.1x),
+WebP 112.2 / 11.7 s = 9.6x (CPU 5.8x), 9-frame sheet 3.6 / 3.3 s = 1.1x
+(CPU 1.4x). See the README's "Benchmark" and docs/speed.md.
+
 Numbers only: nothing here asserts a time. The machine may be shared: every
 ratio is of two medians measured in the same run; CPU time moves less than
 wall time when other work competes for the cores, and the load average is
