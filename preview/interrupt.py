@@ -9,7 +9,9 @@ goes on to the end), and a module interrupted half-way stays half-imported
 (the next import fails with a misleading error). So the handler looks at
 where the main thread is: inside the import machinery it only notes the
 signal and delivers it again a few milliseconds later, until the import is
-over; once raised, further signals within :data:`REPEAT_S` are ignored so
+over, and the same inside a ctypes argument conversion (PyOpenGL's
+``from_param``, where the interrupt would come out as ``ctypes.ArgumentError``);
+once raised, further signals within :data:`REPEAT_S` are ignored so
 that the clean-up runs to the end; before the command's ``try`` is entered (:func:`arm` runs first thing,
 :func:`deliver` inside the ``try``), it only notes it, and :func:`deliver`
 raises it. Only the standard library is used, so arming costs nothing.
@@ -67,11 +69,22 @@ def in_import(frame) -> bool:
     return False
 
 
+def in_argument_conversion(frame) -> bool:
+    """Whether ``frame`` is inside a ``from_param``, which ctypes calls to convert a foreign
+    function's argument (PyOpenGL converts every GL call's arrays so): an exception raised there
+    comes out of the call as ``ctypes.ArgumentError``, not as itself."""
+    while frame is not None:
+        if frame.f_code.co_name == "from_param":
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _handler(signum, frame):
     global _pending, _raised
     if _raised and time.monotonic() - _raised < REPEAT_S:
         return  # already stopping: a second signal right after the first must not cut the clean-up short
-    if _live and not in_import(frame):
+    if _live and not in_import(frame) and not in_argument_conversion(frame):
         # A later one is raised again: the first may have landed in a __del__, where Python
         # prints and drops exceptions.
         _pending, _raised = None, time.monotonic()
