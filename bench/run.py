@@ -24,13 +24,14 @@ repeated runs:
 - without ``--quick``, peak memory of ours for GIF, PNG and MP4 at 1800
   frames, to set beside the 600-frame rows (flat in frame count).
 
-Last measured (``--quick``, the project's 2-core machine shared with other
-work, load average 8.5 → 6.5; baseline / ours, wall and CPU seconds, 600
-frames at 480x480): GIF 160.2 / 12.9 s = 12.4x (CPU 50.7 / 5.9 s = 8.6x),
-PNG directory 100.8 / 27.5 s = 3.7x (CPU 43.7 / 6.4 s = 6.8x; the same
-command took 4.5 s a minute later), MP4 167.8 / 14.1 s = 11.9x (CPU 5.1x),
-WebP 112.2 / 11.7 s = 9.6x (CPU 5.8x), 9-frame sheet 3.6 / 3.3 s = 1.1x
-(CPU 1.4x). See the README's "Benchmark" and docs/speed.md.
+Last measured (``--quick``, the project's 2-core machine, load average 1.8
+before the whole commands and 2.5 after; baseline / ours, 600 frames at
+480x480): GIF 45.0 / 5.0 s wall = 9.1x (CPU 48.8 / 6.3 s = 7.8x), PNG
+directory 36.2 / 4.7 s = 7.7x (CPU 7.1x), MP4 38.5 / 5.9 s = 6.6x (CPU
+5.4x), WebP 42.6 / 8.2 s = 5.2x (CPU 5.9x), 9-frame sheet 2.3 / 1.6 s =
+1.5x (CPU 1.5x); render 79.6 / 5.1 ms a frame. A busier hour (load 8.5 →
+6.5) gave GIF 12.4x, PNG 3.7x (a stall), MP4 11.9x, WebP 9.6x wall. See the
+README's "Benchmark" and docs/speed.md.
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
 ratio is of two medians measured in the same run; CPU time moves less than
