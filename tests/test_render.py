@@ -110,7 +110,8 @@ def _rss_mb() -> float:
 
 
 def test_without_the_shader_fix_programs_pile_up(monkeypatch):
-    """The flat-count check above would catch the leak coming back."""
+    """The flat-count check above would catch the leak coming back in pyrender's own pass (a scene's
+    first frame; later ones replay it, preview.render.drawlist, and look no program up)."""
     import OpenGL
 
     p, par, col = walker(6, 21)
@@ -119,8 +120,8 @@ def test_without_the_shader_fix_programs_pile_up(monkeypatch):
 
         fixed = r.program_count
         monkeypatch.setattr(sp, "OpenGL", OpenGL)          # undo the fix, for this renderer only
-        for f in range(1, 6):
-            r.render(f)
+        for _ in range(1, 6):
+            r._gl.renderer.render(r.scene, r._gl.flags)
         unfixed = r.program_count
     assert unfixed >= fixed + 5, (fixed, unfixed)
 
