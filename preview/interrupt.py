@@ -67,33 +67,30 @@ def deliver() -> None:
         raise KeyboardInterrupt
 
 
-def in_import(frame) -> bool:
-    """Whether ``frame`` (the main thread's, as a handler gets it) is inside an import."""
+def _inside(frame, found) -> bool:
+    """Whether ``found(code)`` holds for the code of ``frame`` or of any frame it was called from."""
     while frame is not None:
-        if frame.f_code.co_filename in _IMPORT_MACHINERY:
+        if found(frame.f_code):
             return True
         frame = frame.f_back
     return False
+
+
+def in_import(frame) -> bool:
+    """Whether ``frame`` (the main thread's, as a handler gets it) is inside an import."""
+    return _inside(frame, lambda code: code.co_filename in _IMPORT_MACHINERY)
 
 
 def in_finalizer(frame) -> bool:
     """Whether ``frame`` is inside a ``__del__``, where a raised KeyboardInterrupt would be dropped."""
-    while frame is not None:
-        if frame.f_code.co_name in _FINALIZERS:
-            return True
-        frame = frame.f_back
-    return False
+    return _inside(frame, lambda code: code.co_name in _FINALIZERS)
 
 
 def in_argument_conversion(frame) -> bool:
     """Whether ``frame`` is inside a ``from_param``, which ctypes calls to convert a foreign
     function's argument (PyOpenGL converts every GL call's arrays so): an exception raised there
     comes out of the call as ``ctypes.ArgumentError``, not as itself."""
-    while frame is not None:
-        if frame.f_code.co_name == "from_param":
-            return True
-        frame = frame.f_back
-    return False
+    return _inside(frame, lambda code: code.co_name == "from_param")
 
 
 def check() -> None:
