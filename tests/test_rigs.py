@@ -19,6 +19,7 @@ from preview.gltf import motion_to_gltf
 from preview.mot import Motion
 from preview.pipeline import pose_motion
 from preview.skeleton import NO_INDEX
+from support.rigs import two_skin_rig
 
 # ----------------------------------------------------------------------------------------------
 # The scene graph, computed independently (glTF 2.0 specification, "Transformations")
@@ -113,23 +114,6 @@ def sheared_rig() -> pygltflib.GLTF2:
     ]
     return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
                            skins=[pygltflib.Skin(joints=[2, 3, 4])])
-
-
-def two_skin_rig() -> pygltflib.GLTF2:
-    """Two characters, each with its own skin, side by side in one scene."""
-    n = pygltflib.Node
-    nodes = [
-        n(name="Scene", children=[1, 4]),
-        n(name="hero_root", children=[2], translation=[-1, 0, 0]),
-        n(name="hero_spine", children=[3], translation=[0, 1, 0]),
-        n(name="hero_head", translation=[0, 0.5, 0]),
-        n(name="Pet", children=[5], translation=[2, 0, 0], scale=[0.5, 0.5, 0.5]),
-        n(name="pet_root", children=[6], translation=[0, 0.4, 0]),
-        n(name="pet_tail", translation=[0, 0, -0.6]),
-    ]
-    return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
-                           skins=[pygltflib.Skin(name="hero", joints=[1, 2, 3]),
-                                  pygltflib.Skin(name="pet", joints=[5, 6])])
 
 
 RIGS = {"mixamo": mixamo_rig, "z_up": z_up_rig, "sheared": sheared_rig, "two_skins": two_skin_rig}
