@@ -45,7 +45,7 @@ class FigureSummary:
 
         Stands in for the joints wherever only the per-frame box and the
         root's path count (:func:`preview.figure.figure_size`,
-        :func:`preview.figure.ground_grid`, :func:`preview.camera.travel_and_extent`
+        :func:`preview.ground.ground_grid`, :func:`preview.camera.travel_and_extent`
         with ``root=0``): the root lies inside its frame's box, so every
         per-frame and whole-motion extreme is the joints' own.
         """

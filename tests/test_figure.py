@@ -11,11 +11,9 @@ from preview.figure import (
     bone_transforms,
     default_radii,
     figure_size,
-    ground_grid,
-    ground_y,
-    nice_step,
     sphere_template,
 )
+from preview.ground import ground_grid, ground_y, nice_step
 from support.synthetic import walker
 
 

@@ -16,7 +16,8 @@ import pytest
 
 from preview import camera as cam
 from preview import load_skeleton, read_mot
-from preview.figure import Figure, JointFrames, figure_size, ground_grid, horizon_ring
+from preview.figure import Figure, JointFrames, figure_size
+from preview.ground import ground_grid, horizon_ring
 from preview.mot import Curve, Motion
 from preview.pipeline import PosedMotion, _drawn_bones, checked_poses, drawn_figure, pose_motion
 from preview.render import RenderOptions, _plan

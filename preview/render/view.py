@@ -18,7 +18,8 @@ import numpy as np
 
 from .. import camera as cam
 from ..errors import RenderError
-from ..figure import Ground, as_figure, default_radii, figure_size, ground_grid, haze_color, horizon_ring, radii_from
+from ..figure import as_figure, default_radii, figure_size, radii_from
+from ..ground import Ground, ground_grid, haze_color, horizon_ring
 from ..summary import FigureSummary, summarise
 from .options import RenderOptions, antialias_mode, check_size
 
