@@ -9,12 +9,10 @@ from preview.camera import (
     camera_axes,
     clip_planes,
     fit_camera,
-    follow_camera,
-    moving_average,
-    moving_max,
     should_follow,
     travel_and_extent,
 )
+from preview.follow_camera import follow_camera, moving_average, moving_max
 from support.projection import perspective, project
 from support.synthetic import walker
 

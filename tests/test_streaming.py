@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from preview import camera as cam
+from preview import follow_camera as fc
 from preview import load_skeleton, read_mot
 from preview.figure import Figure, JointFrames, figure_size
 from preview.ground import ground_grid, horizon_ring
@@ -45,18 +46,18 @@ def old_fit(points, axes, *, tx, ty, distance, zoom, pad):
     return pose
 
 
-def old_follow(points, axes, *, root, tx, ty, distance, zoom, pad, window=cam.FOLLOW_WINDOW):
+def old_follow(points, axes, *, root, tx, ty, distance, zoom, pad, window=fc.FOLLOW_WINDOW):
     """The per-frame arrays the follow camera smooths, from every joint of every frame at once; the
-    smoothing itself (camera.smooth_follow, tested in test_follow_smoothing) is shared."""
+    smoothing itself (follow_camera.smooth_follow, tested in test_follow_smoothing) is shared."""
     anchor = np.zeros((points.shape[0], 1, 3))
-    anchor[:, 0, [0, 2]] = cam.moving_average(points[:, root, [0, 2]], window)
+    anchor[:, 0, [0, 2]] = fc.moving_average(points[:, root, [0, 2]], window)
     local = (points - anchor) @ axes
     u, v, w = local[..., 0], local[..., 1], local[..., 2]
     extremes = np.stack([(w + u / tx).max(axis=1), (w - u / tx).max(axis=1), (w + v / ty).max(axis=1),
                          (w - v / ty).max(axis=1), w.min(axis=1), w.max(axis=1)], axis=1)
     whole = 1.0 - cam.DEFAULT_MARGIN
     span = np.maximum(np.ptp(u, axis=1) * whole / tx, np.ptp(v, axis=1) * whole / ty)
-    centre = cam.smooth_follow(extremes, span, tx=tx, ty=ty, distance=distance, zoom=zoom, pad=pad, window=window)
+    centre = fc.smooth_follow(extremes, span, tx=tx, ty=ty, distance=distance, zoom=zoom, pad=pad, window=window)
     poses = np.broadcast_to(np.eye(4), (len(points), 4, 4)).copy()
     poses[:, :3, :3] = axes
     poses[:, :3, 3] = anchor[:, 0] + centre @ axes.T
@@ -171,7 +172,7 @@ def test_fit_and_follow_camera_keep_their_array_signatures():
     fit = dict(tx=ty * 1.5, ty=ty, distance=None, zoom=1.0, pad=0.05)
     close(cam.fit_camera(positions, azimuth_deg=30, elevation_deg=20, yfov=0.6, aspect=1.5, pad=0.05),
           old_fit(positions, axes, **fit))
-    close(cam.follow_camera(positions, azimuth_deg=30, elevation_deg=20, yfov=0.6, aspect=1.5, pad=0.05),
+    close(fc.follow_camera(positions, azimuth_deg=30, elevation_deg=20, yfov=0.6, aspect=1.5, pad=0.05),
           old_follow(positions, axes, root=0, **fit))
 
 

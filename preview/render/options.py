@@ -23,7 +23,7 @@ class RenderOptions:
     :func:`preview.camera.fit_camera` (``distance=None`` fits it; positive
     azimuth turns the camera counter-clockwise seen from above, positive
     elevation looks from above). ``follow``: the camera travels with joint
-    ``root`` horizontally (:func:`preview.camera.follow_camera`); ``None``
+    ``root`` horizontally (:func:`preview.follow_camera.follow_camera`); ``None``
     (the default) decides by the motion (:func:`preview.camera.should_follow`).
     ``backend``: ``"osmesa"`` or ``"egl"``.
     ``ground``: a checkerboard floor under the lowest point of the motion;

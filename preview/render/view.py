@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import camera as cam
+from .. import follow_camera
 from ..errors import RenderError
 from ..figure import as_figure, default_radii, figure_size, radii_from
 from ..ground import Ground, ground_grid, haze_color, horizon_ring
@@ -146,7 +147,7 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
                           distance=options.distance)
             cam.camera_axes(options.azimuth, options.elevation)
         if follow:
-            poses = cam.follow_reach(summary.reach, summary.root, **fit)
+            poses = follow_camera.follow_reach(summary.reach, summary.root, **fit)
         else:
             poses = cam._pose(summary.reach.axes, cam.fit_reach(summary.reach, **fit))[None]
     except ValueError as exc:
