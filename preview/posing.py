@@ -213,7 +213,7 @@ def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | No
     :class:`PoseError` naming ``source``; without, they are kept (``dump``
     writes them as null) and reported once.
 
-    Frames are sampled and posed :data:`POSE_CHUNK_JOINTS` joint-frames at a time, so
+    Frames are sampled and posed :data:`STREAM_CHUNK_JOINTS` joint-frames at a time, so
     memory beyond the result stays flat in the frame count; more than
     :data:`MAX_JOINT_FRAMES` frames × bones raise :class:`PoseError` first.
     To render without holding the result, give a :class:`PosedMotion` to

@@ -112,7 +112,7 @@ def test_dump_holds_one_channel_not_the_whole_document():
 
 
 def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
-    from preview import pipeline
+    from preview import posing
     from preview.pipeline import pose_motion
     from preview.skeleton import parse_skeleton
 
@@ -120,9 +120,9 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
     bones += [{"name": f"b{i}", "index": i - 1, "parent": f"b{i - 1}" if i > 1 else "root",
                "translation": [0, 0.1, 0]} for i in range(1, 128)]
     skeleton = parse_skeleton({"name": "chain", "bones": bones})
-    # Chunks of 256 frames (of 128 bones) instead of 2048: the same chunking at an eighth of the
-    # frames, so both lengths are several chunks long and posing them takes a second, not ten.
-    monkeypatch.setattr(pipeline, "POSE_CHUNK_JOINTS", 2**15)
+    # Chunks of 256 frames (of 128 bones), pinned here whatever the default: both lengths are
+    # several chunks long and posing them takes a second, not ten.
+    monkeypatch.setattr(posing, "STREAM_CHUNK_JOINTS", 2**15)
     peaks = []
     for frames in (512, 4096):
         motion = Motion(frames, True, [Curve.make(b, "full", "rotation.z", [0, frames - 1], [0.0, 1.0])
