@@ -93,6 +93,11 @@ def in_argument_conversion(frame) -> bool:
     return _inside(frame, lambda code: code.co_name == "from_param")
 
 
+def raised() -> bool:
+    """Whether KeyboardInterrupt has been raised in this run (the process is stopping)."""
+    return bool(_raised)
+
+
 def check() -> None:
     """Raise KeyboardInterrupt again if one was raised in this run and the caller is still going.
 

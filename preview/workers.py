@@ -55,16 +55,18 @@ def _die_with_parent(parent: int) -> None:
             pass
 
     def watch():
-        from .interrupt import REPEAT_S
+        from . import interrupt
 
         while os.getppid() == parent:
             time.sleep(WATCH_S)
-        # Again and again: a SIGTERM that lands where Python drops exceptions (a __del__) is lost,
-        # and one within REPEAT_S of the last is ignored. As a last resort, after STOP_WAIT_S, go.
+        # Until the interrupt has been raised (a signal held during an import is sent again by
+        # preview.interrupt itself), but not after: one more while the job cleans up would cut its
+        # clean-up short and leave its temporary file. As a last resort, after STOP_WAIT_S, go.
         deadline = time.monotonic() + STOP_WAIT_S
         while time.monotonic() < deadline:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(REPEAT_S + WATCH_S)
+            if not interrupt.raised():
+                os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(WATCH_S)
         os._exit(130)
 
     threading.Thread(target=watch, name="mot-preview-parent-watch", daemon=True).start()

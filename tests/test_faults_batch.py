@@ -99,7 +99,7 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         assert proc.returncode == 130, (proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
     assert (out / "a.gif").read_bytes() == b"earlier a" and (out / "b.gif").read_bytes() == b"earlier b"
-    assert sorted(os.listdir(out)) == ["a.gif", "b.gif"]
+    assert sorted(os.listdir(out)) == ["a.gif", "b.gif"], (sorted(os.listdir(out)), stderr)
     assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"]
 
 
