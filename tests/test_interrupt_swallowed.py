@@ -2,6 +2,7 @@
 
 import signal
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ def armed(monkeypatch):
     """The handler installed and live as in a command; redelivery recorded instead of signalling."""
     old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
     resent = []
+    interrupt._pending = None              # a redelivery left running by an earlier test stops
+    interrupt._retrying.clear()
     monkeypatch.setattr(interrupt, "_redeliver", lambda: resent.append(interrupt._pending))
     interrupt.arm()
     interrupt.deliver()
@@ -53,6 +56,9 @@ def test_a_signal_inside_a_finalizer_is_held_not_dropped(armed):
 
     Finalized()       # collected at once: its __del__ runs here
     assert raised == [] and interrupt._pending == signal.SIGTERM
+    deadline = time.monotonic() + 10           # the redelivery runs in a thread of its own
+    while not armed and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert armed == [signal.SIGTERM]          # sent again, to land outside the finalizer
     with pytest.raises(KeyboardInterrupt):    # and outside one it is raised
         interrupt._handler(signal.SIGTERM, sys._getframe())
