@@ -33,8 +33,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
+sys.path.insert(1, str(ROOT / "tests"))   # support.*
 
 from preview.mot import Curve, Motion, write_mot  # noqa: E402
+from support.chains import chain  # noqa: E402
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 CHANNELS = ("position.x", "position.y", "position.z", "rotation.x", "rotation.y", "rotation.z",
@@ -55,13 +57,7 @@ def motion_file(directory: Path, frames: int, bones: int = 21, curves: int | Non
 
 def chain_file(directory: Path, bones: int) -> Path:
     path = directory / f"chain{bones}.json"
-    doc = [{"name": "root", "index": -1, "parent": None, "translation": [0, 0, 0]}]
-    for i in range(1, bones):
-        bone = {"name": f"b{i}", "parent": doc[-1]["name"], "translation": [0, 0.1, 0]}
-        if i <= 127:
-            bone["index"] = i - 1
-        doc.append(bone)
-    path.write_text(json.dumps({"name": f"chain{bones}", "bones": doc}))
+    path.write_text(json.dumps(chain(bones)))
     return path
 
 

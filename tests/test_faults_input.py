@@ -11,21 +11,10 @@ import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
 from preview.mot import Curve, Motion, write_mot
+from support.chains import chain
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
-
-
-def chain(n: int, **first) -> dict:
-    """A skeleton file: a root and n − 1 bones in a chain 0.1 units apart; ``first`` sets fields of bone 1."""
-    bones = [{"name": "root", "index": -1, "parent": None, "translation": [0, 0, 0]}]
-    for i in range(1, n):
-        bone = {"name": f"b{i}", "parent": bones[-1]["name"], "translation": [0, 0.1, 0]}
-        if i <= 128:
-            bone["index"] = i - 1
-        bones.append(bone)
-    bones[1].update(first)
-    return {"name": "chain", "bones": bones}
 
 
 def write_json(path, doc):

@@ -115,11 +115,9 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
     from preview import posing
     from preview.pipeline import pose_motion
     from preview.skeleton import parse_skeleton
+    from support.chains import chain
 
-    bones = [{"name": "root", "index": -1, "parent": None, "translation": [0, 0, 0]}]
-    bones += [{"name": f"b{i}", "index": i - 1, "parent": f"b{i - 1}" if i > 1 else "root",
-               "translation": [0, 0.1, 0]} for i in range(1, 128)]
-    skeleton = parse_skeleton({"name": "chain", "bones": bones})
+    skeleton = parse_skeleton(chain(128))
     # Chunks of 256 frames (of 128 bones), pinned here whatever the default: both lengths are
     # several chunks long and posing them takes a second, not ten.
     monkeypatch.setattr(posing, "STREAM_CHUNK_JOINTS", 2**15)

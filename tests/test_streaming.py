@@ -24,6 +24,7 @@ from preview.pipeline import PosedMotion, _drawn_bones, checked_poses, drawn_fig
 from preview.render import RenderOptions, _plan
 from preview.render.view import HORIZON_CHECKER_MARGIN, _horizon_reach, view_summary
 from preview.summary import summarise
+from support.chains import chain as chain_file
 from support.synthetic import walker
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
@@ -240,10 +241,7 @@ def test_joint_frames_serve_any_frame_a_chunk_at_a_time():
 def chain(bones):
     from preview.skeletons.schema import parse_skeleton
 
-    doc = [{"name": "root", "index": -1, "parent": None, "translation": [0, 0, 0]}]
-    for i in range(1, bones):
-        doc.append({"name": f"b{i}", "parent": doc[-1]["name"], "translation": [0, 0.1, 0], "index": i - 1})
-    return parse_skeleton({"name": "chain", "bones": doc})
+    return parse_skeleton(chain_file(bones))
 
 
 def planning_peak(frames: int, bones: int, chunk: int) -> int:
