@@ -14,6 +14,7 @@ import trimesh
 from conftest import ROOT, TERMINATOR, assert_one_line_error, header, run_cli, run_main, single_record
 from preview import SkeletonError, load_skeleton, parse_skeleton, read_mot
 from preview.gltf import continuous_quaternions, motion_to_gltf, save_gltf
+from support.gltf_math import trs_matrix
 
 ASSETS = ROOT / "assets"
 FPS = 30
@@ -35,21 +36,6 @@ def accessor_array(gltf: pygltflib.GLTF2, index: int) -> np.ndarray:
     n = accessor.count * WIDTH[accessor.type]
     data = np.frombuffer(blob, dtype=dtype, count=n, offset=start).astype(np.float64)
     return data.reshape(accessor.count, WIDTH[accessor.type]) if WIDTH[accessor.type] > 1 else data
-
-
-def quaternion_matrix(q) -> np.ndarray:
-    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
-def trs_matrix(t, r, s) -> np.ndarray:
-    m = np.eye(4)
-    m[:3, :3] = quaternion_matrix(r) * np.asarray(s, dtype=np.float64)[None, :]
-    m[:3, 3] = t
-    return m
 
 
 def sample_linear(times, values, t):

@@ -19,30 +19,17 @@ from preview.gltf import motion_to_gltf
 from preview.mot import Motion
 from preview.pipeline import pose_motion
 from preview.skeleton import NO_INDEX
+from support.gltf_math import trs_matrix
 from support.rigs import two_skin_rig
 
 # ----------------------------------------------------------------------------------------------
 # The scene graph, computed independently (glTF 2.0 specification, "Transformations")
 
 
-def quat_matrix(q) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) to a 3×3 rotation matrix, the textbook formula."""
-    x, y, z, w = np.asarray(q, dtype=np.float64) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
-
-
 def local_matrix(node) -> np.ndarray:
     if node.matrix is not None:
         return np.array(node.matrix, dtype=np.float64).reshape(4, 4).T       # column-major in the file
-    t = np.eye(4)
-    t[:3, 3] = node.translation or (0, 0, 0)
-    r = np.eye(4)
-    r[:3, :3] = quat_matrix(node.rotation or (0, 0, 0, 1))
-    s = np.diag(list(node.scale or (1, 1, 1)) + [1.0])
-    return t @ r @ s
+    return trs_matrix(node.translation or (0, 0, 0), node.rotation or (0, 0, 0, 1), node.scale or (1, 1, 1))
 
 
 def scene_world(gltf) -> dict[str, np.ndarray]:
