@@ -230,26 +230,12 @@ def depths(poses, points) -> np.ndarray:
     return origin_depth - np.einsum("nk,fk->fn", pts.reshape(-1, 3), back)
 
 
-def clip_planes(poses, *point_sets, pad: float = 0.0) -> tuple[float, float]:
-    """Near and far distances (metres) that keep every point between them.
-
-    ``poses``: (4, 4) or (F, 4, 4). Each of ``point_sets`` is either (n, 3),
-    seen from every pose (the ground), or (F, n, 3), one set per pose (each
-    frame's joints: a travelling figure is only ever seen by its own frame's
-    camera, and this keeps the cost at O(F n), not O(F² n)).
-
-    Points behind a camera are ignored for the near plane (the ground may reach
-    past the camera); the near plane never comes closer than 1/1000 of the far
-    one, which keeps depth precision.
-    """
-    depth = np.concatenate([depths(poses, points).ravel() for points in point_sets])
-    ahead = depth[depth > 0]
-    return planes_from_depths(float(depth.max()), float(ahead.min()) if ahead.size else math.inf, pad=pad)
-
-
 def planes_from_depths(farthest: float, nearest_ahead: float, *, pad: float = 0.0) -> tuple[float, float]:
-    """:func:`clip_planes` from the depth range alone: ``farthest`` the largest depth of any point,
-    ``nearest_ahead`` the least positive one (``inf`` when no point is in front of a camera)."""
+    """Near and far distances (metres) that keep every point between them, from the depth range
+    alone (:func:`depths`): ``farthest`` the largest depth of any point, ``nearest_ahead`` the least
+    positive one (``inf`` when no point is in front of a camera: points behind a camera, such as the
+    ground reaching past it, do not bring the near plane in). The near plane never comes closer
+    than 1/1000 of the far one, which keeps depth precision; ``pad``: metres around each point."""
     far = farthest + pad
     near = nearest_ahead - pad if math.isfinite(nearest_ahead) else far * 1e-3
     near = max(near * 0.9, far * 1e-3)

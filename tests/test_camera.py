@@ -7,13 +7,12 @@ import pytest
 
 from preview.camera import (
     camera_axes,
-    clip_planes,
     fit_camera,
     should_follow,
     travel_and_extent,
 )
 from preview.follow_camera import follow_camera, moving_average, moving_max
-from support.projection import perspective, project
+from support.projection import clip_planes, perspective, project
 from support.synthetic import walker
 
 YFOV = math.radians(35.0)

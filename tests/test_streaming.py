@@ -25,6 +25,7 @@ from preview.render import RenderOptions, _plan
 from preview.render.view import HORIZON_CHECKER_MARGIN, _horizon_reach, view_summary
 from preview.summary import summarise
 from support.chains import chain as chain_file
+from support.projection import clip_planes
 from support.synthetic import walker
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
@@ -187,7 +188,7 @@ def test_a_camera_among_the_joints_gets_its_near_plane_from_the_joints_themselve
     pose = view.poses
     depth = cam.depths(pose, positions.reshape(-1, 3)).ravel()
     assert (depth < 0).any() and (depth > 0).any()
-    near, far = cam.clip_planes(pose, positions.reshape(-1, 3), pad=float(radii.max()))
+    near, far = clip_planes(pose, positions.reshape(-1, 3), pad=float(radii.max()))
     close([view.znear, view.zfar], [near, far])
 
 
