@@ -351,8 +351,7 @@ class StickFigure:
         b_v, b_n, b_f = bone_template()
         self._bone_template = b_v.astype(np.float32)
         self._bone_template_normals = b_n.astype(np.float32)
-        self.vertices_per_joint, self.faces_per_joint = len(s_v), len(s_f)
-        self.vertices_per_bone, self.faces_per_bone = len(b_v), len(b_f)
+        self.vertices_per_joint, self.vertices_per_bone = len(s_v), len(b_v)
 
         B, K = self.joint_count, len(self.bones)
         nj, nb = B * len(s_v), K * len(b_v)
