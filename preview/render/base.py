@@ -9,7 +9,9 @@ What a subclass provides (:class:`_Renderer` calls them in this order):
   scene exists) and set ``self._gl_renderer`` to the ``pyrender.Renderer``
   drawing into it (:attr:`_Renderer.program_count` reads it);
 * ``_build()``: add what is drawn to ``self.scene`` (camera and key light are
-  already in it; :meth:`_Renderer._add_ground` adds the floor);
+  already in it; :meth:`_Renderer._add_ground` adds the floor and lists it
+  in ``self._static_meshes``, which ``render`` hands to the context: what a
+  camera that stands still draws once);
 * ``render(frame)``: the picture of one frame, (H, W, 3) uint8, top row
   first, a new array; it starts with :meth:`_Renderer._check_frame` and
   places a moving camera with :meth:`_Renderer._place_camera`; ``frames()``
@@ -85,6 +87,7 @@ class _Renderer:
         self.colors = np.clip(np.asarray(figure.colors, dtype=np.float64).reshape(len(self.parents), 3), 0.0, 1.0)
         self.frame_count = figure.frame_count
         self._closed = True
+        self._static_meshes: list = []     # what never moves (the floor): drawn once while the camera stands
         self._pyrender = load_pyrender(options.backend)
         self._start()
         self._closed = False
@@ -138,7 +141,9 @@ class _Renderer:
             if linear:
                 ring["color"][:, :3] = _to_linear(ring["color"][:, :3]) * gain
             primitives.append(_primitive(pyrender, ring, faces))
-        self.scene.add(pyrender.Mesh(primitives))
+        mesh = pyrender.Mesh(primitives)
+        self.scene.add(mesh)
+        self._static_meshes.append(mesh)
 
     def frames(self, indices: Iterable[int] | None = None) -> Iterator[np.ndarray]:
         """Pictures (H, W, 3) uint8 of ``indices`` (default: every frame, in order)."""

@@ -23,6 +23,21 @@ the list was made; visibility, the background colour, node and camera poses
 may change (they are read each frame). :meth:`DrawList.matches` tells when a
 new list is needed. Nothing else may change the context's drawing state
 between two replays (read-backs and buffer uploads do not).
+
+**The backdrop.** Meshes named ``static`` (the floor and the horizon) look
+the same in every frame the camera does not move. They are drawn first, into
+the cleared framebuffer; once two frames in a row have drawn them from the
+same camera, the framebuffer's colour and depth after them are copied aside
+(``glBlitFramebuffer``), and later frames from that camera start from the
+copy instead of clearing and drawing them again: a copy of 1.8 MB at
+480 × 480 in place of the floor's fragments, the largest part of a frame.
+The figure is then drawn over it with the same depth test against the same
+depths, so the picture is the one a full pass draws. pyrender itself orders
+opaque meshes at the same distance as a set happens to hold them; drawing
+the static ones first can differ from it only where two opaque surfaces are
+at exactly the same depth, which the shadow's lift above the floor avoids.
+A multisampled framebuffer draws every frame in full (a copy would have to
+keep four samples a pixel).
 """
 
 from __future__ import annotations
@@ -97,13 +112,19 @@ class DrawList:
     """pyrender's ``FLAT | OFFSCREEN`` forward pass over one scene, with everything that cannot change
     between frames looked up once. Make it after ``renderer.render(scene, flags)`` has run once."""
 
-    def __init__(self, renderer, scene, flags):
+    def __init__(self, renderer, scene, flags, static=()):
         self.renderer = renderer
         self.flags = flags
         primitives = [p for m in scene.meshes for p in m.primitives]
         self._primitives = frozenset(id(p) for p in primitives)
         self._items = {id(p): _Item(renderer, p, flags) for p in primitives}
         self._held: dict = {}       # what GL holds now, as this list last set it: key -> value
+        self._static = frozenset(id(m) for m in static)
+        self._backdrop = None       # (framebuffer, colour, depth) renderbuffers, made when first needed
+        self._backdrop_key = None   # the camera and static meshes the backdrop holds
+        self._last_key = None       # those of the last frame that drew the static meshes
+        #: Frames started from the backdrop (read by tests and benchmarks).
+        self.backdrop_frames = 0
 
     def matches(self, scene) -> bool:
         """Whether ``scene`` holds the primitives this list was made for, and only those."""
@@ -116,15 +137,38 @@ class DrawList:
         # Bound every frame: a multisampled read-back binds another draw framebuffer. Viewport
         # and depth test stay as pyrender's pass set them.
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, renderer._main_fb_ms)
-        self._state("clear", tuple(float(c) for c in scene.bg_color), GL.glClearColor)
-        GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
-        self._state("multisample", (GL.GL_MULTISAMPLE,), GL.glEnable)
         V, P = renderer._get_camera_matrices(scene)
         V, P = np.asarray(V, dtype=np.float32), np.asarray(P, dtype=np.float32)
         eye = scene.get_pose(scene.main_camera_node)[:3, 3].astype(np.float32)
-        for node in renderer._sorted_mesh_nodes(scene):
-            if not node.mesh.is_visible:
-                continue
+        nodes = [node for node in renderer._sorted_mesh_nodes(scene) if node.mesh.is_visible]
+        static = [node for node in nodes if id(node.mesh) in self._static]
+        moving = [node for node in nodes if id(node.mesh) not in self._static]
+        key = None
+        if static and renderer._main_fb_ms == renderer._main_fb:       # single-sampled
+            key = (V.tobytes(), P.tobytes(), tuple(float(c) for c in scene.bg_color),
+                   tuple((id(node), np.asarray(scene.get_pose(node)).tobytes()) for node in static))
+        if key is not None and key == self._backdrop_key:
+            self._copy(self._backdrop[0], renderer._main_fb_ms)
+            self.backdrop_frames += 1
+        else:
+            self._state("clear", tuple(float(c) for c in scene.bg_color), GL.glClearColor)
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+            self._state("multisample", (GL.GL_MULTISAMPLE,), GL.glEnable)
+            self._draw_nodes(scene, static, V, P, eye)
+            if key is not None and key == self._last_key:
+                self._copy(renderer._main_fb_ms, self._backdrop_buffer()[0])
+                self._backdrop_key = key
+            if key is not None:
+                self._last_key = key
+        self._draw_nodes(scene, moving, V, P, eye)
+        # pyrender leaves program 0 in use; so do we, so that what follows sees what it would.
+        self._state("program", (0,), GL.glUseProgram)
+        GL.glFlush()
+        return renderer._read_main_framebuffer(scene, self.flags)
+
+    def _draw_nodes(self, scene, nodes, V, P, eye) -> None:
+        from OpenGL import GL
+        for node in nodes:
             pose = np.asarray(scene.get_pose(node), dtype=np.float32)
             for primitive in node.mesh.primitives:
                 item = self._items[id(primitive)]
@@ -149,10 +193,44 @@ class DrawList:
                 else:
                     GL.glDrawArraysInstanced(item.mode, 0, item.vertex_count, item.instances)
                 GL.glBindVertexArray(0)
-        # pyrender leaves program 0 in use; so do we, so that what follows sees what it would.
-        self._state("program", (0,), GL.glUseProgram)
-        GL.glFlush()
-        return renderer._read_main_framebuffer(scene, self.flags)
+
+    def _backdrop_buffer(self):
+        """The framebuffer the backdrop is kept in, made like pyrender's single-sampled one."""
+        if self._backdrop is None:
+            from OpenGL import GL
+            width, height = self.renderer._main_fb_dims
+            color, depth = GL.glGenRenderbuffers(2)
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, color)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, width, height)
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, depth)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, width, height)
+            framebuffer = GL.glGenFramebuffers(1)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, framebuffer)
+            GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, color)
+            GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, depth)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self.renderer._main_fb_ms)
+            self._backdrop = (int(framebuffer), int(color), int(depth))
+        return self._backdrop
+
+    def _copy(self, source: int, target: int) -> None:
+        """Colour and depth of framebuffer ``source`` into ``target``, pixel for pixel; leaves the
+        main framebuffer bound for drawing."""
+        from OpenGL import GL
+        width, height = self.renderer._main_fb_dims
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, source)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, target)
+        GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height,
+                             GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self.renderer._main_fb_ms)
+
+    def delete(self) -> None:
+        """Free the backdrop's framebuffer (the context must be current)."""
+        if self._backdrop is not None:
+            from OpenGL import GL
+            framebuffer, color, depth = self._backdrop
+            GL.glDeleteFramebuffers(1, [framebuffer])
+            GL.glDeleteRenderbuffers(2, [color, depth])
+            self._backdrop = self._backdrop_key = None
 
     def _state(self, key, value: tuple, function) -> None:
         """``function(*value)`` unless the last call for ``key`` set the same ``value``."""

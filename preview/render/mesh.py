@@ -157,7 +157,7 @@ class MeshRenderer(FigureRenderer):
         if self._overlay is not None:
             self._overlay.update(frame)
         self._place_camera(frame)
-        pixels = self._gl.render(self.scene)
+        pixels = self._gl.render(self.scene, self._static_meshes)
         if self._vbos is None:        # the first render put the primitives in the context
             self._vbos = [_vertex_buffer(primitive, floats.nbytes) for primitive, floats in self._buffers]
         if self._overlay is not None:

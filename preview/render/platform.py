@@ -246,23 +246,29 @@ class _Context:
         renderer._read_main_framebuffer = types.MethodType(_color_reader(pixels, multisample), renderer)
         self._draw_list = None
 
-    def render(self, scene) -> np.ndarray:
+    def render(self, scene, static=()) -> np.ndarray:
         """Draw ``scene``; the (H, W, 3) uint8 picture, top row first, a new array.
 
         The first frame of a scene (and the first after its meshes change) is
         pyrender's own pass, which uploads and compiles; later ones replay it
         (:class:`preview.render.drawlist.DrawList`), the same picture.
+        ``static``: the scene's meshes that never change (the floor), which a
+        camera that stands still draws once (the list's backdrop).
         """
         self.platform.make_current()
         if self._draw_list is not None and self._draw_list.matches(scene):
             return self._draw_list.draw(scene)
         pixels = self.renderer.render(scene, self.flags)
-        self._draw_list = DrawList(self.renderer, scene, self.flags)
+        if self._draw_list is not None:
+            self._draw_list.delete()
+        self._draw_list = DrawList(self.renderer, scene, self.flags, static)
         return pixels
 
     def close(self):
         if self.renderer is not None:
             self.platform.make_current()
+            if self._draw_list is not None:
+                self._draw_list.delete()
             self.renderer.delete()
             self.platform.delete_context()
             self.renderer = None

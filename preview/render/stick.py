@@ -98,7 +98,7 @@ class FigureRenderer(_Renderer):
             GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, self._vertex_floats.nbytes, self._vertex_floats)
             GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
         self._place_camera(frame)
-        pixels = self._gl.render(self.scene)
+        pixels = self._gl.render(self.scene, self._static_meshes)
         if self._vbo is None:        # the first render put the primitive in the context
             self._vbo = _vertex_buffer(self._primitive, self._vertex_floats.nbytes)
         return pixels, (self._edge_box(frame) if self._smooth else None)
