@@ -29,8 +29,8 @@ def render_file(args) -> str:
     Everything is checked before any rendering: the output path and format,
     the picture options, the motion and the skeleton.
     """
-    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
-    from ...write import check_output_fits, check_output_path, open_writer, output_kind, write_frames, writer_class
+    from ... import encoder
+    from ...write import check_output_fits, check_output_path, output_kind, writer_class
 
     if args.sheet is not None:
         if args.format:
@@ -50,6 +50,25 @@ def render_file(args) -> str:
     w, h = options.size
     # Frames the output cannot hold, or cannot keep in memory (WebP/APNG, a sheet): refused up front.
     check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
+    # A long streamed output is smoothed and encoded in a second process, started now so that
+    # it imports while this one loads the renderer (preview.encoder).
+    apart = None
+    if shown is None and not args.labels and not writer_type.held_bytes_per_pixel \
+            and encoder.worthwhile(len(times)):
+        apart = encoder.EncodingProcess()
+    try:
+        return _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart)
+    finally:
+        if apart is not None:
+            apart.abort()              # nothing if it committed; else its temporary files go
+
+
+def _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart) -> str:
+    from ... import encoder
+    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
+    from ...write import open_writer, write_frames
+
+    w, h = options.size
     label_joints = None                                     # the stick figure's own joints
     if model is None:
         # Posed a chunk of frames at a time, checked and planned in a first pass: memory flat in frames.
@@ -79,12 +98,17 @@ def render_file(args) -> str:
         palette_frames = None
         if writer_type.palette_samples:
             palette_frames = [palette_sample(f) for f in frames(spread(len(times), writer_type.palette_samples))]
-        writer = open_writer(args.output, kind, fps=args.fps, loop=loop, palette_frames=palette_frames,
-                             labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
-        stream = frames(shown)
-        if shown is None:
-            stream = progress(stream, len(times), args.quiet, args.output)
-        write_frames(stream, writer)
+        opening = dict(fps=args.fps, loop=loop, palette_frames=palette_frames,
+                       labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
+        if apart is not None:
+            writer = apart.open(args.output, kind, **opening)
+            encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
+        else:
+            writer = open_writer(args.output, kind, **opening)
+            stream = frames(shown)
+            if shown is None:
+                stream = progress(stream, len(times), args.quiet, args.output)
+            write_frames(stream, writer)
     return f"wrote {args.output}: {writer.summary(args.fps, loop)}"
 
 

@@ -1,0 +1,161 @@
+"""Smoothing and encoding in a second process (preview.encoder): the output one process writes, the
+child's errors raised in the parent, and nothing left behind however the run stops."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_main
+from preview import encoder
+from preview.errors import OutputError
+from preview.render.antialias import smooth_edges
+from preview.write import open_writer, write_frames
+from support.images import read_gif, read_video
+
+WOLF = ROOT / "assets/skeletons/wolf.json"
+TROT = ROOT / "assets/motions/wolf_trot.mot"
+IDLE = ROOT / "assets/motions/wolf_idle.mot"
+
+
+def drawn(n=6, size=(48, 64)):
+    """Pictures with hard diagonal edges (what smoothing changes) and the boxes to smooth them in."""
+    height, width = size
+    y, x = np.mgrid[:height, :width]
+    out = []
+    for i in range(n):
+        pixels = np.full((height, width, 3), 230, np.uint8)
+        inside = (x - 2 * i) > 0.6 * y + 5
+        pixels[inside] = (40, 90, 160)
+        out.append((pixels, (4, 4, width - 4, height - 4)))
+    return out
+
+
+def in_one_process(items, target, kind, **options):
+    frames = [smooth_edges(p, box) for p, box in items]
+    write_frames(frames, open_writer(target, kind, fps=30, loop=True, **options))
+    return frames
+
+
+def apart(items, target, kind, **options):
+    process = encoder.EncodingProcess().open(target, kind, fps=30, loop=True, **options)
+    encoder.write_drawn(((p.copy(), box) for p, box in items), process)
+    return process
+
+
+@pytest.mark.parametrize("kind, name", [("gif", "a.gif"), ("png-dir", "frames"), ("mp4", "a.mp4")])
+def test_the_second_process_writes_what_one_process_writes(tmp_path, kind, name):
+    items = drawn()
+    palette = {"palette_frames": [items[0][0]]} if kind == "gif" else {}
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    smoothed = in_one_process(items, str(tmp_path / "one" / name), kind, **palette)
+    assert not np.array_equal(smoothed[0], items[0][0])              # the smoothing did something
+    process = apart(items, str(tmp_path / "two" / name), kind, **palette)
+    assert process.count == len(items) and process.size == (64, 48)
+    assert process.summary(30, True).startswith("6 frames, 64×48, 0.20 s")
+    one, two = tmp_path / "one" / name, tmp_path / "two" / name
+    if kind == "gif":
+        (a, *a_rest), (b, *b_rest) = read_gif(one), read_gif(two)
+        assert len(a) == len(items) and np.array_equal(a, b) and a_rest == b_rest
+    elif kind == "mp4":
+        a, b = read_video(one)[1], read_video(two)[1]
+        assert len(a) == len(items) and np.array_equal(a, b)
+    else:
+        files = sorted(os.listdir(one))
+        assert files == sorted(os.listdir(two)) and len(files) == len(items)
+        assert all((one / f).read_bytes() == (two / f).read_bytes() for f in files)
+    assert sorted(os.listdir(tmp_path / "two")) == [name]             # no temporary file left
+
+
+def test_an_error_in_the_second_process_is_raised_in_the_first_and_leaves_nothing(tmp_path):
+    items = drawn(4)
+    items[2] = (np.zeros((10, 10, 3), np.uint8), None)                # another size
+    target = str(tmp_path / "a.gif")
+    with pytest.raises(OutputError, match="frame 2 is 10×10, the first was 64×48") as caught:
+        apart(items, target, "gif", palette_frames=[items[0][0]])
+    assert caught.value.file == target
+    assert os.listdir(tmp_path) == []
+
+
+def test_an_output_that_cannot_be_opened_is_the_writers_error(tmp_path):
+    (tmp_path / "taken").write_text("a file where the directory should be")
+    with pytest.raises(OutputError, match="cannot write") as caught:
+        apart(drawn(2), str(tmp_path / "taken" / "frames"), "png-dir")
+    assert "taken" in caught.value.file
+
+
+def test_an_interrupt_midway_leaves_nothing(tmp_path):
+    def frames():
+        for i, item in enumerate(drawn(8)):
+            if i == 5:
+                raise KeyboardInterrupt
+            yield item
+
+    process = encoder.EncodingProcess().open(str(tmp_path / "a.gif"), "gif", fps=30, loop=True,
+                                             palette_frames=[drawn(1)[0][0]])
+    with pytest.raises(KeyboardInterrupt):
+        encoder.write_drawn(frames(), process)
+    assert process._process is None                                   # waited for: it has exited
+    assert os.listdir(tmp_path) == []                                 # and removed its file first
+
+
+def test_a_killed_parent_leaves_nothing(tmp_path):
+    """SIGKILL of the drawing process: the encoding process reads end-of-file, removes its
+    temporary file and exits."""
+    script = (
+        "import os, signal, sys\n"
+        "import numpy as np\n"
+        "from preview import encoder\n"
+        "p = encoder.EncodingProcess().open(sys.argv[1], 'gif', fps=30, loop=True,\n"
+        "                                   palette_frames=[np.zeros((32, 32, 3), np.uint8)])\n"
+        "for i in range(5):\n"
+        "    p.add(np.full((32, 32, 3), 20 * i, np.uint8))\n"
+        "import time; time.sleep(0.5)\n"
+        "print(p._process.pid, flush=True)\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-c", script, str(tmp_path / "a.gif")], capture_output=True,
+                          text=True, env=env, timeout=60)
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
+    child = int(proc.stdout.split()[0])
+    deadline = time.monotonic() + 20
+    while os.path.exists(f"/proc/{child}") and time.monotonic() < deadline:
+        if open(f"/proc/{child}/stat").read().split()[2] == "Z":
+            break                                                      # exited, not yet reaped
+        time.sleep(0.05)
+    assert os.listdir(tmp_path) == []
+
+
+def test_a_long_output_is_encoded_apart_with_the_same_frames(tmp_path, monkeypatch):
+    started = []
+
+    class Recording(encoder.EncodingProcess):
+        def __init__(self):
+            started.append(self)
+            super().__init__()
+
+    monkeypatch.setattr(encoder, "EncodingProcess", Recording)
+    common = (TROT, "--skeleton", WOLF, "--fps", "60", "--size", "96x96", "-q")   # 49 frames
+    assert run_main(*common, "-o", tmp_path / "two.gif").returncode == 0
+    assert len(started) == 1
+    assert 49 >= encoder.MIN_FRAMES
+    monkeypatch.setattr(encoder, "MIN_FRAMES", 10**9)
+    assert run_main(*common, "-o", tmp_path / "one.gif").returncode == 0
+    assert len(started) == 1
+    one, two = read_gif(tmp_path / "one.gif"), read_gif(tmp_path / "two.gif")
+    assert len(one[0]) == 49 and np.array_equal(one[0], two[0]) and one[1:] == two[1:]
+
+
+def test_batch_workers_encode_in_their_own_process(tmp_path):
+    """A --jobs worker is a daemon process, which may not start one: it encodes in threads."""
+    out = tmp_path / "out"
+    proc = run_main(TROT, IDLE, "--skeleton", WOLF, "--fps", "60", "--size", "64x64", "--jobs", "2", "-o", out)
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(os.listdir(out)) == ["wolf_idle.gif", "wolf_trot.gif"]
