@@ -5,9 +5,14 @@
 Why not Pillow: Pillow's encoder tries its row filters on every row and
 costs about 10 ms of CPU for a 480 × 480 frame at ``compress_level=1``.
 Rendered frames are mostly flat colour, which deflate compresses well
-without any filter: this takes about 3 ms for the same frame, the file is
-no larger (49 KB against 57 KB), and ``zlib.compress`` releases the GIL, so
-it overlaps with rendering on another core.
+without any filter: zlib's level 1 takes about 2 ms for the same frame, and
+the file is no larger (49 KB against 57 KB).
+
+The deflate is Intel's ISA-L (the ``isal`` package, ``isal_zlib.compress``):
+the same zlib stream format, at level 1 0.33 ms for a 480 × 480 frame of
+the benchmark against zlib's 2.0 ms, and a little smaller (36.9 KB against
+37.8 KB). Where ``isal`` cannot be installed, zlib's own at the same level
+writes the same pictures, slower. Both release the GIL.
 
 The layout is the PNG specification's (W3C, PNG Second Edition, 2003) [doc]:
 the 8-byte signature, then chunks of ``length (u32 BE) · type (4 ASCII) ·
@@ -22,6 +27,11 @@ import zlib
 
 import numpy as np
 
+try:
+    from isal.isal_zlib import compress as deflate
+except ImportError:                    # no wheel for this platform: the same stream, about 6x slower
+    from zlib import compress as deflate
+
 SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 #: IHDR's data, as the specification lists it (big-endian).
@@ -31,7 +41,7 @@ IHDR = np.dtype([("width", ">u4"), ("height", ">u4"), ("bit_depth", "u1"), ("col
 COLOR_TYPE_RGB, BIT_DEPTH = 2, 8
 #: Row filter type 0 (None): the row's bytes as they are.
 FILTER_NONE = 0
-#: zlib level: 1 is the fastest that still compresses flat areas well.
+#: Deflate level (ISA-L's 0–3, zlib's 1–9): 1 is the fastest that still compresses flat areas well.
 LEVEL = 1
 
 
@@ -53,5 +63,5 @@ def encode_png(pixels: np.ndarray, level: int = LEVEL) -> bytes:
     rows = np.empty((height, 1 + 3 * width), dtype=np.uint8)
     rows[:, 0] = FILTER_NONE
     rows[:, 1:] = pixels.reshape(height, 3 * width)
-    return (SIGNATURE + chunk(b"IHDR", header.tobytes()) + chunk(b"IDAT", zlib.compress(rows, level))
+    return (SIGNATURE + chunk(b"IHDR", header.tobytes()) + chunk(b"IDAT", deflate(rows, level))
             + chunk(b"IEND", b""))

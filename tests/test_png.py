@@ -51,3 +51,15 @@ def test_refuses_what_is_not_rgb8():
         encode_png(np.zeros((4, 4), np.uint8))
     with pytest.raises(ValueError):
         encode_png(np.zeros((4, 4, 3), np.float32))
+
+
+def test_the_deflate_is_isal_where_it_is_installed():
+    """isal is a dependency: the fast deflate must be the one in use (the zlib fallback is for
+    platforms without its wheel), and its stream is one zlib decompresses."""
+    from preview import png
+
+    assert png.deflate.__module__.startswith("isal")
+    pixels = np.random.default_rng(3).integers(0, 4, (40, 50, 3), dtype=np.uint8) * 60
+    (_, ihdr), (_, idat), _ = chunks(encode_png(pixels))
+    rows = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(40, 1 + 150)
+    assert (rows[:, 0] == 0).all() and np.array_equal(rows[:, 1:].reshape(40, 50, 3), pixels)
