@@ -16,17 +16,24 @@ frames), and only for motions long enough to repay starting a Python
 (:data:`MIN_FRAMES`); :func:`preview.write.write_frames` does the rest in
 threads of one process.
 
-The protocol, over one :func:`multiprocessing.Pipe`: the parent sends
-``("open", kind, target, options)``, then per frame ``("frame", shape,
-box)`` followed by the pixels as raw bytes, then ``("commit",)``; the child
-answers ``("done", count, size)`` or ``("error", exception)``. An error in the
+The child is ``python -m preview.encoder FD``, in a session of its own, and
+the protocol runs over a socket pair (a
+:class:`multiprocessing.connection.Connection` on each end). The frames
+themselves go through a ring of slots in a shared, unlinked file (in
+``/dev/shm``): a copy into memory both processes map, where a socket would
+copy twice through the kernel (0.4–0.7 ms a 480 × 480 frame in the drawing
+process). The parent sends ``("open", kind, target, options)``, at the
+first frame ``("ring", slots, shape)``, then per frame ``("frame", slot,
+box)`` once the pixels are in the slot, then ``("commit",)``; the child
+copies each frame out, answers ``("free", slot)``, and at the end ``("done",
+count, size)``, or ``("error", exception)`` when something fails. An error in the
 child is sent when it happens; the child then reads and drops frames until
 the parent, which looks before every frame, stops. To abort, the parent just
 closes its end: the child, reading end-of-file (also when the parent was
 killed), aborts its writer (its temporary files go) and exits. The child
-ignores SIGINT and SIGTERM: an interrupt is the parent's to handle, and a
-Ctrl-C that reaches the whole process group must not kill the child before
-it has cleaned up.
+ignores SIGINT and SIGTERM and is in a process group of its own: an
+interrupt is the parent's to handle, and must not kill the child before it
+has cleaned up.
 """
 
 from __future__ import annotations
@@ -34,12 +41,18 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
+import sys
+import tempfile
 
 import numpy as np
 
 #: Fewest frames an output needs before it is encoded in a second process: starting one (a
 #: Python, numpy, Pillow) costs about 0.3 s of CPU, on the core the start-up leaves idle.
 MIN_FRAMES = 48
+#: Frames that may wait for the child, in the shared ring: at most this many, and no more than
+#: RING_BYTES of them (but at least one).
+RING_SLOTS = 4
+RING_BYTES = 64 * 2**20
 #: How long the parent waits for the child to finish cleaning up after an abort, seconds.
 ABORT_WAIT_S = 30.0
 
@@ -66,11 +79,31 @@ class EncodingProcess:
     """
 
     def __init__(self):
-        context = multiprocessing.get_context("spawn")      # no fork of a process that holds GL threads
-        self._conn, child = context.Pipe()
-        self._process = context.Process(target=_serve, args=(child,), name="mot-preview-encode", daemon=False)
-        self._process.start()
-        child.close()
+        import socket
+        import subprocess
+        import sys
+        from multiprocessing.connection import Connection
+
+        ours, theirs = socket.socketpair()
+        # The frames travel through a shared file (in memory where /dev/shm is), unlinked from the
+        # start so that nothing stays behind however either process ends; sized at the first frame.
+        self._shared = tempfile.TemporaryFile(dir="/dev/shm" if os.path.isdir("/dev/shm") else None)
+        # Its own Python, not multiprocessing's "spawn", which would run the caller's main
+        # module again (a script without a __main__ guard would start over). Its own session
+        # too: a Ctrl-C at the terminal reaches this process, which then aborts it.
+        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (package_root,
+                                                                         os.environ.get("PYTHONPATH")))))
+        try:
+            fds = (theirs.fileno(), self._shared.fileno())
+            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds)],
+                                             pass_fds=fds, env=env, start_new_session=True,
+                                             stdin=subprocess.DEVNULL)
+        finally:
+            theirs.close()
+        self._conn = Connection(ours.detach())
+        self._ring = None            # (H, W, 3) uint8 views of the shared file's slots
+        self._free: list[int] = []   # slots the child has read
         self._writer_class = None
         self.target = None
         self.count = 0
@@ -87,12 +120,40 @@ class EncodingProcess:
 
     def add(self, pixels: np.ndarray, box=None) -> None:
         """Send the next frame, (H, W, 3) uint8, to be smoothed inside ``box`` (None: as it is) and
-        written; raises the child's error if it has had one."""
-        self._raise_sent_error()
-        pixels = np.ascontiguousarray(pixels, dtype=np.uint8)
-        self._conn.send(("frame", pixels.shape, box))
-        self._conn.send_bytes(pixels.reshape(-1))            # flat: a memoryview counts the first axis
+        written; raises the child's error if it has had one. Waits while every slot of the ring is
+        still unread (at most :data:`RING_BYTES` of frames, at least one, wait for the child)."""
+        pixels = np.asarray(pixels, dtype=np.uint8)
+        if self._ring is None:
+            self._make_ring(pixels.shape)
+        while self._conn.poll() or not self._free:
+            self._take(self._receive())
+        if pixels.shape == self._ring[0].shape:
+            slot = self._free.pop()
+            np.copyto(self._ring[slot], pixels)
+            self._conn.send(("frame", slot, box))
+        else:                        # another size: the writer will say so; through the socket
+            pixels = np.ascontiguousarray(pixels)
+            self._conn.send(("bytes", pixels.shape, box))
+            self._conn.send_bytes(pixels.reshape(-1))        # flat: a memoryview counts the first axis
         self.count += 1
+
+    def _make_ring(self, shape) -> None:
+        import mmap
+
+        nbytes = int(np.prod(shape))
+        slots = max(1, min(RING_SLOTS, RING_BYTES // max(nbytes, 1)))
+        self._shared.truncate(slots * nbytes)
+        memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
+        self._ring = np.frombuffer(memory, dtype=np.uint8).reshape(slots, *shape)
+        self._free = list(range(slots))
+        self._conn.send(("ring", slots, tuple(shape)))
+
+    def _take(self, reply) -> None:
+        """Act on one message from the child: a slot read, or its error (raised)."""
+        if reply[0] == "free":
+            self._free.append(reply[1])
+        elif reply[0] == "error":
+            raise reply[1]
 
     def commit(self) -> None:
         """Finish the output in the child and wait for it; raises what the child raised."""
@@ -103,8 +164,7 @@ class EncodingProcess:
                 if reply[0] == "done":
                     _, self.count, self.size = reply
                     break
-                if reply[0] == "error":
-                    raise reply[1]
+                self._take(reply)
         except BaseException:
             self.abort()
             raise
@@ -120,31 +180,31 @@ class EncodingProcess:
         writer.target, writer.count, writer.size = self.target, self.count, self.size
         return writer.summary(fps, loop)
 
-    def _raise_sent_error(self) -> None:
-        if self._conn.poll():
-            reply = self._receive()
-            if reply[0] == "error":
-                raise reply[1]
-
     def _receive(self):
         try:
             return self._conn.recv()
         except (EOFError, OSError):
-            code = self._process.exitcode if not self._process.is_alive() else None
             from .errors import OutputError
+            code = self._process.poll()
             raise OutputError(f"the encoding process stopped (exit status {code})", file=self.target) from None
 
     def _close(self) -> None:
         if self._conn is not None:
             self._conn.close()
             self._conn = None
+        self._ring = None
+        if self._shared is not None:
+            self._shared.close()
+            self._shared = None
         if self._process is not None:
-            self._process.join(ABORT_WAIT_S)
-            if self._process.is_alive():      # stuck: it cannot clean up now
+            try:
+                self._process.wait(ABORT_WAIT_S)
+            except Exception:  # noqa: BLE001  (stuck, or interrupted while waiting: it cannot clean up now)
                 self._process.kill()
-                self._process.join()
-            self._process.close()
-            self._process = None
+                self._process.wait()
+                raise
+            finally:
+                self._process = None
 
     def __enter__(self):
         return self
@@ -162,14 +222,14 @@ class EncodingProcess:
             pass
 
 
-def _serve(conn) -> None:
+def _serve(conn, shared_fd: int) -> None:
     """The child: open the writer, smooth and add each frame, commit; abort on end-of-file."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    import mmap
+
     from .render.antialias import smooth_edges
     from .write import open_writer
 
-    writer, failed = None, False
+    writer, failed, ring = None, False, None
     try:
         while True:
             message = conn.recv()
@@ -179,10 +239,19 @@ def _serve(conn) -> None:
                     writer = open_writer(target, kind, **options)
                 except BaseException as exc:  # noqa: BLE001  (handed to the parent)
                     failed = _send_error(conn, exc)
-            elif message[0] == "frame":
-                _, shape, box = message
-                pixels = np.empty(shape, dtype=np.uint8)   # a new array each frame: a writer may keep it
-                conn.recv_bytes_into(pixels.reshape(-1))       # a flat view: the size is counted in items
+            elif message[0] == "ring":
+                _, slots, shape = message
+                nbytes = slots * int(np.prod(shape))
+                ring = np.frombuffer(mmap.mmap(shared_fd, nbytes), dtype=np.uint8).reshape(slots, *shape)
+            elif message[0] in ("frame", "bytes"):
+                if message[0] == "frame":
+                    _, slot, box = message
+                    pixels = ring[slot].copy()              # a new array each frame: a writer may keep it
+                    conn.send(("free", slot))
+                else:
+                    _, shape, box = message
+                    pixels = np.empty(shape, dtype=np.uint8)
+                    conn.recv_bytes_into(pixels.reshape(-1))   # a flat view: the size is counted in items
                 if failed:
                     continue
                 try:
@@ -236,3 +305,11 @@ def write_drawn(drawn, process: EncodingProcess) -> int:
         process.abort()
         raise
     return process.count
+
+
+if __name__ == "__main__":          # the child: python -m preview.encoder FD
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    from multiprocessing.connection import Connection
+
+    _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))
