@@ -178,28 +178,32 @@ class GifWriter(Writer):
     def _add(self, frame: np.ndarray) -> None:
         from PIL import GifImagePlugin
 
-        image = self._quantize(frame)
-        indices = np.asarray(image)
+        height, width = frame.shape[:2]
         delay_cs = gif_delay_cs(self.count, self.fps)
         if self._fh is None:
+            image = self._quantize(frame)
             self._output = atomic_output(self.target, suffix=".gif")
             self._fh = self._output.own(open(self._output.path, "wb"))
             info = {"loop": 0} if self.loop else {}
             header, _ = GifImagePlugin.getheader(image, info=info)
             self._fh.write(b"".join(header))
-            box = (0, 0, indices.shape[1], indices.shape[0])
+            box = (0, 0, width, height)
+            self._previous = np.empty_like(frame)
         else:
-            changed = indices != self._previous
-            rows, cols = np.flatnonzero(changed.any(axis=1)), np.flatnonzero(changed.any(axis=0))
-            del changed
+            # Only the rectangle whose colours changed is quantized and stored: each pixel maps to
+            # the palette on its own, so the pixels outside it would map as they did before.
+            changed = np.not_equal(frame, self._previous).reshape(height, 3 * width)
+            rows = np.flatnonzero(changed.any(axis=1))
             if len(rows) == 0:  # identical frame: still needs its own delay
                 box = (0, 0, 1, 1)
             else:
+                cols = np.flatnonzero(changed[rows[0]:rows[-1] + 1].any(axis=0)) // 3
                 box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
-        self._previous = indices
-        part = image if box == (0, 0, indices.shape[1], indices.shape[0]) else image.crop(box)  # stays "P"
+            del changed
+            image = self._quantize(np.ascontiguousarray(frame[box[1]:box[3], box[0]:box[2]]))
+        np.copyto(self._previous, frame)           # a copy: the caller may reuse its array
         # Disposal 1: leave the frame in place, the next one draws only what changed over it.
-        chunks = GifImagePlugin.getdata(part, offset=box[:2], duration=delay_cs * 10, disposal=1)
+        chunks = GifImagePlugin.getdata(image, offset=box[:2], duration=delay_cs * 10, disposal=1)
         self._fh.write(b"".join(chunks))
 
     def _commit(self) -> None:
