@@ -23,9 +23,16 @@ class Mp4Writer(Writer):
     yuv420p stores colour at half resolution, so both sides must be even: a
     frame of odd width or height is padded by repeating its last column or
     row (:func:`even_size`; ``padded`` says whether it was). ``crf`` is
-    x264's constant rate factor (18: visually lossless for flat figures). The
-    file is "fast start" (index first), so a browser plays it while loading.
+    x264's constant rate factor (18: visually lossless for flat figures), and
+    ``preset`` its speed: ``veryfast`` costs half of the default ``medium``'s
+    CPU (0.86 against 1.53 s for 300 frames of the benchmark at 480 × 480),
+    and on rendered figures gives a file no larger (474 against 510 KB) at
+    0.6 dB less PSNR (37.8 against 38.4 dB). The file is "fast start" (index
+    first), so a browser plays it while loading.
     """
+
+    #: x264's preset (see above).
+    preset = "veryfast"
 
     kind, extension = "mp4", ".mp4"
 
@@ -62,7 +69,7 @@ class Mp4Writer(Writer):
                 self._output.path, even_size(width, height), fps=float(self.fps), codec="libx264",
                 pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=None, macro_block_size=1,
                 ffmpeg_log_level="error",
-                output_params=["-crf", str(self.crf), "-movflags", "+faststart", "-f", "mp4"])
+                output_params=["-crf", str(self.crf), "-preset", self.preset, "-movflags", "+faststart", "-f", "mp4"])
         except (OSError, RuntimeError) as exc:
             raise OutputError(f"cannot start ffmpeg: {exc}", file=self.target) from None
 
