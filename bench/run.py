@@ -292,6 +292,17 @@ def main(argv=None) -> int:
                 runs[who].append(run_command(cmd))
         for who, rs in runs.items():
             whole[who, kind] = (median([r[0] for r in rs]), max(r[1] for r in rs), median([r[2] for r in rs]))
+    # The skinned --model path, whole command: the bundled creature's walk (41 frames) slowed to
+    # whole_frames output frames, as a GIF, against the stick figure of the same motion and
+    # skeleton in the same run (the baseline cannot draw a game model).
+    creature = ROOT / "assets/game/creature.dat"
+    slowed = ["--speed", f"{40 / (whole_frames - 0.5):.9f}", "--size", f"{args.size}x{args.size}", "-q"]
+    model_runs = {"stick": [], "model": []}
+    for _ in range(repeats):
+        model_runs["stick"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--skeleton",
+                                                f"{creature}:0000.md", "-o", f"{work}/stick.gif", *slowed]))
+        model_runs["model"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--model",
+                                                f"{creature}:0000.md", "-o", f"{work}/model.gif", *slowed]))
     print(f"\nwhole command, {whole_frames} frames, {args.size}x{args.size} (median of {repeats}; load average "
           f"{load_before} before, {load()} after)")
     print("                                          wall s   CPU s   ms/frame   peak RSS MB")
@@ -310,6 +321,11 @@ def main(argv=None) -> int:
     for kind, _ in outputs:
         (bw, _, bc), (ow, _, oc) = whole["baseline", kind], whole["ours", kind]
         print(f"  {kind:12s} {bw:7.2f} / {ow:6.2f} s = {bw / ow:5.1f}x   {bc:7.2f} / {oc:6.2f} s = {bc / oc:5.1f}x")
+    stick, model = ({k: median([r[i] for r in model_runs[who]]) for i, k in ((0, "wall"), (2, "cpu"))}
+                    for who in ("stick", "model"))
+    print(f"  --model GIF (the bundled creature's walk, {whole_frames} frames): {model['wall']:.2f} s wall, "
+          f"{model['cpu']:.2f} s CPU; its stick figure {stick['wall']:.2f} s, {stick['cpu']:.2f} s: "
+          f"{model['wall'] / stick['wall']:.2f}x wall, {model['cpu'] / stick['cpu']:.2f}x CPU")
     from skinned import compare as compare_skinned  # bench/skinned.py: the --model mesh on the same poses
     compare_skinned(motion, skeleton, args.size)
     long_and_large(work, skel_path, skeleton_json, args, repeats)
