@@ -26,7 +26,9 @@ process). The parent sends ``("open", kind, target, options)``, at the
 first frame ``("ring", slots, shape)``, then per frame ``("frame", slot,
 box)`` once the pixels are in the slot, then ``("commit",)``; the child
 copies each frame out, answers ``("free", slot)``, and at the end ``("done",
-count, size)``, or ``("error", exception)`` when something fails. An error in the
+count, size)``, or ``("error", exception)`` when something fails; a library
+warning in the child is ``("warn", message)``, which the parent reports as
+its own. An error in the
 child is sent when it happens; the child then reads and drops frames until
 the parent, which looks before every frame, stops. To abort, the parent just
 closes its end: the child, reading end-of-file (also when the parent was
@@ -149,9 +151,12 @@ class EncodingProcess:
         self._conn.send(("ring", slots, tuple(shape)))
 
     def _take(self, reply) -> None:
-        """Act on one message from the child: a slot read, or its error (raised)."""
+        """Act on one message from the child: a slot read, a warning (passed on), its error (raised)."""
         if reply[0] == "free":
             self._free.append(reply[1])
+        elif reply[0] == "warn":
+            from .log import warn
+            warn(reply[1])
         elif reply[0] == "error":
             raise reply[1]
 
@@ -230,6 +235,7 @@ def _serve(conn, shared_fd: int) -> None:
     from .write import open_writer
 
     writer, failed, ring = None, False, None
+    _forward_warnings(conn)
     try:
         while True:
             message = conn.recv()
@@ -275,6 +281,21 @@ def _serve(conn, shared_fd: int) -> None:
             writer.abort()
     finally:
         conn.close()
+
+
+def _forward_warnings(conn) -> None:
+    """Send the child's library warnings (the ``preview`` logger) to the parent, which reports
+    them as its own: the user sees them as the command's, in order with its other output."""
+    import logging
+
+    from .log import logger
+
+    class Forward(logging.Handler):
+        def emit(self, record):
+            conn.send(("warn", record.getMessage()))
+
+    logger.addHandler(Forward(logging.WARNING))
+    logger.propagate = False
 
 
 def _send_error(conn, exc: BaseException) -> bool:

@@ -35,6 +35,7 @@ import numpy as np
 from . import interrupt
 from .animation import ApngWriter, WebpWriter
 from .errors import OutputError
+from .log import warn
 from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
 from .oserror import output_error
 from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
@@ -270,9 +271,35 @@ class PngWriter(Writer):
         for output in self._pending:
             output.commit()
         self._pending = []
+        if not self.single:
+            self._remove_stale()
         directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
         for directory in directories:
             fsync_directory(directory)
+
+    def _remove_stale(self) -> None:
+        """Remove the frames an earlier, longer run left under the same names, past this run's
+        last: a sequence must not go on with another motion's frames. Only files named exactly
+        as this writer names a frame go, and a warning says so."""
+        directory, pattern = os.path.split(os.path.abspath(self.pattern))
+        match = re.search(r"%0?\d*d", pattern)
+        prefix, suffix = pattern[:match.start()], pattern[match.end():]
+        number = re.compile(re.escape(prefix) + r"(\d+)" + re.escape(suffix))
+        last = self.first_number + self.count - 1
+        stale = []
+        with os.scandir(directory) as entries:
+            for entry in entries:
+                found = number.fullmatch(entry.name)
+                if found and int(found.group(1)) > last and pattern % int(found.group(1)) == entry.name \
+                        and entry.is_file(follow_symlinks=False):
+                    stale.append((int(found.group(1)), entry.path))
+        for _, path in stale:
+            os.unlink(path)
+        if stale:
+            numbers = sorted(n for n, _ in stale)
+            warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
+                 f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
+                 f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
 
     def _abort(self) -> None:
         for output in self._pending:
