@@ -55,8 +55,15 @@ MIN_FRAMES = 48
 #: RING_BYTES of them (but at least one).
 RING_SLOTS = 4
 RING_BYTES = 64 * 2**20
+#: How long the parent waits for the child to say it has started, seconds (it takes about 0.3).
+READY_WAIT_S = 60.0
 #: How long the parent waits for the child to finish cleaning up after an abort, seconds.
 ABORT_WAIT_S = 30.0
+
+
+class EncoderUnavailable(Exception):
+    """The encoding process could not start (its Python or this package is not at hand there);
+    the caller encodes in its own process instead."""
 
 
 def worthwhile(frames: int) -> bool:
@@ -98,9 +105,12 @@ class EncodingProcess:
                                                                          os.environ.get("PYTHONPATH")))))
         try:
             fds = (theirs.fileno(), self._shared.fileno())
+            # Its stderr is kept aside: it has nothing to say while it works (warnings and errors come
+            # over the socket), and if it cannot start, its last line goes into one message.
+            self._stderr = tempfile.TemporaryFile()
             self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds)],
                                              pass_fds=fds, env=env, start_new_session=True,
-                                             stdin=subprocess.DEVNULL)
+                                             stdin=subprocess.DEVNULL, stderr=self._stderr)
         finally:
             theirs.close()
         self._conn = Connection(ours.detach())
@@ -117,7 +127,17 @@ class EncodingProcess:
 
         self._writer_class = writer_class(kind, target)
         self.target = target
-        self._conn.send(("open", kind, target, options))
+        ready = None
+        try:
+            if self._conn.poll(READY_WAIT_S):
+                ready = self._conn.recv()             # sent once its imports are done
+                self._conn.send(("open", kind, target, options))
+        except (EOFError, OSError):
+            pass
+        if ready != ("ready",):
+            if self._process.poll() is None:
+                self._process.kill()
+            raise EncoderUnavailable(f"the encoding process did not start ({self._stopped()})")
         return self
 
     def add(self, pixels: np.ndarray, box=None) -> None:
@@ -127,13 +147,14 @@ class EncodingProcess:
         pixels = np.asarray(pixels, dtype=np.uint8)
         if self._ring is None:
             self._make_ring(pixels.shape)
-        while self._conn.poll() or not self._free:
+        ringed = len(self._ring) and pixels.shape == self._ring.shape[1:]
+        while self._conn.poll() or (ringed and not self._free):
             self._take(self._receive())
-        if pixels.shape == self._ring[0].shape:
+        if ringed:
             slot = self._free.pop()
             np.copyto(self._ring[slot], pixels)
             self._conn.send(("frame", slot, box))
-        else:                        # another size: the writer will say so; through the socket
+        else:                        # no ring, or another size (the writer will say so): the socket
             pixels = np.ascontiguousarray(pixels)
             self._conn.send(("bytes", pixels.shape, box))
             self._conn.send_bytes(pixels.reshape(-1))        # flat: a memoryview counts the first axis
@@ -144,7 +165,13 @@ class EncodingProcess:
 
         nbytes = int(np.prod(shape))
         slots = max(1, min(RING_SLOTS, RING_BYTES // max(nbytes, 1)))
-        self._shared.truncate(slots * nbytes)
+        try:
+            # Reserved now: a full /dev/shm (Docker's is 64 MiB) would otherwise kill the process
+            # with SIGBUS at the first write into a page it cannot hold.
+            os.posix_fallocate(self._shared.fileno(), 0, slots * nbytes)
+        except OSError:
+            self._ring = np.empty((0, *shape), dtype=np.uint8)      # no ring: every frame over the socket
+            return
         memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
         self._ring = np.frombuffer(memory, dtype=np.uint8).reshape(slots, *shape)
         self._free = list(range(slots))
@@ -190,17 +217,28 @@ class EncodingProcess:
             return self._conn.recv()
         except (EOFError, OSError):
             from .errors import OutputError
-            code = self._process.poll()
-            raise OutputError(f"the encoding process stopped (exit status {code})", file=self.target) from None
+            raise OutputError(f"the encoding process stopped ({self._stopped()})", file=self.target) from None
+
+    def _stopped(self) -> str:
+        """How the child ended, for a message: its exit status and the last line it wrote."""
+        try:
+            code = self._process.wait(5)
+        except Exception:  # noqa: BLE001  (still running: say so)
+            code = None
+        self._stderr.seek(0)
+        lines = self._stderr.read().decode("utf-8", "replace").strip().splitlines()
+        said = f": {lines[-1].strip()}" if lines else ""
+        return ("still running" if code is None else f"exit status {code}") + said
 
     def _close(self) -> None:
         if self._conn is not None:
             self._conn.close()
             self._conn = None
         self._ring = None
-        if self._shared is not None:
-            self._shared.close()
-            self._shared = None
+        for file in ("_shared", "_stderr"):
+            if getattr(self, file, None) is not None:
+                getattr(self, file).close()
+                setattr(self, file, None)
         if self._process is not None:
             try:
                 self._process.wait(ABORT_WAIT_S)
@@ -237,6 +275,7 @@ def _serve(conn, shared_fd: int) -> None:
     writer, failed, ring = None, False, None
     _forward_warnings(conn)
     try:
+        conn.send(("ready",))
         while True:
             message = conn.recv()
             if message[0] == "open":

@@ -159,3 +159,30 @@ def test_batch_workers_encode_in_their_own_process(tmp_path):
     proc = run_main(TROT, IDLE, "--skeleton", WOLF, "--fps", "60", "--size", "64x64", "--jobs", "2", "-o", out)
     assert proc.returncode == 0, proc.stderr
     assert sorted(os.listdir(out)) == ["wolf_idle.gif", "wolf_trot.gif"]
+
+
+def test_a_second_process_that_cannot_start_is_a_warning_and_the_command_encodes_itself(tmp_path, monkeypatch):
+    fake = tmp_path / "python"
+    fake.write_text("#!/bin/sh\necho 'ModuleNotFoundError: No module named preview' >&2\nexit 3\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(encoder.sys, "executable", str(fake))
+    proc = run_main(TROT, "--skeleton", WOLF, "--fps", "60", "--size", "48x48", "-q", "-o", tmp_path / "a.gif")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr.splitlines() == [
+        f"mot-preview: warning: {tmp_path / 'a.gif'}: the encoding process did not start (exit status 3: "
+        "ModuleNotFoundError: No module named preview); encoding in this process"]
+    assert len(read_gif(tmp_path / "a.gif")[0]) == 49
+    assert sorted(os.listdir(tmp_path)) == ["a.gif", "python"]
+
+
+def test_frames_go_over_the_socket_when_the_shared_ring_cannot_be_reserved(tmp_path, monkeypatch):
+    """A /dev/shm too small for the ring (Docker gives 64 MiB): no SIGBUS, the same output."""
+    def full(*args):
+        raise OSError(28, "No space left on device")
+
+    items = drawn()
+    in_one_process(items, str(tmp_path / "one.gif"), "gif", palette_frames=[items[0][0]])
+    monkeypatch.setattr(encoder.os, "posix_fallocate", full)
+    process = apart(items, str(tmp_path / "two.gif"), "gif", palette_frames=[items[0][0]])
+    assert process.count == len(items)
+    assert np.array_equal(read_gif(tmp_path / "one.gif")[0], read_gif(tmp_path / "two.gif")[0])

@@ -101,7 +101,14 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
         opening = dict(fps=args.fps, loop=loop, palette_frames=palette_frames,
                        labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
         if apart is not None:
-            writer = apart.open(args.output, kind, **opening)
+            try:
+                apart.open(args.output, kind, **opening)
+            except encoder.EncoderUnavailable as exc:
+                warn(f"{args.output}: {exc}; encoding in this process")
+                apart.abort()
+                apart = None
+        if apart is not None:
+            writer = apart
             encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
         else:
             writer = open_writer(args.output, kind, **opening)
