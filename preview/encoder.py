@@ -1,7 +1,7 @@
 """Smoothing and encoding in a second process, while the first one draws: both cores busy without a shared GIL.
 
-    frames as GL drew them (pixels, edge box) ──EncodingProcess.add──▶ pipe
-        ──second process: smooth_edges → WRITERS[kind].add … commit──▶ the output file(s)
+    frames as GL drew them (pixels, edge box) ──EncodingProcess.add──▶ a shared ring (/dev/shm)
+        ──python -m preview.encoder: smooth_edges → WRITERS[kind].add … commit──▶ the output file(s)
 
 Why a process: on two cores a command's frame is drawing (the main thread and
 llvmpipe's), smoothing its edges and encoding it. As threads of one process
@@ -9,33 +9,37 @@ the three share one GIL; each hands it over thousands of times a frame (every
 numpy call on a few thousand edge pixels), which costs more CPU than it
 saves: measured in one process, drawing and smoothing together took 4.9 ms of
 CPU a frame against 2.3 + 1.4 ms apart. In its own process the smoothing and
-the writer run beside the drawing with nothing shared but a pipe.
+the writer run beside the drawing with nothing shared but the frames.
 
 Only for outputs that stream (GIF, PNG frames, MP4: the writer keeps no
 frames), and only for motions long enough to repay starting a Python
 (:data:`MIN_FRAMES`); :func:`preview.write.write_frames` does the rest in
-threads of one process.
+threads of one process, and so does a command whose second process cannot
+start (:class:`EncoderUnavailable`: it warns and goes on).
 
-The child is ``python -m preview.encoder FD``, in a session of its own, and
-the protocol runs over a socket pair (a
-:class:`multiprocessing.connection.Connection` on each end). The frames
-themselves go through a ring of slots in a shared, unlinked file (in
-``/dev/shm``): a copy into memory both processes map, where a socket would
-copy twice through the kernel (0.4–0.7 ms a 480 × 480 frame in the drawing
-process). The parent sends ``("open", kind, target, options)``, at the
-first frame ``("ring", slots, shape)``, then per frame ``("frame", slot,
-box)`` once the pixels are in the slot, then ``("commit",)``; the child
-copies each frame out, answers ``("free", slot)``, and at the end ``("done",
-count, size)``, or ``("error", exception)`` when something fails; a library
-warning in the child is ``("warn", message)``, which the parent reports as
-its own. An error in the
-child is sent when it happens; the child then reads and drops frames until
-the parent, which looks before every frame, stops. To abort, the parent just
-closes its end: the child, reading end-of-file (also when the parent was
-killed), aborts its writer (its temporary files go) and exits. The child
-ignores SIGINT and SIGTERM and is in a process group of its own: an
-interrupt is the parent's to handle, and must not kill the child before it
-has cleaned up.
+The child is ``python -m preview.encoder SOCKET SHARED`` (two inherited
+file descriptors), in a session of its own, with its stderr kept aside. The
+messages run over a socket pair (a :class:`multiprocessing.connection.Connection`
+on each end); the frames themselves go through a ring of slots in a shared,
+unlinked file in ``/dev/shm``, a copy into memory both processes map where
+the socket would copy twice through the kernel (0.4–0.7 ms a 480 × 480
+frame in the drawing process). Where the ring cannot be reserved (a small
+``/dev/shm``), frames go over the socket.
+
+The child sends ``("ready",)`` once its imports are done. The parent sends
+``("open", kind, target, options)``, at the first frame ``("ring", slots,
+shape)``, then per frame ``("frame", slot, box)`` once the pixels are in the
+slot (``("bytes", shape, box)`` and the raw pixels without a ring), then
+``("commit",)``. The child copies each frame out and answers ``("free",
+slot)``; a library warning in it is ``("warn", message)``, which the parent
+reports as its own; at the end it answers ``("done", count, size)``. An
+error is ``("error", exception)``, sent when it happens; the child then reads
+and drops frames until the parent, which looks before every frame, stops.
+To abort, the parent just closes its end: the child, reading end-of-file
+(also when the parent was killed), aborts its writer (its temporary files
+go) and exits. The child ignores SIGINT and SIGTERM and is in a process
+group of its own: an interrupt is the parent's to handle, and must not kill
+the child before it has cleaned up.
 """
 
 from __future__ import annotations
