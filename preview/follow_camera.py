@@ -17,8 +17,17 @@ import numpy as np
 from .camera import DEFAULT_MARGIN, MIN_DISTANCE, Reach, _pose, _tangents, camera_axes
 
 #: Output frames the follow camera averages the root's path over (about a second at 30 fps,
-#: near one gait cycle, so the hips' sway and bob do not shake the picture).
+#: near one gait cycle, so the hips' sway and bob do not shake the picture). This and the
+#: catch-up windows below are counted at :data:`WINDOW_RATE` output frames a second; at
+#: another rate :func:`frames_at` scales them, so they keep their length in time.
 FOLLOW_WINDOW = 31
+WINDOW_RATE = 30.0
+
+
+def frames_at(window: int, rate: float) -> int:
+    """``window`` (an odd count of frames at :data:`WINDOW_RATE` a second) at ``rate`` output frames a
+    second: the odd count nearest the same time, at least 1."""
+    return 2 * max(0, round((window - 1) / 2 * rate / WINDOW_RATE)) + 1
 
 
 
@@ -103,7 +112,7 @@ def _lower_to(values, ceiling, window: int, averages: int = 1) -> np.ndarray:
 
 def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | None = None, zoom: float = 1.0,
                   pad: float = 0.0, window: int = FOLLOW_WINDOW, catch_up: int = CATCH_UP_WINDOW,
-                  goal: float = FOLLOW_GOAL) -> np.ndarray:
+                  distance_catch_up: int = DISTANCE_CATCH_UP, goal: float = FOLLOW_GOAL) -> np.ndarray:
     """The follow camera's position (F, 3) in camera axes (u, v, w), relative to the anchor, from
     per-frame arrays.
 
@@ -123,7 +132,7 @@ def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | Non
     ``goal`` of the picture (a crouch next to a leap, a figure running out of
     a lagging centre) the centre and then the distance catch up, smoothly
     (:func:`_raise_to`: the centre over ``catch_up`` frames, the distance over
-    :data:`DISTANCE_CATCH_UP`, twice); last, the distance is raised
+    ``distance_catch_up``, twice); last, the distance is raised
     wherever a joint would leave the picture, so every joint stays in it.
     A steady motion needs no catch-up and is framed by the long averages
     alone. With ``distance`` given only the long averages are used.
@@ -157,20 +166,22 @@ def smooth_follow(extremes, span, *, tx: float, ty: float, distance: float | Non
             cv = _lower_to(_raise_to(cv, cv_own - half_v, catch_up), cv_own + half_v, catch_up)
         least = need(cu, cv) - target_w
         reach = moving_average(moving_max(least, window), window)
-        reach = _lower_to(reach, farthest(goal) - target_w, DISTANCE_CATCH_UP, averages=2)
-        reach = _raise_to(reach, least, DISTANCE_CATCH_UP, averages=2)
+        reach = _lower_to(reach, farthest(goal) - target_w, distance_catch_up, averages=2)
+        reach = _raise_to(reach, least, distance_catch_up, averages=2)
         reach = np.maximum(reach, MIN_DISTANCE)
     return np.column_stack([cu, cv, target_w + reach / zoom])
 
 
 def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevation_deg: float = 15.0,
                   distance: float | None = None, zoom: float = 1.0, yfov: float, aspect: float,
-                  margin: float = DEFAULT_MARGIN, pad: float = 0.0, window: int = FOLLOW_WINDOW) -> np.ndarray:
+                  margin: float = DEFAULT_MARGIN, pad: float = 0.0, rate: float = WINDOW_RATE) -> np.ndarray:
     """Camera poses (F, 4, 4) that travel with the root joint, smoothly, keeping the figure large.
 
     Orientation is the same in every frame. The camera's X and Z follow a
-    centred moving average over ``window`` frames of ``positions[:, root]``
-    (:func:`moving_average`), so a gait's sway does not shake the picture.
+    centred moving average over about a second (:data:`FOLLOW_WINDOW` frames
+    at ``rate`` = 30 output frames a second, scaled to another ``rate``) of
+    ``positions[:, root]`` (:func:`moving_average`), so a gait's sway does
+    not shake the picture.
     Relative to that path each frame's centre and distance are smoothed by
     :func:`smooth_follow`: every joint stays in the picture, and the figure
     fills at least :data:`FOLLOW_GOAL` of it where it can (unless
@@ -179,12 +190,11 @@ def follow_camera(positions, *, root: int = 0, azimuth_deg: float = 0.0, elevati
     tx, ty = _tangents(yfov=yfov, aspect=aspect, zoom=zoom, margin=margin, distance=distance)
     points = np.asarray(positions, dtype=np.float64)
     reach = Reach.of(points, camera_axes(azimuth_deg, elevation_deg), tx, ty)
-    return follow_reach(reach, points[:, root], distance=distance, zoom=zoom, pad=pad, window=window,
-                        margin=margin)
+    return follow_reach(reach, points[:, root], distance=distance, zoom=zoom, pad=pad, rate=rate, margin=margin)
 
 
 def follow_reach(reach: Reach, root, *, distance=None, zoom: float = 1.0, pad: float = 0.0,
-                 window: int = FOLLOW_WINDOW, margin: float = DEFAULT_MARGIN) -> np.ndarray:
+                 rate: float = WINDOW_RATE, margin: float = DEFAULT_MARGIN) -> np.ndarray:
     """:func:`follow_camera` from the motion's :class:`Reach` and its root joint's path ``root`` (F, 3).
 
     The anchor (the root's smoothed horizontal path) is subtracted from the
@@ -193,18 +203,22 @@ def follow_reach(reach: Reach, root, *, distance=None, zoom: float = 1.0, pad: f
     drops by ``aw + au/t``; a frame's spans do not move. ``margin``: the one
     the reach's tangents were made with (:func:`_tangents`), so the spans can
     be measured against the whole picture. The smoothing is
-    :func:`smooth_follow`'s.
+    :func:`smooth_follow`'s, its windows scaled to ``rate`` output frames a
+    second (:func:`frames_at`).
     """
     tx, ty, axes = reach.tx, reach.ty, reach.axes
     frames = len(reach.extremes)
     anchor = np.zeros((frames, 3))
+    window = frames_at(FOLLOW_WINDOW, rate)
     anchor[:, [0, 2]] = moving_average(np.asarray(root, dtype=np.float64)[:, [0, 2]], window)
     au, av, aw = (anchor @ axes).T
     shift = np.column_stack([aw + au / tx, aw - au / tx, aw + av / ty, aw - av / ty, aw, aw])
     extremes = reach.extremes - shift                                   # per frame, relative to the anchor
     whole = 1.0 - margin                                                # tangents without the margin
     span = np.maximum(reach.spans[:, 0] * whole / tx, reach.spans[:, 1] * whole / ty)
-    centre = smooth_follow(extremes, span, tx=tx, ty=ty, distance=distance, zoom=zoom, pad=pad, window=window)
+    centre = smooth_follow(extremes, span, tx=tx, ty=ty, distance=distance, zoom=zoom, pad=pad, window=window,
+                           catch_up=frames_at(CATCH_UP_WINDOW, rate),
+                           distance_catch_up=frames_at(DISTANCE_CATCH_UP, rate))
     poses = np.broadcast_to(_pose(axes, np.zeros(3)), (frames, 4, 4)).copy()
     poses[:, :3, 3] = anchor + centre @ axes.T
     return poses

@@ -147,7 +147,8 @@ def render_options(args):
     return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
                          distance=args.distance, zoom=args.zoom, follow=args.follow,
                          backend=args.backend, ground=not args.no_ground,
-                         antialias="none" if args.no_antialias else RenderOptions.antialias)
+                         antialias="none" if args.no_antialias else RenderOptions.antialias,
+                         frame_rate=getattr(args, "fps", RenderOptions.frame_rate))
 
 
 def selected_times(motion: Motion, args):

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import RenderError
+from ..mot.layout import FPS
 
 MIN_SIDE, MAX_SIDE = 16, 8192
 
@@ -34,7 +35,9 @@ class RenderOptions:
     over the read-back pixels, :mod:`preview.antialias`), ``"msaa"`` (4×
     multisampling, about 2.3× the cost of a frame on llvmpipe) or
     ``"none"``; ``True`` and ``False`` are read as ``"msaa"`` and ``"none"``,
-    what they meant before the pass existed.
+    what they meant before the pass existed. ``frame_rate``: output frames a
+    second; a following camera smooths over time, so its windows (counted at
+    30 frames a second) scale with it.
     """
 
     size: tuple[int, int] = (480, 480)
@@ -51,6 +54,7 @@ class RenderOptions:
     background: tuple[float, float, float] = (0.97, 0.97, 0.97)
     yfov: float = 35.0
     antialias: str | bool = "fxaa"
+    frame_rate: float = FPS
 
 
 #: Ways of smoothing edges (RenderOptions.antialias).

@@ -147,7 +147,7 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
                           distance=options.distance)
             cam.camera_axes(options.azimuth, options.elevation)
         if follow:
-            poses = follow_camera.follow_reach(summary.reach, summary.root, **fit)
+            poses = follow_camera.follow_reach(summary.reach, summary.root, rate=options.frame_rate, **fit)
         else:
             poses = cam._pose(summary.reach.axes, cam.fit_reach(summary.reach, **fit))[None]
     except ValueError as exc:
