@@ -98,7 +98,7 @@ def read_mot_bytes(data: bytes) -> Motion:
 def test_dump_holds_one_channel_not_the_whole_document():
     from preview.dumpstream import write_json
 
-    motion = claiming_file(48, 8192)
+    motion = claiming_file(48, 2048)
     sink = Sink()
     tracemalloc.start()
     try:
@@ -106,9 +106,10 @@ def test_dump_holds_one_channel_not_the_whole_document():
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
-    assert sink.chars > 5_000_000
-    # The document would hold 48 × 8192 Python floats in lists (~15 MB); one channel is under 1 MB.
-    assert peak < 4 * 2**20, peak
+    assert sink.chars > 1_500_000
+    # The document would hold 48 × 2048 Python floats in lists (32 bytes each: 3 MiB); one channel
+    # is under 0.5 MiB (the peak grows with the frame count, not with the number of curves).
+    assert peak < 2**20, peak
 
 
 def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
@@ -118,11 +119,11 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
     from support.chains import chain
 
     skeleton = parse_skeleton(chain(128))
-    # Chunks of 256 frames (of 128 bones), pinned here whatever the default: both lengths are
+    # Chunks of 128 frames (of 128 bones), pinned here whatever the default: both lengths are
     # several chunks long and posing them takes a second, not ten.
-    monkeypatch.setattr(posing, "STREAM_CHUNK_JOINTS", 2**15)
+    monkeypatch.setattr(posing, "STREAM_CHUNK_JOINTS", 2**14)
     peaks = []
-    for frames in (512, 4096):
+    for frames in (256, 2048):
         motion = Motion(frames, True, [Curve.make(b, "full", "rotation.z", [0, frames - 1], [0.0, 1.0])
                                        for b in range(0, 127, 8)])
         tracemalloc.start()
@@ -132,8 +133,8 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
         finally:
             tracemalloc.stop()
         peaks.append(peak - positions.nbytes)
-    # Beyond the (F, B, 3) result: the chunk's pose and matrices, the same for both lengths. All
-    # frames at once would need (F, B, 4, 4) twice over: 128 MiB at 4096 frames.
+    # Beyond the (F, B, 3) result: the chunk's pose and matrices (about 7 MiB), the same for both
+    # lengths. All frames at once would need (F, B, 4, 4) twice over: 64 MiB at 2048 frames.
     assert peaks[1] < 1.5 * peaks[0] + 8 * 2**20, peaks
 
 
@@ -154,8 +155,9 @@ def test_webp_and_apng_that_would_hold_too_much_are_refused_before_rendering(tmp
 def test_the_gif_palette_is_chosen_from_small_samples():
     from preview.cli import palette_sample
 
-    frame = np.zeros((8192, 8192, 3), np.uint8)
-    frame[:, 4096:] = (213, 94, 0)
+    row = np.zeros((8192, 3), np.uint8)
+    row[4096:] = (213, 94, 0)
+    frame = np.broadcast_to(row, (8192, 8192, 3))     # an 8192² frame's values without its 200 MB
     sample = palette_sample(frame)
     assert sample.shape[0] * sample.shape[1] <= 2**18
     assert {tuple(c) for c in sample.reshape(-1, 3)} == {(0, 0, 0), (213, 94, 0)}

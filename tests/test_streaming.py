@@ -268,12 +268,13 @@ def planning_peak(frames: int, bones: int, chunk: int) -> int:
 
 
 def test_planning_memory_is_flat_in_the_frame_count(monkeypatch):
-    """1 000 and then 4 000 frames of a 129-bone chain, posed 100 frames at a time: the 3 000 frames more
-    would be 9 MiB of joints; the peak grows only by the O(F) reductions (about 500 bytes a frame)."""
+    """400 and then 1 600 frames of a 129-bone chain, posed 100 frames at a time: the 1 200 frames more
+    would be 3.5 MiB of joints (3 096 bytes a frame); the peak grows only by the O(F) reductions
+    (about 150 bytes a frame)."""
     monkeypatch.setattr("preview.summary.LENGTHS_BUDGET", 2**14)     # as a long motion meets the real one
     bones = 129
-    small, large = planning_peak(1000, bones, 100), planning_peak(4000, bones, 100)
-    assert large - small < 0.25 * 3000 * bones * 24, f"{(large - small) / 2**20:.1f} MiB more"
+    small, large = planning_peak(400, bones, 100), planning_peak(1600, bones, 100)
+    assert large - small < 0.25 * 1200 * bones * 24, f"{(large - small) / 2**20:.1f} MiB more"
 
 
 def test_a_renderer_fed_chunk_by_chunk_draws_the_pictures_of_the_whole_array():
