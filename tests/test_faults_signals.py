@@ -25,12 +25,36 @@ def caught_signals(pid: int) -> int:
     return 0
 
 
-def wait_until_armed(proc: subprocess.Popen, deadline: float) -> None:
-    """Until the child has its SIGTERM handler: before that, the interpreter is still starting and
-    SIGTERM ends it as it would any program (nothing of ours has run, nothing is written)."""
-    while not caught_signals(proc.pid) & (1 << (signal.SIGTERM - 1)):
-        assert proc.poll() is None and time.monotonic() < deadline, "the child never armed its handler"
-        time.sleep(0.002)
+def armed(pid: int, directory: Path) -> bool:
+    """The child has its SIGTERM handler: before that, the interpreter is still starting and SIGTERM
+    ends it as it would any program (nothing of ours has run, nothing is written)."""
+    return bool(caught_signals(pid) & (1 << (signal.SIGTERM - 1)))
+
+
+def mapped(library: str):
+    """The moment the main thread is inside the import that loads ``library`` (a part of a shared
+    object's path in /proc/PID/maps): the import has begun and its modules are still running."""
+    def seen(pid: int, directory: Path) -> bool:
+        return library in Path(f"/proc/{pid}/maps").read_text()
+    return seen
+
+
+def writing(pid: int, directory: Path) -> bool:
+    """Frames are being written: the output's temporary file is there beside it."""
+    return any(p.name.endswith(".part") for p in directory.iterdir())
+
+
+#: Where in a render's start-up a signal is sent: ``(what, reached, delay)``, the signal going
+#: ``delay`` seconds after ``reached(pid, directory)`` first holds. The first few tenths of a second
+#: after arming change fastest (numpy, then the command's own modules import): sampled in time.
+#: Later phases are waited for as the child gets there (a fast machine is past one sooner, a busy
+#: one later): trimesh imports its optional modules inside ``except BaseException`` (scipy.optimize
+#: is one), PyOpenGL loads its platform's library, then frames are written. A process costs what
+#: its start-up has run by then, so the late phases get one run each.
+MOMENTS = [*((f"{delay} s after arming", armed, delay) for delay in (0.0, 0.01, 0.03, 0.06, 0.1, 0.15, 0.2, 0.3)),
+           ("importing trimesh", mapped("scipy/optimize/"), 0.0),
+           ("loading the GL library", mapped("libOSMesa"), 0.0),
+           ("writing frames", writing, 0.0)]
 
 
 @pytest.mark.slow
@@ -40,24 +64,25 @@ def test_sigterm_across_the_start_up_window_always_exits_130_and_keeps_the_earli
     motion.write_bytes(write_mot(Motion(3000, True, [Curve.make(-1, "full", "rotation.y", [0, 2999], [0.0, 60.0])])))
     out = tmp_path / "out.gif"
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    # From the moment the handler is armed to well past the first frames (imports of numpy,
-    # scipy, trimesh, pyrender, PyOpenGL and the GL context take about a second here).
-    delays = [0.0, 0.01, 0.03, 0.06, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5, 0.7, 1.0, 1.4]
     started = time.monotonic()
-    for i, delay in enumerate(delays):
+    for i, (what, reached, delay) in enumerate(MOMENTS):
         sig = signal.SIGINT if i % 4 == 3 else signal.SIGTERM
         out.write_bytes(b"earlier output")
         proc = subprocess.Popen([sys.executable, "-m", "preview", str(motion), "--skeleton", str(WOLF), "-o",
                                  str(out), "--size", "32x32", "-q"], stderr=subprocess.PIPE, text=True, env=env)
         try:
-            wait_until_armed(proc, time.monotonic() + 60)
+            deadline = time.monotonic() + 60
+            while not reached(proc.pid, tmp_path):
+                assert proc.poll() is None, f"the child exited {proc.returncode} before {what}: {proc.stderr.read()}"
+                assert time.monotonic() < deadline, f"the child never got to {what}"
+                time.sleep(0.005)
             time.sleep(delay)
             proc.send_signal(sig)
             stderr = proc.communicate(timeout=60)[1]
         finally:
             if proc.poll() is None:
                 proc.kill()
-        run = f"{sig.name} {delay} s after arming"
+        run = f"{sig.name} {what}"
         assert proc.returncode == 130, (run, proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], (run, stderr)
         assert out.read_bytes() == b"earlier output", run
