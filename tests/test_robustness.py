@@ -5,8 +5,6 @@ from __future__ import annotations
 import errno
 import os
 import signal
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -60,27 +58,40 @@ def test_positions_beyond_drawing_range_are_a_clear_error(tmp_path):
     assert not out.exists()
 
 
-def long_render(tmp_path, out):
-    # A long motion so the run is still going when it is interrupted.
-    path = mot(tmp_path, "long.mot", Curve.make(-1, "full", "rotation.y", [0, 2999], [0.0, 60.0]), frames=3000)
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    return subprocess.Popen([sys.executable, "-m", "preview", str(path), "--skeleton", str(WOLF), "-o", str(out),
-                             "--size", "160x160", "-q"], stderr=subprocess.PIPE, text=True, env=env)
-
-
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
 def test_interrupt_leaves_earlier_output_and_no_temporary_file(tmp_path, sig, status):
+    """A real signal to this process while the command writes frames (its handler installed by main,
+    as in a process of its own): the start-up of a process is test_faults_signals' business."""
+    import threading
+
+    from preview import interrupt
+
+    path = mot(tmp_path, "long.mot", Curve.make(-1, "full", "rotation.y", [0, 2999], [0.0, 60.0]), frames=3000)
     out = tmp_path / "out.gif"
     out.write_bytes(b"earlier output")
-    proc = long_render(tmp_path, out)
-    deadline = time.monotonic() + 120       # a hang, not a busy machine
-    while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):  # wait until frames are being written
-        assert time.monotonic() < deadline and proc.poll() is None, proc.stderr.read() if proc.poll() else "timeout"
-        time.sleep(0.05)
-    proc.send_signal(sig)
-    stderr = proc.communicate(timeout=120)[1]
-    assert proc.returncode == status, stderr
-    assert "interrupted" in stderr and "Traceback" not in stderr
+    sent = threading.Event()
+
+    def interrupt_when_writing():
+        deadline = time.monotonic() + 120       # a hang, not a busy machine
+        while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):  # until frames are being written
+            if time.monotonic() > deadline:
+                return
+            time.sleep(0.005)
+        os.kill(os.getpid(), sig)
+        sent.set()
+
+    old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
+    sender = threading.Thread(target=interrupt_when_writing, daemon=True)
+    try:
+        sender.start()
+        proc = run_main(path, "--skeleton", WOLF, "-o", out, "--size", "160x160", "-q")
+        sender.join(1)
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    assert sent.is_set(), "never saw the temporary file"
+    assert proc.returncode == status, proc.stderr
+    assert proc.stderr.splitlines() == ["mot-preview: interrupted"]
     assert out.read_bytes() == b"earlier output"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.mot", "out.gif"]
 
