@@ -25,7 +25,7 @@ def loaded_once():
 
     import preview.cli  # noqa: F401
     import preview.pipeline  # noqa: F401
-    from preview.render import load_pyrender
+    from preview.render import FigureRenderer, load_pyrender  # noqa: F401  (the renderer's modules load lazily)
 
     load_pyrender("osmesa")
 
