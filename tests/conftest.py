@@ -106,6 +106,20 @@ def write_file(tmp_path):
     return write
 
 
+def pytest_configure(config):
+    # pytest-xdist's --dist loadfile hands out the files with the most tests first; ours hands
+    # them out in the order below (pytest_collection_modifyitems) instead.
+    config.option.loadscopereorder = False
+
+
+def pytest_collection_modifyitems(config, items):
+    """Files holding a test marked ``slow`` first, each still in its own order: the two workers
+    start on the long files (real processes: signals, batches of worker processes) while the
+    short ones are left to even out the end, instead of one long file running alone last."""
+    slow_files = {item.path for item in items if item.get_closest_marker("slow")}
+    items.sort(key=lambda item: item.path not in slow_files)
+
+
 def pytest_addoption(parser):
     parser.addoption("--update-golden", action="store_true",
                      help="rewrite tests/golden/ from the current renderer instead of comparing")

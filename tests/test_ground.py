@@ -110,6 +110,7 @@ def floor_pixels(view, frame: int) -> tuple[np.ndarray, np.ndarray]:
     return (slope < -2 / focal) & above, slope > 2 / focal
 
 
+@pytest.mark.slow
 def test_no_blank_band_at_the_extremes_the_command_line_accepts_on_a_long_walk():
     """A 10 s walk (12 m), followed and not, from the four sides, looking slightly up, level,
     straight down and past the vertical (the picture upside down): every pixel whose ray meets

@@ -15,6 +15,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from conftest import ROOT
 from preview.mot import Curve, Motion, write_mot
@@ -71,6 +72,7 @@ def z_up_centimetres(gltf):
     return gltf
 
 
+@pytest.mark.slow
 def test_python_api_blocks_run_as_written(tmp_path):
     blocks = python_api_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
     assert len(blocks) >= 2, "README.md's Python API section lost its code blocks"
