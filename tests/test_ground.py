@@ -46,7 +46,9 @@ def blank_rows(img: np.ndarray, first_row: int) -> list[int]:
     return [int(r) for r in np.flatnonzero(bare > 0.05) if r >= first_row]
 
 
-@pytest.mark.parametrize("elevation", [0.0, 5.0, 15.0, 45.0, 80.0])
+# Level (elevation 0) is test_no_blank_band_at_the_extremes_the_command_line_accepts_on_a_long_walk's,
+# from the same four sides and followed, pixel by pixel rather than row by row.
+@pytest.mark.parametrize("elevation", [5.0, 15.0, 45.0, 80.0])
 def test_no_blank_band_below_the_horizon(elevation):
     positions, parents, colors = walker(24, 21)
     travelling = positions + np.arange(24)[:, None, None] * np.array([0.15, 0.0, 0.05])
