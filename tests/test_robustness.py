@@ -69,27 +69,27 @@ def test_interrupt_leaves_earlier_output_and_no_temporary_file(tmp_path, sig, st
     path = mot(tmp_path, "long.mot", Curve.make(-1, "full", "rotation.y", [0, 2999], [0.0, 60.0]), frames=3000)
     out = tmp_path / "out.gif"
     out.write_bytes(b"earlier output")
-    sent = threading.Event()
+    sent, done = threading.Event(), threading.Event()
 
     def interrupt_when_writing():
-        deadline = time.monotonic() + 120       # a hang, not a busy machine
-        while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):  # until frames are being written
-            if time.monotonic() > deadline:
+        while not done.is_set():     # only while the command runs: its handler is ours until then
+            if any(p.name.endswith(".part") for p in tmp_path.iterdir()):   # frames are being written
+                os.kill(os.getpid(), sig)
+                sent.set()
                 return
             time.sleep(0.005)
-        os.kill(os.getpid(), sig)
-        sent.set()
 
     old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
     sender = threading.Thread(target=interrupt_when_writing, daemon=True)
     try:
         sender.start()
         proc = run_main(path, "--skeleton", WOLF, "-o", out, "--size", "160x160", "-q")
-        sender.join(1)
     finally:
+        done.set()
+        sender.join()
         for s, handler in old.items():
             signal.signal(s, handler)
-    assert sent.is_set(), "never saw the temporary file"
+    assert sent.is_set(), "the render ended before its temporary file was seen"
     assert proc.returncode == status, proc.stderr
     assert proc.stderr.splitlines() == ["mot-preview: interrupted"]
     assert out.read_bytes() == b"earlier output"
