@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import RenderError
 from ..figure import as_figure, frames_of
 from .options import RenderOptions
-from .platform import load_pyrender, program_count
+from .platform import load_pyrender, program_count, unmipped_texture
 from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes
 
 
@@ -126,7 +126,7 @@ class _Renderer:
         # 480 x 480 and changes little at these sizes. The texture (2 x 2 tiles) repeats.
         from OpenGL import GL
         sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR)
-        texture = pyrender.Texture(source=ground.texture, source_channels="RGB", sampler=sampler)
+        texture = unmipped_texture(pyrender, source=ground.texture, source_channels="RGB", sampler=sampler)
         material = _material(pyrender)
         material.baseColorTexture = texture
         rgba = np.ones((4, 4))

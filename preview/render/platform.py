@@ -204,6 +204,48 @@ def apply_shader_cache_fix(pyrender: types.ModuleType) -> None:
         contextdata=types.SimpleNamespace(getContext=_context_key(OpenGL.contextdata.getContext)))
 
 
+def unmipped_texture(pyrender, **kwargs):
+    """A ``pyrender.Texture`` (same arguments) uploaded without mipmaps, for a sampler that never
+    reads them (``minFilter`` GL_LINEAR or GL_NEAREST; refused otherwise).
+
+    pyrender's upload always calls ``glGenerateMipmap``: under llvmpipe about 65 ms of CPU for
+    the floor's texture, in every renderer a command or a test makes (measured over the test
+    suite: 252 uploads, 20.7 s of CPU), for levels a linear sampler never reads. The texture
+    with its base level alone samples the same: the pictures are identical.
+    """
+    from OpenGL import GL
+
+    sampler = kwargs.get("sampler")
+    if sampler is None or sampler.minFilter not in (GL.GL_LINEAR, GL.GL_NEAREST):
+        raise ValueError("an unmipped texture needs a sampler that reads no mipmaps")
+    return _unmipped_class(pyrender)(**kwargs)
+
+
+def _unmipped_class(pyrender):
+    cached = getattr(pyrender, "_mot_preview_unmipped", None)
+    if cached is not None:
+        return cached
+    module = sys.modules[pyrender.Texture.__module__]
+
+    class UnmippedTexture(pyrender.Texture):
+        def _add_to_context(self):
+            # pyrender's upload, with the one name it calls for mipmaps made a no-op meanwhile
+            # (GL calls are made from this thread only, so nothing else sees the swap).
+            generate = module.glGenerateMipmap
+            module.glGenerateMipmap = _no_mipmaps
+            try:
+                super()._add_to_context()
+            finally:
+                module.glGenerateMipmap = generate
+
+    pyrender._mot_preview_unmipped = UnmippedTexture
+    return UnmippedTexture
+
+
+def _no_mipmaps(target) -> None:
+    pass
+
+
 def program_count(renderer) -> int:
     """Number of GL programs a ``pyrender.Renderer`` has compiled and keeps."""
     return len(renderer._program_cache._program_cache)
