@@ -410,7 +410,15 @@ def write_frames(frames: Iterable[np.ndarray], writer: Writer, *, background: bo
 
     def encode():
         while True:
-            frame = pending.get()
+            # A timeout, not a bare get(): an interrupt that lands inside the main thread's put()
+            # can leave the queue's condition with a waiter it has already woken, and a later
+            # notify (the _END) would then wake nobody. Looking at ``stop`` now and then cannot hang.
+            try:
+                frame = pending.get(timeout=0.1)
+            except queue.Empty:
+                if stop.is_set():
+                    return
+                continue
             if frame is _END:
                 return
             if stop.is_set():
@@ -441,7 +449,10 @@ def write_frames(frames: Iterable[np.ndarray], writer: Writer, *, background: bo
     except BaseException as exc:
         stop.set()
         if worker is not None and worker.is_alive():
-            pending.put(_END)
+            try:
+                pending.put_nowait(_END)     # wakes it at once; else it sees ``stop`` within 0.1 s
+            except queue.Full:
+                pass
             worker.join()
         writer.abort()
         if isinstance(exc, OSError):   # a full disk midway: one line naming the output, not the input
