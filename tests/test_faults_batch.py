@@ -55,8 +55,10 @@ def wait_until(condition, proc: subprocess.Popen | None, what: str) -> None:
         time.sleep(0.05)
 
 
-def long_motion(path: Path, frames: int = 20_000) -> Path:
-    """A motion that takes minutes to render, so a batch of it is surely still running when stopped."""
+def long_motion(path: Path, frames: int = 3000) -> Path:
+    """A motion that takes seconds to render after its last worker starts writing (3 000 frames of
+    32×32: about 8 s here), so a batch of it is surely still running when stopped; fewer frames to
+    plan than minutes' worth would be, and a worker that does not stop finishes it soon."""
     curve = Curve.make(-1, "full", "rotation.y", [0, frames - 1], [0.0, frames / 50])
     path.write_bytes(write_mot(Motion(frames, True, [curve])))
     return path
