@@ -291,7 +291,7 @@ class _Reader:
             b = int(bad[0])
             self.fail(at + BONE.itemsize * b + 12, f"bone {b}: parent {int(parents[b])}; expected -1 (the root) "
                                                    f"or another bone 0–{count - 1}")
-        offsets = np.stack([bones["x"], bones["y"], bones["z"]], axis=1).astype(np.float64)
+        offsets = _widened(bones["x"], bones["y"], bones["z"])
         bad = np.flatnonzero(~np.isfinite(offsets).all(axis=1))
         if len(bad):
             b = int(bad[0])
@@ -322,7 +322,7 @@ class _Reader:
             return ModelMesh(_frozen(np.zeros((0, 3))), _frozen(np.zeros((0, 3), np.int64)), None, None, None,
                              int(head["texture"]))
         vertices = self.table(at + int(head["vertices"]), vertex, count, f"mesh at byte {at}: vertices", at + 20)
-        positions = np.stack([vertices["x"], vertices["y"], vertices["z"]], axis=1).astype(np.float64)
+        positions = _widened(vertices["x"], vertices["y"], vertices["z"])
         positions *= self.variant.position_scale
         bad = np.flatnonzero(~np.isfinite(positions).all(axis=1))
         if len(bad):
@@ -417,3 +417,11 @@ def _frozen(a):
     if a is not None:
         a.setflags(write=False)
     return a
+
+
+def _widened(*columns) -> np.ndarray:
+    """(N, k) float64 of the file's float32 (or int16) columns. A signalling NaN in the file
+    becomes a quiet one here without numpy's "invalid value" warning: the reader's own
+    finiteness check then names the byte."""
+    with np.errstate(invalid="ignore"):
+        return np.stack(columns, axis=1).astype(np.float64)
