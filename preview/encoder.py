@@ -12,8 +12,8 @@ CPU a frame against 2.3 + 1.4 ms apart. In its own process the smoothing and
 the writer run beside the drawing with nothing shared but the frames.
 
 Only for outputs that stream (GIF, PNG frames, MP4: the writer keeps no
-frames), and only for motions long enough to repay starting a Python
-(:data:`MIN_FRAMES`); :func:`preview.write.write_frames` does the rest in
+frames), and only for outputs large enough to repay starting a Python
+(:data:`MIN_PIXELS`); :func:`preview.write.write_frames` does the rest in
 threads of one process, and so does a command whose second process cannot
 start (:class:`EncoderUnavailable`: it warns and goes on).
 
@@ -52,9 +52,11 @@ import tempfile
 
 import numpy as np
 
-#: Fewest frames an output needs before it is encoded in a second process: starting one (a
-#: Python, numpy, Pillow) costs about 0.3 s of CPU, on the core the start-up leaves idle.
-MIN_FRAMES = 48
+#: Least work (frames × pixels a frame) an output needs before it is encoded in a second
+#: process: starting one (a Python, numpy, Pillow) costs about 0.3 s of CPU, and smoothing and
+#: encoding a 480 × 480 frame about 2.5 ms, so it pays from about 120 such frames (4 s of
+#: output); less than that is done in threads, as fast.
+MIN_PIXELS = 120 * 480 * 480
 #: Frames that may wait for the child, in the shared ring: at most this many, and no more than
 #: RING_BYTES of them (but at least one).
 RING_SLOTS = 4
@@ -70,15 +72,16 @@ class EncoderUnavailable(Exception):
     the caller encodes in its own process instead."""
 
 
-def worthwhile(frames: int) -> bool:
-    """Whether an output of ``frames`` frames is worth a second process: long enough
-    (:data:`MIN_FRAMES`), a second core to run it on, and not inside a ``--jobs`` worker (a
-    daemon process, which may not start one; its siblings keep the cores busy anyway)."""
+def worthwhile(frames: int, width: int, height: int) -> bool:
+    """Whether an output of ``frames`` frames of ``width`` × ``height`` is worth a second process:
+    enough work (:data:`MIN_PIXELS`), a second core to run it on, and not inside a ``--jobs``
+    worker (a daemon process, which may not start one; its siblings keep the cores busy anyway)."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:                   # not Linux
         cores = os.cpu_count() or 1
-    return frames >= MIN_FRAMES and cores >= 2 and not multiprocessing.current_process().daemon
+    return (frames * width * height >= MIN_PIXELS and cores >= 2
+            and not multiprocessing.current_process().daemon)
 
 
 class EncodingProcess:

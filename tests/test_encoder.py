@@ -117,7 +117,9 @@ def test_a_killed_parent_leaves_nothing(tmp_path):
         "                                   palette_frames=[np.zeros((32, 32, 3), np.uint8)])\n"
         "for i in range(5):\n"
         "    p.add(np.full((32, 32, 3), 20 * i, np.uint8))\n"
-        "import time; time.sleep(0.5)\n"
+        "import time\n"
+        "while not any(n.endswith('.part') for n in os.listdir(os.path.dirname(sys.argv[1]))):\n"
+        "    time.sleep(0.01)\n"                # the child is writing its temporary file
         "print(p._process.pid, flush=True)\n"
         "os.kill(os.getpid(), signal.SIGKILL)\n")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
@@ -142,23 +144,27 @@ def test_a_long_output_is_encoded_apart_with_the_same_frames(tmp_path, monkeypat
             super().__init__()
 
     monkeypatch.setattr(encoder, "EncodingProcess", Recording)
-    common = (TROT, "--skeleton", WOLF, "--fps", "60", "--size", "96x96", "-q")   # 49 frames
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 49 * 48 * 48)          # small enough for a quick test
+    common = (TROT, "--skeleton", WOLF, "--fps", "60", "--size", "48x48", "-q")   # 49 frames
     assert run_main(*common, "-o", tmp_path / "two.gif").returncode == 0
     assert len(started) == 1
-    assert 49 >= encoder.MIN_FRAMES
-    monkeypatch.setattr(encoder, "MIN_FRAMES", 10**9)
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 10**12)
     assert run_main(*common, "-o", tmp_path / "one.gif").returncode == 0
     assert len(started) == 1
     one, two = read_gif(tmp_path / "one.gif"), read_gif(tmp_path / "two.gif")
     assert len(one[0]) == 49 and np.array_equal(one[0], two[0]) and one[1:] == two[1:]
 
 
-def test_batch_workers_encode_in_their_own_process(tmp_path):
-    """A --jobs worker is a daemon process, which may not start one: it encodes in threads."""
-    out = tmp_path / "out"
-    proc = run_main(TROT, IDLE, "--skeleton", WOLF, "--fps", "60", "--size", "64x64", "--jobs", "2", "-o", out)
-    assert proc.returncode == 0, proc.stderr
-    assert sorted(os.listdir(out)) == ["wolf_idle.gif", "wolf_trot.gif"]
+def test_only_large_outputs_outside_daemon_workers_go_apart(monkeypatch):
+    """A --jobs worker is a daemon process, which multiprocessing forbids to start children
+    (it would fail each long job): there the command encodes in threads."""
+    import multiprocessing
+    from types import SimpleNamespace
+
+    assert encoder.worthwhile(120, 480, 480) and encoder.worthwhile(30, 960, 960)
+    assert not encoder.worthwhile(119, 480, 480) and not encoder.worthwhile(3000, 32, 32)
+    monkeypatch.setattr(multiprocessing, "current_process", lambda: SimpleNamespace(daemon=True))
+    assert not encoder.worthwhile(10_000, 480, 480)
 
 
 def test_a_second_process_that_cannot_start_is_a_warning_and_the_command_encodes_itself(tmp_path, monkeypatch):
@@ -166,6 +172,7 @@ def test_a_second_process_that_cannot_start_is_a_warning_and_the_command_encodes
     fake.write_text("#!/bin/sh\necho 'ModuleNotFoundError: No module named preview' >&2\nexit 3\n")
     fake.chmod(0o755)
     monkeypatch.setattr(encoder.sys, "executable", str(fake))
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 1)
     proc = run_main(TROT, "--skeleton", WOLF, "--fps", "60", "--size", "48x48", "-q", "-o", tmp_path / "a.gif")
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr.splitlines() == [
@@ -186,3 +193,40 @@ def test_frames_go_over_the_socket_when_the_shared_ring_cannot_be_reserved(tmp_p
     process = apart(items, str(tmp_path / "two.gif"), "gif", palette_frames=[items[0][0]])
     assert process.count == len(items)
     assert np.array_equal(read_gif(tmp_path / "one.gif")[0], read_gif(tmp_path / "two.gif")[0])
+
+
+def test_sigterm_to_a_real_command_encoding_apart_exits_130_and_leaves_nothing(tmp_path):
+    """As a user runs it: python -m preview, a large GIF (121 frames of 480 × 480, encoded apart),
+    SIGTERM once the encoding process writes; both processes gone, the earlier output kept."""
+    out = tmp_path / "a.gif"
+    out.write_bytes(b"earlier output")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "preview", str(TROT), "--skeleton", str(WOLF), "--fps", "150",
+                             "--size", "480x480", "-q", "-o", str(out)], stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        deadline = time.monotonic() + 60
+        while not any(p.name.endswith(".part") for p in tmp_path.iterdir()):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read() if proc.stderr else ""
+            time.sleep(0.005)
+        encoders = [int(p) for p in os.listdir("/proc") if p.isdigit() and _is_encoder_of(int(p), proc.pid)]
+        assert len(encoders) == 1
+        proc.send_signal(signal.SIGTERM)
+        stderr = proc.communicate(timeout=60)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and stderr.splitlines() == ["mot-preview: interrupted"], stderr
+    assert not os.path.exists(f"/proc/{encoders[0]}") or _state(encoders[0]) == "Z"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.gif"] and out.read_bytes() == b"earlier output"
+
+
+def _state(pid: int) -> str:
+    return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+
+
+def _is_encoder_of(pid: int, parent: int) -> bool:
+    try:
+        stat = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+        return int(stat[1]) == parent and b"preview.encoder" in open(f"/proc/{pid}/cmdline", "rb").read()
+    except OSError:
+        return False

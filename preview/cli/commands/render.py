@@ -50,11 +50,11 @@ def render_file(args) -> str:
     w, h = options.size
     # Frames the output cannot hold, or cannot keep in memory (WebP/APNG, a sheet): refused up front.
     check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
-    # A long streamed output is smoothed and encoded in a second process, started now so that
+    # A large streamed output is smoothed and encoded in a second process, started now so that
     # it imports while this one loads the renderer (preview.encoder).
     apart = None
     if shown is None and not args.labels and not writer_type.held_bytes_per_pixel \
-            and encoder.worthwhile(len(times)):
+            and encoder.worthwhile(len(times), w, h):
         apart = encoder.EncodingProcess()
     try:
         return _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart)
