@@ -20,18 +20,20 @@ repeated runs:
   sheet): wall time, CPU time and peak resident memory of ``mot-preview``
   against a script doing the straightforward thing (``bench/baseline.py``),
   the two alternated, and their ratios — the numbers the README states;
-- the skinned mesh of ``--model`` against the stick figure (``bench/skinned.py``);
+- the ``--model`` path as a whole command: the bundled creature's walk slowed to
+  600 frames, as a GIF, against the stick figure of the same motion (the
+  baseline cannot draw a model);
+- the skinned mesh of ``--model`` against the stick figure, per frame (``bench/skinned.py``);
 - without ``--quick``, peak memory of ours for GIF, PNG and MP4 at 1800
   frames, to set beside the 600-frame rows (flat in frame count).
 
-Last measured (``--quick``, the project's 2-core machine, load average 1.8
-before the whole commands and 2.5 after; baseline / ours, 600 frames at
-480x480): GIF 45.0 / 5.0 s wall = 9.1x (CPU 48.8 / 6.3 s = 7.8x), PNG
-directory 36.2 / 4.7 s = 7.7x (CPU 7.1x), MP4 38.5 / 5.9 s = 6.6x (CPU
-5.4x), WebP 42.6 / 8.2 s = 5.2x (CPU 5.9x), 9-frame sheet 2.3 / 1.6 s =
-1.5x (CPU 1.5x); render 79.6 / 5.1 ms a frame. A busier hour (load 8.5 →
-6.5) gave GIF 12.4x, PNG 3.7x (a stall), MP4 11.9x, WebP 9.6x wall. See the
-README's "Benchmark" and docs/speed.md.
+Last measured (``--quick --repeats 3``, the project's 2-core machine with no
+other work on it; baseline / ours, 600 frames at 480x480, medians of 3):
+GIF 39.7 / 3.23 s wall = 12.3x (CPU 48.4 / 4.85 s = 10.0x), PNG directory
+35.9 / 2.96 s = 12.1x (CPU 10.3x), MP4 34.4 / 4.15 s = 8.3x (CPU 7.2x),
+WebP 34.1 / 5.68 s = 6.0x (CPU 6.4x), 9-frame sheet 1.63 / 1.22 s = 1.3x;
+the --model GIF 3.02 s against its stick figure's 3.21 s. See the README's
+"Benchmark" and docs/speed.md.
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
 ratio is of two medians measured in the same run; CPU time moves less than
