@@ -357,21 +357,9 @@ def write_drawn(drawn, process: EncodingProcess) -> int:
     """Send every ``(pixels, box)`` of ``drawn`` to ``process`` and commit; on any failure or
     interrupt, abort and re-raise (an OSError as one line naming the output), as
     :func:`preview.write.write_frames` does. Returns the frames written."""
-    from . import interrupt
-    from .oserror import output_error
+    from .write import write_through
 
-    try:
-        for pixels, box in drawn:
-            interrupt.check()
-            process.add(pixels, box)
-        process.commit()
-    except OSError as exc:
-        process.abort()
-        raise output_error(exc, process.target) from None
-    except BaseException:
-        process.abort()
-        raise
-    return process.count
+    return write_through(drawn, lambda item: process.add(*item), process)
 
 
 if __name__ == "__main__":          # the child: python -m preview.encoder FD

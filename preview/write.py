@@ -378,6 +378,25 @@ _END = object()
 QUEUE_BYTES = 64 * 2**20
 
 
+def write_through(items: Iterable, add, writer) -> int:
+    """``add(item)`` for every item in order, then ``writer.commit()``; on any failure or
+    interrupt, ``writer.abort()`` and re-raise, an OSError as one line naming the output.
+    ``writer``: anything with ``commit``, ``abort``, ``target`` and ``count`` (a :class:`Writer`,
+    :class:`preview.encoder.EncodingProcess`). Returns the frames written."""
+    try:
+        for item in items:
+            interrupt.check()
+            add(item)
+        writer.commit()
+    except OSError as exc:
+        writer.abort()
+        raise output_error(exc, writer.target) from None
+    except BaseException:
+        writer.abort()
+        raise
+    return writer.count
+
+
 def write_frames(frames: Iterable[np.ndarray], writer: Writer, *, background: bool = True,
                  queue_size: int = 4) -> int:
     """Feed every frame to ``writer`` and commit; on any failure or interrupt, abort and re-raise.
@@ -390,18 +409,7 @@ def write_frames(frames: Iterable[np.ndarray], writer: Writer, *, background: bo
     a huge picture does not wait four times over.
     """
     if not background:
-        try:
-            for frame in frames:
-                interrupt.check()
-                writer.add(frame)
-            writer.commit()
-        except OSError as exc:
-            writer.abort()
-            raise output_error(exc, writer.target) from None
-        except BaseException:
-            writer.abort()
-            raise
-        return writer.count
+        return write_through(frames, writer.add, writer)
 
     pending: queue.Queue | None = None
     worker: threading.Thread | None = None
