@@ -174,8 +174,13 @@ class EncodingProcess:
         slots = max(1, min(RING_SLOTS, RING_BYTES // max(nbytes, 1)))
         try:
             # Reserved now: a full /dev/shm (Docker's is 64 MiB) would otherwise kill the process
-            # with SIGBUS at the first write into a page it cannot hold.
-            os.posix_fallocate(self._shared.fileno(), 0, slots * nbytes)
+            # with SIGBUS at the first write into a page it cannot hold. (Where the call is
+            # missing, macOS, the file is only sized; its temporary directory is on disk.)
+            reserve = getattr(os, "posix_fallocate", None)
+            if reserve is not None:
+                reserve(self._shared.fileno(), 0, slots * nbytes)
+            else:
+                self._shared.truncate(slots * nbytes)
         except OSError:
             self._ring = np.empty((0, *shape), dtype=np.uint8)      # no ring: every frame over the socket
             return
