@@ -13,9 +13,41 @@ from .cli import main  # noqa: E402
 
 def run() -> int:
     """The ``mot-preview`` console script."""
-    return main()
+    leave(main())
+
+
+def leave(code) -> None:
+    """End the process with exit status ``code`` once the command is done, without the
+    interpreter's teardown.
+
+    After a render, freeing every module and running the GL libraries' own exit handlers
+    (llvmpipe's threads, LLVM's destructors) took about 0.2 s of a one-second command, for
+    nothing: every output is committed and closed and every child process waited for by now.
+    What Python would still do that matters is done here: stdout and stderr flushed (a reader
+    gone away is not an error of ours, as in the command itself; another failure is status
+    120, as Python gives it) and logging's handlers flushed.
+    """
+    import logging
+    import os
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):      # nothing left to stop
+        signal.signal(sig, signal.SIG_IGN)
+    code = 0 if code is None else int(code)
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        pass
+    except (OSError, ValueError):
+        code = code or 120
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    logging.shutdown()
+    os._exit(code)
 
 
 # Guarded: worker processes of `--jobs` (started with "spawn") import this module again.
 if __name__ == "__main__":
-    sys.exit(main())
+    leave(main())
