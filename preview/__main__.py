@@ -23,10 +23,12 @@ def leave(code) -> None:
     After a render, freeing every module and running the GL libraries' own exit handlers
     (llvmpipe's threads, LLVM's destructors) took about 0.2 s of a one-second command, for
     nothing: every output is committed and closed and every child process waited for by now.
-    What Python would still do that matters is done here: stdout and stderr flushed (a reader
-    gone away is not an error of ours, as in the command itself; another failure is status
-    120, as Python gives it) and logging's handlers flushed.
+    What Python would still do that matters is done here: the exit handlers registered with
+    :mod:`atexit` run (logging's flush, multiprocessing's, a tool's such as coverage or
+    ``bench/peak.py``), then stdout and stderr are flushed (a reader gone away is not an error
+    of ours, as in the command itself; another failure is status 120, as Python gives it).
     """
+    import atexit
     import logging
     import os
     import signal
@@ -34,6 +36,7 @@ def leave(code) -> None:
     for sig in (signal.SIGINT, signal.SIGTERM):      # nothing left to stop
         signal.signal(sig, signal.SIG_IGN)
     code = 0 if code is None else int(code)
+    atexit._run_exitfuncs()
     try:
         sys.stdout.flush()
     except BrokenPipeError:

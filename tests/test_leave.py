@@ -26,3 +26,16 @@ def test_a_reader_that_goes_away_is_not_an_error(tmp_path):
     proc.stdout.read(10)
     proc.stdout.close()                           # as `| head -c 10` does
     assert proc.wait(60) == 0 and proc.stderr.read() == b""
+
+
+def test_exit_handlers_registered_by_a_tool_still_run(tmp_path):
+    """A wrapper's atexit handler (coverage, bench/peak.py) runs before the process ends."""
+    marker = tmp_path / "ran"
+    script = ("import atexit, runpy, sys\n"
+              f"atexit.register(lambda: open({str(marker)!r}, 'w').write('ran'))\n"
+              f"sys.argv = ['mot-preview', 'info', {str(IDLE)!r}]\n"
+              "runpy.run_module('preview', run_name='__main__', alter_sys=True)\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          env={"PYTHONPATH": str(ROOT)}, timeout=60)
+    assert proc.returncode == 0 and "91 frames" in proc.stdout, proc.stderr
+    assert marker.read_text() == "ran"
