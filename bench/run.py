@@ -29,10 +29,10 @@ repeated runs:
 
 Last measured (``--quick --repeats 3``, the project's 2-core machine with no
 other work on it; baseline / ours, 600 frames at 480x480, medians of 3):
-GIF 39.7 / 3.23 s wall = 12.3x (CPU 48.4 / 4.85 s = 10.0x), PNG directory
-35.9 / 2.96 s = 12.1x (CPU 10.3x), MP4 34.4 / 4.15 s = 8.3x (CPU 7.2x),
-WebP 34.1 / 5.68 s = 6.0x (CPU 6.4x), 9-frame sheet 1.63 / 1.22 s = 1.3x;
-the --model GIF 3.02 s against its stick figure's 3.21 s. See the README's
+GIF 42.7 / 2.87 s wall = 14.9x (CPU 52.9 / 4.65 s = 11.4x), PNG directory
+41.0 / 3.35 s = 12.3x (CPU 9.4x), MP4 41.1 / 5.25 s = 7.8x (CPU 6.3x),
+WebP 39.4 / 6.63 s = 5.9x (CPU 6.1x), 9-frame sheet 2.45 / 1.63 s = 1.5x;
+the --model GIF 3.56 s against its stick figure's 3.51 s. See the README's
 "Benchmark" and docs/speed.md.
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
