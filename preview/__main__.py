@@ -11,8 +11,8 @@ arm()
 from .cli import main  # noqa: E402
 
 
-def run() -> int:
-    """The ``mot-preview`` console script."""
+def run() -> None:
+    """The ``mot-preview`` console script: the command, then :func:`leave` with its status."""
     leave(main())
 
 

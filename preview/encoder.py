@@ -220,9 +220,7 @@ class EncodingProcess:
 
     def summary(self, fps: float, loop: bool) -> str:
         """The writer's :meth:`~preview.writer.Writer.summary` of what the child wrote."""
-        writer = self._writer_class.__new__(self._writer_class)
-        writer.target, writer.count, writer.size = self.target, self.count, self.size
-        return writer.summary(fps, loop)
+        return self._writer_class.summary_of(self.count, self.size, fps, loop)
 
     def _receive(self):
         try:
@@ -295,7 +293,8 @@ def _serve(conn, shared_fd: int) -> None:
                 try:
                     writer = open_writer(target, kind, **options)
                 except BaseException as exc:  # noqa: BLE001  (handed to the parent)
-                    failed = _send_error(conn, exc)
+                    _send_error(conn, exc)
+                    failed = True
             elif message[0] == "ring":
                 _, slots, shape = message
                 nbytes = slots * int(np.prod(shape))
@@ -317,13 +316,14 @@ def _serve(conn, shared_fd: int) -> None:
                     writer.add(pixels)
                 except BaseException as exc:  # noqa: BLE001
                     writer.abort()
-                    failed = _send_error(conn, exc)
+                    _send_error(conn, exc)
+                    failed = True
             elif message[0] == "commit":
                 if not failed:
                     try:
                         writer.commit()
                     except BaseException as exc:  # noqa: BLE001
-                        failed = _send_error(conn, exc)
+                        _send_error(conn, exc)
                     else:
                         conn.send(("done", writer.count, writer.size))
                 return
@@ -349,13 +349,12 @@ def _forward_warnings(conn) -> None:
     logger.propagate = False
 
 
-def _send_error(conn, exc: BaseException) -> bool:
+def _send_error(conn, exc: BaseException) -> None:
     """Send ``exc`` to the parent, as itself if it pickles, else as a RuntimeError saying what it was."""
     try:
         conn.send(("error", exc))
     except Exception:  # noqa: BLE001  (an exception that does not pickle)
         conn.send(("error", RuntimeError(f"{type(exc).__name__}: {exc}")))
-    return True
 
 
 def write_drawn(drawn, process: EncodingProcess) -> int:
@@ -367,7 +366,7 @@ def write_drawn(drawn, process: EncodingProcess) -> int:
     return write_through(drawn, lambda item: process.add(*item), process)
 
 
-if __name__ == "__main__":          # the child: python -m preview.encoder FD
+if __name__ == "__main__":          # the child: python -m preview.encoder SOCKET_FD SHARED_FD
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     from multiprocessing.connection import Connection

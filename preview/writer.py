@@ -92,9 +92,13 @@ class Writer:
     def summary(self, fps: float, loop: bool) -> str:
         """What was written, for the command's last line: ``25 frames, 480×480, 0.83 s, loops``
         (``fps``: the output's frames per second; ``loop``: whether it was asked to loop)."""
-        width, height = self.size or (0, 0)
-        return (f"{self.count} frames, {width}×{height}, {self.count / fps:.2f} s"
-                + (", loops" if loop and self.loops else ""))
+        return self.summary_of(self.count, self.size, fps, loop)
+
+    @classmethod
+    def summary_of(cls, count: int, size: tuple[int, int] | None, fps: float, loop: bool) -> str:
+        """:meth:`summary` of ``count`` frames of ``size`` written by a writer of this class."""
+        width, height = size or (0, 0)
+        return f"{count} frames, {width}×{height}, {count / fps:.2f} s" + (", loops" if loop and cls.loops else "")
 
     @classmethod
     def open(cls, target: str, kind: str, *, fps: float, loop: bool, palette_frames=None, first_number: int = 0,

@@ -230,3 +230,21 @@ def _is_encoder_of(pid: int, parent: int) -> bool:
         return int(stat[1]) == parent and b"preview.encoder" in open(f"/proc/{pid}/cmdline", "rb").read()
     except OSError:
         return False
+
+
+def test_a_failure_at_the_childs_commit_is_one_line_naming_the_output(tmp_path):
+    """The child's writer fails at commit (here: a directory took the target's name meanwhile): the
+    parent raises it as the command would, and the temporary file goes."""
+    target = tmp_path / "a.gif"
+    items = drawn(3)
+
+    def frames():
+        yield from items
+        target.mkdir()                                   # after the last frame, before the commit
+
+    process = encoder.EncodingProcess().open(str(target), "gif", fps=30, loop=True,
+                                             palette_frames=[items[0][0]])
+    with pytest.raises(OutputError, match="cannot write") as caught:
+        encoder.write_drawn(frames(), process)
+    assert caught.value.file == str(target)
+    assert os.listdir(tmp_path) == ["a.gif"] and target.is_dir() and os.listdir(target) == []

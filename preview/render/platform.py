@@ -20,6 +20,7 @@ that in-place vertex updates rely on.
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import sys
 import types
@@ -221,10 +222,8 @@ def unmipped_texture(pyrender, **kwargs):
     return _unmipped_class(pyrender)(**kwargs)
 
 
+@functools.cache
 def _unmipped_class(pyrender):
-    cached = getattr(pyrender, "_mot_preview_unmipped", None)
-    if cached is not None:
-        return cached
     module = sys.modules[pyrender.Texture.__module__]
 
     class UnmippedTexture(pyrender.Texture):
@@ -238,7 +237,6 @@ def _unmipped_class(pyrender):
             finally:
                 module.glGenerateMipmap = generate
 
-    pyrender._mot_preview_unmipped = UnmippedTexture
     return UnmippedTexture
 
 

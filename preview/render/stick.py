@@ -86,11 +86,6 @@ class FigureRenderer(_Renderer):
         order = range(self.frame_count) if indices is None else indices
         yield from smooth_frames(self._draw(frame) for frame in order)
 
-    @property
-    def smooths(self) -> bool:
-        """Whether this renderer's pictures have their edges smoothed (:func:`smooth_edges`)."""
-        return self._smooth
-
     def drawn(self, indices: Iterable[int] | None = None) -> Iterator[tuple[np.ndarray, tuple | None]]:
         """Pictures of ``indices`` (default: every frame, in order) as GL drew them, each with the box
         its edges can be in, for :func:`smooth_edges` to smooth elsewhere (:mod:`preview.encoder`);

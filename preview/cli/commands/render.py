@@ -64,6 +64,7 @@ def render_file(args) -> str:
 
 
 def _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart) -> str:
+    """render_file's rendering and writing; ``apart``: the encoding process started for it, or None."""
     from ... import encoder
     from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
     from ...write import open_writer, write_frames
@@ -100,15 +101,13 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
             palette_frames = [palette_sample(f) for f in frames(spread(len(times), writer_type.palette_samples))]
         opening = dict(fps=args.fps, loop=loop, palette_frames=palette_frames,
                        labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
+        writer = None
         if apart is not None:
             try:
-                apart.open(args.output, kind, **opening)
-            except encoder.EncoderUnavailable as exc:
+                writer = apart.open(args.output, kind, **opening)
+            except encoder.EncoderUnavailable as exc:     # render_file aborts it
                 warn(f"{args.output}: {exc}; encoding in this process")
-                apart.abort()
-                apart = None
-        if apart is not None:
-            writer = apart
+        if writer is not None:
             encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
         else:
             writer = open_writer(args.output, kind, **opening)
