@@ -51,6 +51,7 @@ def leave(code) -> None:
     os._exit(code)
 
 
-# Guarded: worker processes of `--jobs` (started with "spawn") import this module again.
+# Guarded: worker processes of `--jobs` import this module again (multiprocessing's spawn and
+# forkserver start methods both import the parent's main module).
 if __name__ == "__main__":
     leave(main())

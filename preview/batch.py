@@ -7,8 +7,9 @@ The jobs and their results live here; the command line's runner
 
 Each motion is a job of its own: a broken file, a failed check or even a bug
 in one job is reported on that job's line and the others carry on. Worker
-processes are started with the "spawn" method, never forked: a forked child
-would inherit the parent's GL state (OSMesa/EGL contexts are not fork-safe).
+processes (:mod:`preview.workers`) are never forked from the parent, whose
+GL state (OSMesa/EGL contexts are not fork-safe) a child would inherit, but
+from a clean forkserver.
 
 Summary lines go to stdout, one per motion and in the order given::
 
@@ -111,7 +112,7 @@ def run_job(args: argparse.Namespace) -> JobResult:
     for a problem of that motion: it becomes an error result.
 
     ``args.work`` does the job and returns its :class:`JobResult` (the command line sets it: a
-    module-level function, so a worker process started with "spawn" finds it by name)."""
+    module-level function, so a worker process finds it by name)."""
     try:
         return args.work(args)
     except PreviewError as exc:

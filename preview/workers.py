@@ -1,13 +1,20 @@
 """Worker processes for ``--jobs N``, started and stopped under our control.
 
-    jobs ──one at a time over a pipe──▶ N "spawn" worker processes ──JobResult──▶ the parent
+    jobs ──one at a time over a pipe──▶ N worker processes ──JobResult──▶ the parent
 
-The parent starts N workers with multiprocessing's "spawn" method (a forked
-child would inherit the parent's GL state), each holding one end of a
+The parent starts N workers, each holding one end of a
 :func:`multiprocessing.Pipe`, and hands each a job whenever it is free. Only
 pipes are used, no queues or locks (nor tqdm's lock): those are semaphores that
 multiprocessing's resource tracker reports as leaked, in several lines, when a
 worker is stopped.
+
+How workers start: never forked from the parent (a forked child would inherit
+its GL state and threads) but from multiprocessing's "forkserver", a clean
+process that has imported :mod:`preview.preload` (numpy, trimesh, pyrender for
+the batch's backend: about a second of imports) and made no GL context. A
+worker is then ready in milliseconds, where a "spawn" worker imports it all
+again. Where there is no forkserver (Windows), or the process's server was
+started for another backend, workers are spawned.
 
 How a batch stops:
 
@@ -18,15 +25,17 @@ How a batch stops:
   (:mod:`preview.interrupt`): the job's writer removes its temporary file,
   an earlier output stays as it was;
 * **the parent dies** (SIGKILL, a crash): each worker has asked the kernel
-  for SIGTERM when its parent goes (Linux ``prctl(PR_SET_PDEATHSIG)``), and a
-  watchdog thread checks the parent's pid every :data:`WATCH_S` seconds
-  (other systems, and the moment before the ``prctl``);
+  for SIGTERM when the process that forked it goes (Linux
+  ``prctl(PR_SET_PDEATHSIG)``), and a watchdog thread waits for the parent's
+  end (other systems, and the moment before the ``prctl``), then sends
+  SIGTERM every :data:`WATCH_S` seconds until the job stops;
 * **the whole group is signalled** (Ctrl-C in a terminal, a CI job
   cancelled): each process stops by itself as above.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import multiprocessing
 import multiprocessing.connection
@@ -40,25 +49,32 @@ import time
 STOP_WAIT_S = 10.0
 #: How often the parent sends SIGTERM again to a worker that has not stopped yet (seconds).
 RESEND_S = 3.0
-#: How often a worker's watchdog looks for its parent (seconds).
+#: How often a worker's watchdog sends SIGTERM again after its parent went, until the job stops (seconds).
 WATCH_S = 0.5
 PR_SET_PDEATHSIG = 1
 
 
-def _die_with_parent(parent: int) -> None:
-    """SIGTERM to this process when ``parent`` is gone: the kernel's promise where there is one,
-    and a watchdog thread everywhere."""
+def _die_with_parent() -> None:
+    """SIGTERM to this process when the parent is gone: the kernel's promise where there is one,
+    and a watchdog thread everywhere.
+
+    The kernel's promise is for the process that forked this one: the parent
+    itself for a spawned worker, the forkserver otherwise, which ends when the
+    parent does. The watchdog waits on multiprocessing's sentinel for the
+    parent (a pipe whose writing end only the parent holds: it reads end of
+    file once the parent has exited, reaped or not)."""
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
         except (OSError, AttributeError):
             pass
 
+    sentinel = multiprocessing.parent_process().sentinel
+
     def watch():
         from . import interrupt
 
-        while os.getppid() == parent:
-            time.sleep(WATCH_S)
+        multiprocessing.connection.wait([sentinel])
         # Until the interrupt has been raised (a signal held during an import is sent again by
         # preview.interrupt itself), but not after: one more while the job cleans up would cut its
         # clean-up short and leave its temporary file. As a last resort, after STOP_WAIT_S, go.
@@ -72,7 +88,7 @@ def _die_with_parent(parent: int) -> None:
     threading.Thread(target=watch, name="mot-preview-parent-watch", daemon=True).start()
 
 
-def worker_main(conn, parent: int) -> None:
+def worker_main(conn) -> None:
     """A worker's life: jobs from ``conn`` until None (or the pipe closes), a JobResult back for each."""
     from . import interrupt
     from .batch import run_job
@@ -80,14 +96,12 @@ def worker_main(conn, parent: int) -> None:
     interrupt.arm()
     try:
         interrupt.deliver()
-        _die_with_parent(parent)
+        _die_with_parent()
         # tqdm makes a multiprocessing lock (a semaphore) for its bars unless given one; a worker
         # draws no bar, and a semaphore of a stopped worker is what the resource tracker reports.
         from tqdm import tqdm
 
         tqdm.set_lock(threading.RLock())
-        if os.getppid() != parent:      # it went before the watch began
-            raise KeyboardInterrupt
         while True:
             try:
                 job = conn.recv()
@@ -104,20 +118,60 @@ def worker_main(conn, parent: int) -> None:
         conn.close()
 
 
+#: The backend this process's forkserver was started for (None: not started by a Pool). A process
+#: has one forkserver, and its imports are fixed when it starts.
+_server_backend: str | None = None
+
+
+def _context(backend: str, preload: tuple[str, ...]):
+    """The forkserver context where there is one and it was not started for another backend, else spawn.
+    ``preload``: more modules for a server that has yet to start to import (the jobs' work)."""
+    global _server_backend
+    if "forkserver" not in multiprocessing.get_all_start_methods() or _server_backend not in (None, backend):
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    if _server_backend is None:
+        context.set_forkserver_preload(["preview.preload", *preload])
+        _server_backend = backend
+    return context
+
+
+@contextlib.contextmanager
+def _server_environment(context):
+    """While a process starts (the first start starts the forkserver): the environment's
+    ``PYOPENGL_PLATFORM`` names the backend :mod:`preview.preload` imports pyrender for."""
+    if context.get_start_method() != "forkserver":
+        yield
+        return
+    before = os.environ.get("PYOPENGL_PLATFORM")
+    os.environ["PYOPENGL_PLATFORM"] = _server_backend
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["PYOPENGL_PLATFORM"]
+        else:
+            os.environ["PYOPENGL_PLATFORM"] = before
+
+
 class Pool:
     """N worker processes; :meth:`run` yields ``(index, JobResult or None)`` as jobs finish (None: the
-    worker died on it). Use as a context manager: leaving it stops every worker."""
+    worker died on it). Use as a context manager: leaving it stops every worker.
 
-    def __init__(self, workers: int):
-        self.context = multiprocessing.get_context("spawn")
+    ``backend``: the GL platform the jobs render with (the forkserver imports pyrender for it);
+    ``preload``: modules the jobs need besides :mod:`preview.preload`, such as their work's."""
+
+    def __init__(self, workers: int, backend: str = "osmesa", preload: tuple[str, ...] = ()):
+        self.context = _context(backend, preload)
         self.size = workers
         self.workers: dict = {}          # connection → (process, job index or None)
 
     def _start(self):
         parent_end, child_end = self.context.Pipe()
-        process = self.context.Process(target=worker_main, args=(child_end, os.getpid()), daemon=True,
+        process = self.context.Process(target=worker_main, args=(child_end,), daemon=True,
                                        name="mot-preview-worker")
-        process.start()
+        with _server_environment(self.context):
+            process.start()
         child_end.close()
         self.workers[parent_end] = (process, None)
         return parent_end

@@ -18,17 +18,21 @@ from preview.mot import Curve, Motion, write_mot
 WOLF = ROOT / "assets/skeletons/wolf.json"
 
 
-def children(pid: int) -> list[int]:
-    """Processes whose parent is ``pid`` (from /proc)."""
-    found = []
+def descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (from /proc): the workers, and the forkserver they were forked from."""
+    parents = {}
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
                 stat = (entry / "stat").read_text()
             except OSError:
                 continue
-            if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
-                found.append(int(entry.name))
+            parents[int(entry.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+    found, frontier = [], [pid]
+    while frontier:
+        below = [child for child, parent in parents.items() if parent in frontier]
+        found += below
+        frontier = below
     return found
 
 
@@ -84,7 +88,7 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         # replace an earlier output, which the checks below catch.
         wait_until(lambda: len([p for p in os.listdir(out) if p.endswith(".part")]) >= 2, proc,
                    "both workers writing")
-        workers = children(proc.pid)
+        workers = descendants(proc.pid)      # and the forkserver, and multiprocessing's resource tracker
         assert len(workers) >= 2, workers
         if how == "SIGTERM to the parent":
             proc.send_signal(signal.SIGTERM)
@@ -93,7 +97,7 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         else:
             proc.send_signal(signal.SIGKILL)
         stdout, stderr = proc.communicate(timeout=HANG)
-        wait_until(lambda: not any(alive(w) for w in workers), None, "the workers to go")
+        wait_until(lambda: not any(alive(w) for w in workers), None, "the workers (every process below) to go")
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)

@@ -71,7 +71,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
         from ..workers import Pool
 
         done: dict[int, JobResult] = {}
-        with Pool(min(args.jobs, len(jobs))) as pool:
+        with Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,)) as pool:
             for index, result in pool.run(jobs):
                 done[index] = result or JobResult(jobs[index].motion, ERROR, "internal error: its worker process died")
                 while len(results) in done:        # one line per motion, in the order given

@@ -1,0 +1,42 @@
+"""What a ``--jobs`` worker needs before its first job, imported once by the process workers are
+forked from (multiprocessing's "forkserver", started by :class:`preview.workers.Pool`).
+
+    forkserver ──imports this──▶ numpy, trimesh, pyrender for the batch's GL platform, our renderer ──fork──▶ workers
+
+Each worker then starts in milliseconds instead of the second these imports
+take. The pool adds the module of the jobs' own work (the command line's
+render or check), imported by the server after this one.
+The GL platform is the one ``PYOPENGL_PLATFORM`` names in the server's
+environment: the pool starts the server with it set to the batch's backend.
+Nothing here makes a GL context (those are made by each worker, after the
+fork). A failure here (a missing system library) is not reported: the worker
+imports again and its job's error says what to install, as without a server.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+
+def _preload() -> None:
+    # The server ignores SIGINT once it serves (multiprocessing protects it from ^C); while it
+    # imports (this module and the pool's others after it), a ^C to the terminal's group would
+    # print its traceback. So it ignores SIGINT from here on. The batch's own process gets the same
+    # ^C and stops the batch, which ends the server; a worker arms its own handlers first thing.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        from tqdm import tqdm  # noqa: F401  (a worker sets its lock first)
+
+        from . import pipeline, skeleton, write  # noqa: F401  (what every job reads, poses and writes with)
+        from .render import BACKENDS, load_pyrender
+
+        backend = os.environ.get("PYOPENGL_PLATFORM")
+        if backend in BACKENDS:
+            load_pyrender(backend)
+            from .render import FigureRenderer  # noqa: F401  (and with it the view planning, trimesh)
+    except Exception:           # left for the job to report (see above)
+        pass
+
+
+_preload()

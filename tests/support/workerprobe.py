@@ -1,0 +1,19 @@
+"""A job's work that reports the worker process it ran in (tests/test_workers.py).
+
+A module of its own: a worker finds a job's work by module and name."""
+
+from __future__ import annotations
+
+import os
+
+from preview.batch import OK, JobResult
+
+
+def what_the_worker_had_loaded(args) -> JobResult:
+    """Which GL platform PyOpenGL had loaded before this job (None: none yet), then whether the
+    job's own backend loads, and the worker's pid and parent pid."""
+    from preview.render import _active_platform, load_pyrender
+
+    before = _active_platform()
+    load_pyrender(args.backend)
+    return JobResult(args.motion, OK, f"{before} {_active_platform()} {os.getpid()} {os.getppid()}")

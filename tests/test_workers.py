@@ -1,0 +1,38 @@
+"""How --jobs workers start: forked from a server that has imported pyrender for the batch's backend,
+or spawned when this process's server was started for another one."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from support.workerprobe import what_the_worker_had_loaded
+
+
+def probe_jobs(backend: str, count: int) -> list[argparse.Namespace]:
+    return [argparse.Namespace(motion=f"m{i}", backend=backend, work=what_the_worker_had_loaded) for i in range(count)]
+
+
+def run(pool, jobs) -> list[list[str]]:
+    results = dict(pool.run(jobs))
+    assert all(r is not None for r in results.values()), results
+    return [results[i].text.split() for i in range(len(jobs))]
+
+
+def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_for_another():
+    from preview import workers
+
+    first = workers._server_backend or "osmesa"      # this process's server, or the one about to start
+    other = "egl" if first == "osmesa" else "osmesa"
+    with workers.Pool(2, first) as pool:
+        forked = run(pool, probe_jobs(first, 4))
+    # Before its first job a worker had OpenGL loaded for the batch's backend: the server imported it.
+    assert {(before, after) for before, after, _, _ in forked} == {(first, first)}, forked
+    # Its parent is the server, not this process; both workers have the same one.
+    parents = {int(parent) for _, _, _, parent in forked}
+    assert len(parents) == 1 and parents != {os.getpid()}, forked
+    assert len({pid for _, _, pid, _ in forked}) == 2, forked
+    # The server cannot switch platforms: a pool for another backend spawns fresh workers instead.
+    with workers.Pool(1, other) as pool:
+        spawned = run(pool, probe_jobs(other, 1))
+    assert spawned[0][:2] == ["None", other] and int(spawned[0][3]) == os.getpid(), spawned
