@@ -8,6 +8,7 @@ that is a module and to ``preview.x`` otherwise; a package's ``__init__`` counts
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -54,6 +55,12 @@ def import_edges(found: dict[str, Path]) -> set[tuple[str, str]]:
     return edges
 
 
+@functools.cache
+def package_edges() -> frozenset[tuple[str, str]]:
+    """:func:`import_edges` of the installed ``preview`` package, read once for every test here."""
+    return frozenset(import_edges(modules()))
+
+
 def cycles(edges: set[tuple[str, str]]) -> list[list[str]]:
     """The strongly connected components of more than one module (Tarjan), each sorted."""
     graph: dict[str, set[str]] = {}
@@ -91,7 +98,7 @@ def cycles(edges: set[tuple[str, str]]) -> list[list[str]]:
 
 
 def test_imports_form_a_dag():
-    edges = import_edges(modules())
+    edges = package_edges()
     loops = cycles(edges - ALLOWED)
     report = "\n".join(
         " ↔ ".join(c) + "\n    " + ", ".join(f"{a} → {b}" for a, b in sorted(edges) if a in c and b in c)
@@ -101,12 +108,12 @@ def test_imports_form_a_dag():
 
 def test_no_library_module_imports_the_command_line():
     """Only the two entry points (``python -m preview`` and the pytest plugin) reach into preview.cli."""
-    library = {a for a, b in import_edges(modules()) if b.startswith("preview.cli") and not a.startswith("preview.cli")}
+    library = {a for a, b in package_edges() if b.startswith("preview.cli") and not a.startswith("preview.cli")}
     assert library <= {"preview.__main__", "preview.pytest_plugin"}, library
 
 
 def test_the_command_line_is_found_as_python_resolves_it():
-    edges = import_edges(modules())
+    edges = package_edges()
     assert ("preview.cli.main", "preview.cli.parser") in edges              # from .parser import …
     assert ("preview.cli.commands.inspect", "preview.dumpstream") in edges  # lazy: from ... import dumpstream
     assert ("preview.cli.batch", "preview.batch") in edges                  # from ..batch import …
@@ -144,7 +151,7 @@ def test_a_lazy_import_cycle_is_found(tmp_path):
 
 def test_no_skeleton_format_imports_the_loader():
     """Formats sit below the loader (its suffix table imports them), never the other way."""
-    edges = import_edges(modules())
+    edges = package_edges()
     loaders = {"preview.skeletons.loader", "preview.skeleton", "preview"}
     formats = {"preview.skeletons.limits", "preview.skeletons.skeleton", "preview.skeletons.schema",
                "preview.skeletons.bvh", "preview.skeletons.gltf", "preview.model", "preview.model.layout",
@@ -157,7 +164,7 @@ def test_no_skeleton_format_imports_the_loader():
 
 
 def test_the_gltf_export_imports_nothing_above_the_pose():
-    edges = import_edges(modules())
+    edges = package_edges()
     above = {"preview", "preview.pipeline", "preview.cli", "preview.figure", "preview.render",
              "preview.skeleton", "preview.skeletons.loader"}
     assert {b for a, b in edges if a == "preview.gltf_export"} & above == set()
@@ -166,6 +173,6 @@ def test_the_gltf_export_imports_nothing_above_the_pose():
 def test_only_the_render_package_imports_its_modules():
     """Outside callers go through ``preview.render`` (and the old ``preview.mesh_render`` /
     ``preview.antialias`` names); the GL platform module is the renderers' own."""
-    edges = import_edges(modules())
+    edges = package_edges()
     outside = {(a, b) for a, b in edges if b == "preview.render.platform" and not a.startswith("preview.render")}
     assert outside == set()
