@@ -19,7 +19,6 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 CHANNELS = 9
 #: Joint-frames posed at once by :meth:`Pose.chunks` and the pipeline: a chunk's (frames, B, 9) pose and
@@ -74,23 +73,47 @@ def pose_channels(skeleton, keys, values) -> tuple[np.ndarray, list[int]]:
     return pose, missing
 
 
+def euler_xyz_matrices(angles: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Rotation matrices R = Rz(z)·Ry(y)·Rx(x) of Euler angles (N, 3) in radians (about fixed axes,
+    X first), as (N, 3, 3); into ``out`` when given.
+
+    What scipy's ``Rotation.from_euler("xyz", angles).as_matrix()`` returns
+    (``tests/test_pose.py`` holds the two together), written out: scipy 1.17's
+    ``Rotation`` is array-API Python code and costs about nine times as much
+    (36 000 rotations, 600 frames of 60 bones: 35 against 3.9 ms).
+    """
+    angles = np.asarray(angles, dtype=np.float64)
+    (cx, cy, cz), (sx, sy, sz) = np.cos(angles).T, np.sin(angles).T
+    if out is None:
+        out = np.empty((len(angles), 3, 3))
+    out[:, 0, 0] = cy * cz
+    out[:, 0, 1] = sx * sy * cz - cx * sz
+    out[:, 0, 2] = cx * sy * cz + sx * sz
+    out[:, 1, 0] = cy * sz
+    out[:, 1, 1] = sx * sy * sz + cx * cz
+    out[:, 1, 2] = cx * sy * sz - sx * cz
+    out[:, 2, 0] = -sy
+    out[:, 2, 1] = sx * cy
+    out[:, 2, 2] = cx * cy
+    return out
+
+
 def local_matrices(pose: np.ndarray) -> np.ndarray:
     """Each bone's transform relative to its parent: T · R · S.
 
     ``pose``: (..., 9) float64 channel values, typically (F, B, 9). Returns
     (..., 4, 4) float64 that maps the bone's own frame into its parent's: a
     point is scaled first, then rotated (R = Rz·Ry·Rx, scipy's
-    ``from_euler("xyz")``), then offset by the translation. Zero and
-    negative scale factors are kept as given.
+    ``from_euler("xyz")``, see :func:`euler_xyz_matrices`), then offset by
+    the translation. Zero and negative scale factors are kept as given.
     """
     pose = np.asarray(pose, dtype=np.float64)
     if pose.shape[-1] != CHANNELS:
         raise ValueError(f"pose must end in {CHANNELS} channels, got shape {pose.shape}")
     flat = pose.reshape(-1, CHANNELS)
     out = np.zeros((len(flat), 4, 4))
-    if len(flat):
-        # R @ diag(s) scales R's columns.
-        out[:, :3, :3] = Rotation.from_euler("xyz", flat[:, 3:6]).as_matrix() * flat[:, None, 6:9]
+    euler_xyz_matrices(flat[:, 3:6], out=out[:, :3, :3])
+    out[:, :3, :3] *= flat[:, None, 6:9]        # R @ diag(s) scales R's columns
     out[:, :3, 3] = flat[:, 0:3]
     out[:, 3, 3] = 1.0
     return out.reshape(*pose.shape[:-1], 4, 4)

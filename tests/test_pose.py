@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from preview.pose import joint_positions, local_matrices, pose_channels, world_matrices
+from preview.pose import euler_xyz_matrices, joint_positions, local_matrices, pose_channels, world_matrices
 from preview.skeleton import parse_skeleton
 
 Q = math.pi / 2  # a quarter turn
@@ -51,6 +51,21 @@ def test_euler_order_is_x_then_y_then_z_about_fixed_axes():
     np.testing.assert_allclose(m[0, 0, :3, :3], rz(c) @ ry(b) @ rx(a), atol=1e-15)
     # and not the other way round, which a wrong order string would give
     assert not np.allclose(m[0, 0, :3, :3], rx(a) @ ry(b) @ rz(c))
+
+
+def test_euler_matrices_are_scipys_from_euler_xyz():
+    """Written out for speed; scipy's Rotation is the independent reference, over many turns, at
+    gimbal lock and far from zero."""
+    from scipy.spatial.transform import Rotation
+
+    rng = np.random.default_rng(7)
+    angles = np.concatenate([rng.uniform(-4 * math.pi, 4 * math.pi, (2000, 3)),
+                             [[0, Q, 0], [1, -Q, 2], [1e6, -1e6, 3e5], [0, 0, 0]]])
+    np.testing.assert_allclose(euler_xyz_matrices(angles), Rotation.from_euler("xyz", angles).as_matrix(),
+                               rtol=0, atol=1e-12)
+    into = np.full((len(angles), 3, 3), np.nan)
+    assert euler_xyz_matrices(angles, out=into) is into and np.isfinite(into).all()
+    assert euler_xyz_matrices(np.zeros((0, 3))).shape == (0, 3, 3)
 
 
 def test_quarter_turns_move_axes_as_expected():
