@@ -20,11 +20,14 @@ import signal
 
 
 def _preload() -> None:
-    # The server ignores SIGINT once it serves (multiprocessing protects it from ^C); while it
-    # imports (this module and the pool's others after it), a ^C to the terminal's group would
-    # print its traceback. So it ignores SIGINT from here on. The batch's own process gets the same
-    # ^C and stops the batch, which ends the server; a worker arms its own handlers first thing.
+    # The server outlives a signal to the whole group (^C at a terminal, SIGTERM when a CI job is
+    # cancelled) and ends when the batch's own process does (end of file on a pipe). Until then
+    # the batch waits for its workers through it: a server that died first would report every
+    # worker gone while they still clean up. multiprocessing ignores SIGINT once the server
+    # serves; from here on (this module, then the pool's others) it ignores SIGINT and SIGTERM.
+    # A worker arms its own handlers first thing.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     try:
         from tqdm import tqdm  # noqa: F401  (a worker sets its lock first)
 

@@ -36,6 +36,13 @@ def descendants(pid: int) -> list[int]:
     return found
 
 
+def parent_of(pid: int) -> int | None:
+    try:
+        return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[1])
+    except OSError:
+        return None
+
+
 def alive(pid: int) -> bool:
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
@@ -70,13 +77,19 @@ def long_motion(path: Path, frames: int = 3000) -> Path:
 
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="finds the workers through /proc (Linux)")
-@pytest.mark.parametrize("how", ["SIGTERM to the parent", "SIGINT to the group", "SIGKILL to the parent"])
+@pytest.mark.parametrize("how", ["SIGTERM to the parent", "SIGINT to the group", "SIGTERM to the group",
+                                 "SIGKILL to the parent"])
 def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, how):
+    """Earlier outputs stay; with SIGTERM to the group (a CI job cancelled) the batch makes its
+    directory, and removes it again: the command waits for its workers' clean-up, which it cannot if
+    the process they were forked from went first."""
     a, b = long_motion(tmp_path / "a.mot"), long_motion(tmp_path / "b.mot")
     out = tmp_path / "out"
-    out.mkdir()
-    (out / "a.gif").write_bytes(b"earlier a")
-    (out / "b.gif").write_bytes(b"earlier b")
+    made = how == "SIGTERM to the group"
+    if not made:
+        out.mkdir()
+        (out / "a.gif").write_bytes(b"earlier a")
+        (out / "b.gif").write_bytes(b"earlier b")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.Popen([sys.executable, "-m", "preview", str(a), str(b), "--skeleton", str(WOLF), "-o", str(out),
                              "--jobs", "2", "--size", "32x32"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -86,24 +99,37 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         # takes to start them), then wait until they are gone. The deadlines only keep a hang from
         # blocking the suite; a worker that went on instead of stopping would finish its render and
         # replace an earlier output, which the checks below catch.
-        wait_until(lambda: len([p for p in os.listdir(out) if p.endswith(".part")]) >= 2, proc,
+        wait_until(lambda: out.is_dir() and len([p for p in os.listdir(out) if p.endswith(".part")]) >= 2, proc,
                    "both workers writing")
-        workers = descendants(proc.pid)      # and the forkserver, and multiprocessing's resource tracker
-        assert len(workers) >= 2, workers
+        below = descendants(proc.pid)       # the workers, the forkserver, multiprocessing's resource tracker
+        # The workers are what the forkserver forked (or, spawned, the command's children that are
+        # not the resource tracker).
+        workers = [p for p in below if parent_of(p) != proc.pid or
+                   b"resource_tracker" not in Path(f"/proc/{p}/cmdline").read_bytes() and
+                   b"forkserver" not in Path(f"/proc/{p}/cmdline").read_bytes()]
+        assert len(workers) >= 2, (below, workers)
         if how == "SIGTERM to the parent":
             proc.send_signal(signal.SIGTERM)
-        elif how == "SIGINT to the group":
-            os.killpg(proc.pid, signal.SIGINT)
+        elif how.endswith("to the group"):
+            os.killpg(proc.pid, getattr(signal, how.split()[0]))
         else:
             proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=HANG)
+        # The command waits for its workers: none is left running when it has exited.
+        left = [w for w in workers if alive(w)]
         stdout, stderr = proc.communicate(timeout=HANG)
-        wait_until(lambda: not any(alive(w) for w in workers), None, "the workers (every process below) to go")
+        if how != "SIGKILL to the parent":
+            assert left == [], (left, stderr)
+        wait_until(lambda: not any(alive(p) for p in below), None, "every process below the command to go")
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
     if how != "SIGKILL to the parent":
         assert proc.returncode == 130, (proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
+    if made:
+        assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot"], (sorted(os.listdir(tmp_path)), stderr)
+        return
     assert (out / "a.gif").read_bytes() == b"earlier a" and (out / "b.gif").read_bytes() == b"earlier b"
     assert sorted(os.listdir(out)) == ["a.gif", "b.gif"], (sorted(os.listdir(out)), stderr)
     assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"]

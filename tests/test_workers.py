@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import signal
 
 from support.workerprobe import what_the_worker_had_loaded
 
@@ -36,3 +37,18 @@ def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_fo
     with workers.Pool(1, other) as pool:
         spawned = run(pool, probe_jobs(other, 1))
     assert spawned[0][:2] == ["None", other] and int(spawned[0][3]) == os.getpid(), spawned
+
+
+def test_the_server_outlives_the_signals_a_group_gets():
+    """Ctrl-C or a cancelled CI job signals the whole group, the forkserver too. It must go on until
+    the batch's own process is done: the batch learns of its workers' ends through it."""
+    from preview import workers
+
+    backend = workers._server_backend or "osmesa"
+    with workers.Pool(1, backend) as pool:
+        server = int(run(pool, probe_jobs(backend, 1))[0][3])
+    os.kill(server, signal.SIGTERM)
+    os.kill(server, signal.SIGINT)
+    # Had either signal ended it, it would have died before serving the next worker.
+    with workers.Pool(1, backend) as pool:
+        assert int(run(pool, probe_jobs(backend, 1))[0][3]) == server
