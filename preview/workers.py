@@ -30,7 +30,9 @@ How a batch stops:
   end (other systems, and the moment before the ``prctl``), then sends
   SIGTERM every :data:`WATCH_S` seconds until the job stops;
 * **the whole group is signalled** (Ctrl-C in a terminal, a CI job
-  cancelled): each process stops by itself as above.
+  cancelled): each process stops by itself as above. The forkserver ignores
+  SIGINT and SIGTERM (:mod:`preview.preload`) and ends when the parent does:
+  the parent learns of its workers' ends through it, and waits for them.
 """
 
 from __future__ import annotations
