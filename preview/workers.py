@@ -90,12 +90,19 @@ def _die_with_parent() -> None:
     threading.Thread(target=watch, name="mot-preview-parent-watch", daemon=True).start()
 
 
-def worker_main(conn) -> None:
-    """A worker's life: jobs from ``conn`` until None (or the pipe closes), a JobResult back for each."""
+def worker_main(conn, environment: dict[str, str] | None = None) -> None:
+    """A worker's life: jobs from ``conn`` until None (or the pipe closes), a JobResult back for each.
+
+    ``environment``: the parent's, as it was when this worker was started (a forked worker has
+    the forkserver's, which is the parent's when the server started; a spawned one has it anyway).
+    """
     from . import interrupt
     from .batch import run_job
 
     interrupt.arm()
+    if environment is not None:
+        os.environ.clear()
+        os.environ.update(environment)
     try:
         interrupt.deliver()
         _die_with_parent()
@@ -170,9 +177,9 @@ class Pool:
 
     def _start(self):
         parent_end, child_end = self.context.Pipe()
-        process = self.context.Process(target=worker_main, args=(child_end,), daemon=True,
-                                       name="mot-preview-worker")
         with _server_environment(self.context):
+            process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)), daemon=True,
+                                           name="mot-preview-worker")
             process.start()
         child_end.close()
         self.workers[parent_end] = (process, None)

@@ -7,7 +7,7 @@ import argparse
 import os
 import signal
 
-from support.workerprobe import what_the_worker_had_loaded
+from support.workerprobe import environment_value, what_the_worker_had_loaded
 
 
 def probe_jobs(backend: str, count: int) -> list[argparse.Namespace]:
@@ -52,3 +52,18 @@ def test_the_server_outlives_the_signals_a_group_gets():
     # Had either signal ended it, it would have died before serving the next worker.
     with workers.Pool(1, backend) as pool:
         assert int(run(pool, probe_jobs(backend, 1))[0][3]) == server
+
+
+def test_a_worker_has_the_environment_of_its_start_not_of_the_servers(monkeypatch):
+    """As a spawned worker would: a variable set (or removed) after the server started is seen so."""
+    from preview import workers
+
+    backend = workers._server_backend or "osmesa"
+    with workers.Pool(1, backend) as pool:       # the server is started by now
+        run(pool, probe_jobs(backend, 1))
+    monkeypatch.setenv("MOT_PREVIEW_WORKER_PROBE", "set after the server started")
+    monkeypatch.delenv("HOME", raising=False)
+    jobs = [argparse.Namespace(motion=name, variable=name, work=environment_value)
+            for name in ("MOT_PREVIEW_WORKER_PROBE", "HOME")]
+    with workers.Pool(1, backend) as pool:
+        assert [r[0] for r in run(pool, jobs)] == ["set", "-"]

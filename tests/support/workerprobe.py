@@ -17,3 +17,8 @@ def what_the_worker_had_loaded(args) -> JobResult:
     before = _active_platform()
     load_pyrender(args.backend)
     return JobResult(args.motion, OK, f"{before} {_active_platform()} {os.getpid()} {os.getppid()}")
+
+
+def environment_value(args) -> JobResult:
+    """The worker's value of the environment variable ``args.variable`` ("-" when unset)."""
+    return JobResult(args.motion, OK, os.environ.get(args.variable, "-"))
