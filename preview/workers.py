@@ -176,11 +176,24 @@ class Pool:
         self.workers: dict = {}          # connection → (process, job index or None)
 
     def _start(self):
-        parent_end, child_end = self.context.Pipe()
-        with _server_environment(self.context):
-            process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)), daemon=True,
-                                           name="mot-preview-worker")
-            process.start()
+        while True:
+            parent_end, child_end = self.context.Pipe()
+            try:
+                with _server_environment(self.context):
+                    process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)),
+                                                   daemon=True, name="mot-preview-worker")
+                    process.start()
+                break
+            except (OSError, EOFError) as exc:   # no temporary directory for its socket, a server gone
+                parent_end.close()
+                child_end.close()
+                if self.context.get_start_method() != "forkserver":
+                    raise
+                from .log import warn
+
+                warn(f"cannot start a worker from the forkserver ({type(exc).__name__}: {exc}); "
+                     "starting each worker as a new Python instead")
+                self.context = multiprocessing.get_context("spawn")
         child_end.close()
         self.workers[parent_end] = (process, None)
         return parent_end

@@ -67,3 +67,23 @@ def test_a_worker_has_the_environment_of_its_start_not_of_the_servers(monkeypatc
             for name in ("MOT_PREVIEW_WORKER_PROBE", "HOME")]
     with workers.Pool(1, backend) as pool:
         assert [r[0] for r in run(pool, jobs)] == ["set", "-"]
+
+
+def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawned(monkeypatch, caplog):
+    from multiprocessing import forkserver
+
+    from preview import workers
+
+    backend = workers._server_backend or "osmesa"
+
+    def refused(*args, **kwargs):
+        raise OSError("No usable temporary directory found")
+
+    monkeypatch.setattr(forkserver, "connect_to_new_process", refused)
+    with workers.Pool(1, backend) as pool:
+        (result,) = run(pool, probe_jobs(backend, 1))
+        assert pool.context.get_start_method() == "spawn"
+    assert result[:2] == ["None", backend] and int(result[3]) == os.getpid(), result
+    assert [r.getMessage() for r in caplog.records] == [
+        "cannot start a worker from the forkserver (OSError: No usable temporary directory found); "
+        "starting each worker as a new Python instead"]
