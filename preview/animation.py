@@ -1,10 +1,11 @@
-"""Write frames as an animated WebP or APNG through Pillow, which encodes all frames in one go.
+"""Write frames as an animated PNG (APNG) through Pillow, which encodes all frames in one go.
 
-    pixels (H, W, 3) uint8, one frame at a time ──held as Pillow images──▶ .webp / .png (APNG)
+    pixels (H, W, 3) uint8, one frame at a time ──held as Pillow images──▶ .png (APNG)
 
-Both writers keep every frame until :meth:`commit`; what that costs is
+The writer keeps every frame until :meth:`commit`; what that costs is
 counted (:meth:`preview.writer.Writer.held_bytes`) and refused before
-rendering beyond :data:`preview.writer.MAX_BUFFERED_BYTES`.
+rendering beyond :data:`preview.writer.MAX_BUFFERED_BYTES`. (WebP is
+streamed through ffmpeg instead: :mod:`preview.webp`.)
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from .writer import Writer
 
 
 class _BufferedAnimation(Writer):
-    """Collects frames for a Pillow writer that needs them all at once (WebP, APNG), as Pillow images."""
+    """Collects frames for a Pillow writer that needs them all at once (APNG), as Pillow images."""
 
     suffix = ""
     loops = True
@@ -54,24 +55,6 @@ class _BufferedAnimation(Writer):
 
     def _abort(self) -> None:
         self._frames = []
-
-
-class WebpWriter(_BufferedAnimation):
-    """Animated WebP through Pillow, lossless (flat figure colours stay exact).
-
-    Loops forever when ``loop``, else plays once. Frame times are kept on the
-    exact timeline in whole milliseconds (33, 34, 33 ms at 30 fps).
-    """
-
-    kind, extension, suffix = "webp", ".webp", ".webp"
-    # A Pillow RGB image keeps 4 bytes a pixel; libwebp's lossless animation encoder needs up to
-    # 28 more a pixel of one frame (its ARGB canvases and candidate frames), measured at 1024² … 4096².
-    held_bytes_per_pixel, encoder_bytes_per_pixel = 4, 28
-
-    def _save(self, images, tmp: str) -> None:
-        first, *rest = images
-        first.save(tmp, format="WEBP", save_all=True, append_images=rest, duration=self.durations_ms(),
-                   loop=0 if self.loop else 1, lossless=True, quality=50, method=0)
 
 
 class ApngWriter(_BufferedAnimation):

@@ -7,9 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import OutputError
-from .swap import AtomicOutput, atomic_output
-from .writer import Writer
+from .ffmpeg import FfmpegWriter
 
 
 def even_size(width: int, height: int) -> tuple[int, int]:
@@ -17,7 +15,7 @@ def even_size(width: int, height: int) -> tuple[int, int]:
     return width + width % 2, height + height % 2
 
 
-class Mp4Writer(Writer):
+class Mp4Writer(FfmpegWriter):
     """Streams frames through ffmpeg (imageio-ffmpeg's binary) into an H.264 MP4, yuv420p, at ``fps``.
 
     yuv420p stores colour at half resolution, so both sides must be even: a
@@ -33,22 +31,11 @@ class Mp4Writer(Writer):
 
     #: x264's preset (see above).
     preset = "veryfast"
+    #: x264's constant rate factor (see above).
+    crf = 18
 
-    kind, extension = "mp4", ".mp4"
-
-    def __init__(self, target: str, fps: float, crf: int = 18):
-        self.target = target
-        self.fps = fps
-        self.crf = crf
-        self.padded = False
-        # Made by the first add(), with ffmpeg, inside write_frames' clean-up.
-        self._output: AtomicOutput | None = None
-        self._encoder = None
-        self._process = None
-
-    @classmethod
-    def open(cls, target, kind, *, fps, **_):
-        return cls(target, fps)
+    kind, extension, suffix = "mp4", ".mp4", ".mp4"
+    padded = False
 
     @classmethod
     def note(cls, width: int, height: int) -> str | None:
@@ -59,55 +46,17 @@ class Mp4Writer(Writer):
                 f"by repeating the last {'column' if pw != width else 'row'}"
                 f"{' and row' if pw != width and ph != height else ''}")
 
-    def _open(self, width: int, height: int) -> None:
+    def ffmpeg_options(self) -> dict:
+        return {"codec": "libx264", "pix_fmt_out": "yuv420p",
+                "output_params": ["-crf", str(self.crf), "-preset", self.preset, "-movflags", "+faststart",
+                                  "-f", "mp4"]}
+
+    def encoded_size(self, width: int, height: int) -> tuple[int, int]:
         self.padded = even_size(width, height) != (width, height)
-        from .ffmpeg import encoder
+        return even_size(width, height)
 
-        self._output = atomic_output(self.target, suffix=".mp4")
-        try:
-            self._encoder, self._process = encoder(
-                self._output.path, even_size(width, height), fps=float(self.fps), codec="libx264",
-                pix_fmt_in="rgb24", pix_fmt_out="yuv420p", quality=None, macro_block_size=1,
-                ffmpeg_log_level="error",
-                output_params=["-crf", str(self.crf), "-preset", self.preset, "-movflags", "+faststart", "-f", "mp4"])
-        except (OSError, RuntimeError) as exc:
-            raise OutputError(f"cannot start ffmpeg: {exc}", file=self.target) from None
-
-    def _add(self, frame: np.ndarray) -> None:
+    def fit(self, frame: np.ndarray) -> np.ndarray:
+        if not self.padded:
+            return frame
         height, width = frame.shape[:2]
-        if self._encoder is None:
-            self._open(width, height)
-        if self.padded:
-            frame = np.pad(frame, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
-        try:
-            self._encoder.send(frame)
-        except (OSError, RuntimeError) as exc:
-            from .ffmpeg import failure
-
-            said = str(exc).splitlines()[0] if str(exc) else repr(exc)
-            raise OutputError(f"ffmpeg stopped: {failure(self._process, said)}", file=self.target) from None
-
-    def _commit(self) -> None:
-        from .ffmpeg import failure
-
-        try:
-            self._encoder.close()  # waits for ffmpeg to finish the file
-        except (OSError, RuntimeError) as exc:
-            raise OutputError(f"ffmpeg failed: {failure(self._process, str(exc))}", file=self.target) from None
-        self._encoder = None
-        # imageio-ffmpeg does not look at the exit status: a file ffmpeg could not finish is not output.
-        status = self._process.wait() if self._process is not None else 0
-        if status != 0:
-            raise OutputError(f"ffmpeg failed: {failure(self._process, f'exit status {status}')}",
-                              file=self.target)
-        self._output.commit()
-
-    def _abort(self) -> None:
-        if self._encoder is not None:
-            try:
-                self._encoder.close()
-            except Exception:  # noqa: BLE001  (already failing: the first error is the one to report)
-                pass
-            self._encoder = None
-        if self._output is not None:
-            self._output.abort()
+        return np.pad(frame, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")

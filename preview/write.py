@@ -3,17 +3,18 @@
     pixels (H, W, 3) uint8, one frame at a time ──WRITERS[kind]──▶ .gif / .png / .apng / .webp / .mp4
 
 Every output kind is a :class:`~preview.writer.Writer` (frames in order, then
-``commit()`` or ``abort()``): GIF and PNG frames here, MP4 in :mod:`preview.mp4`,
-WebP and APNG in :mod:`preview.animation`, the contact sheet in
+``commit()`` or ``abort()``): GIF and PNG frames here, MP4 in :mod:`preview.mp4`
+and WebP in :mod:`preview.webp` (both through ffmpeg, :mod:`preview.ffmpeg`),
+APNG in :mod:`preview.animation`, the contact sheet in
 :mod:`preview.sheet`, all found in one table, :data:`WRITERS`, whose class attributes tell
 the command line what the kind needs (a palette, the loop flag, an even
-size) and what it holds (:meth:`Writer.held_bytes`). GIF, MP4 and PNG frames
-are streamed: the writer never holds more than the frame in hand (the GIF
-writer keeps one palettized frame to compute what changed; ffmpeg encodes MP4
-from a pipe), so memory does not grow with the motion's length. Pillow
-builds an animated WebP or APNG from all its frames at once, so those two
-writers keep every frame (as Pillow images, W·H·4 bytes each, and Pillow's
-APNG writer copies them once more); a contact sheet holds its own picture.
+size) and what it holds (:meth:`Writer.held_bytes`). GIF, MP4, WebP and PNG
+frames are streamed: the writer never holds more than the frame in hand (the
+GIF writer keeps one palettized frame to compute what changed; ffmpeg encodes
+MP4 and WebP from a pipe), so memory does not grow with the motion's length.
+Pillow builds an APNG from all its frames at once, so that writer keeps
+every frame (as Pillow images, W·H·4 bytes each, which Pillow's APNG writer
+copies once more); a contact sheet holds its own picture.
 Both are refused before rendering by :func:`check_output_fits` beyond
 :data:`MAX_BUFFERED_BYTES`. Nothing appears at the target path until the last
 frame is written: output goes through :func:`preview.swap.atomic_output` (a
@@ -33,10 +34,11 @@ from pathlib import Path
 import numpy as np
 
 from . import interrupt
-from .animation import ApngWriter, WebpWriter
+from .animation import ApngWriter
 from .errors import OutputError
 from .log import warn
 from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
+from .webp import WebpWriter
 from .oserror import output_error
 from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
 from .swap import AtomicOutput, atomic_output, fsync_directory
@@ -353,8 +355,8 @@ def check_output_fits(kind: str, width: int, height: int, frames: int, target: s
     """Refuse, before rendering, an output of ``frames`` frames of width × height pixels that its kind
     cannot take: more frames than it holds (:attr:`Writer.max_frames`: one for a still PNG), or more
     than :data:`MAX_BUFFERED_BYTES` kept in memory until it is written (:meth:`Writer.held_bytes`:
-    every frame for WebP and APNG, which Pillow encodes in one go, the whole picture for a contact
-    sheet, nothing for the streamed GIF, MP4 and PNG). One OutputError naming ``target``, what it
+    every frame for APNG, which Pillow encodes in one go, the whole picture for a contact
+    sheet, nothing for the streamed GIF, MP4, WebP and PNG). One OutputError naming ``target``, what it
     would take and what to do instead."""
     writer_class(kind, target).check_fits(width, height, frames, target)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import OutputError
 
-#: Most bytes an output may keep in memory until it is written (WebP and APNG frames, a contact sheet).
+#: Most bytes an output may keep in memory until it is written (APNG frames, a contact sheet).
 MAX_BUFFERED_BYTES = 2 * 1024**3
 
 

@@ -17,7 +17,7 @@ from preview import encoder
 from preview.errors import OutputError
 from preview.render.antialias import smooth_edges
 from preview.write import open_writer, write_frames
-from support.images import read_gif, read_video
+from support.images import read_animation, read_gif, read_video
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
@@ -49,7 +49,8 @@ def apart(items, target, kind, **options):
     return process
 
 
-@pytest.mark.parametrize("kind, name", [("gif", "a.gif"), ("png-dir", "frames"), ("mp4", "a.mp4")])
+@pytest.mark.parametrize("kind, name", [("gif", "a.gif"), ("png-dir", "frames"), ("mp4", "a.mp4"),
+                                        ("webp", "a.webp")])
 def test_the_second_process_writes_what_one_process_writes(tmp_path, kind, name):
     items = drawn()
     palette = {"palette_frames": [items[0][0]]} if kind == "gif" else {}
@@ -67,6 +68,9 @@ def test_the_second_process_writes_what_one_process_writes(tmp_path, kind, name)
     elif kind == "mp4":
         a, b = read_video(one)[1], read_video(two)[1]
         assert len(a) == len(items) and np.array_equal(a, b)
+    elif kind == "webp":
+        (a, *a_rest), (b, *b_rest) = read_animation(one), read_animation(two)
+        assert np.array_equal(a, b) and a_rest == b_rest and np.array_equal(a, smoothed)    # lossless
     else:
         files = sorted(os.listdir(one))
         assert files == sorted(os.listdir(two)) and len(files) == len(items)

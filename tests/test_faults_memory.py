@@ -138,15 +138,15 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
     assert peaks[1] < 1.5 * peaks[0] + 8 * 2**20, peaks
 
 
-@pytest.mark.parametrize("name, frames", [("a.webp", 700), ("a.apng", 350)])
-def test_webp_and_apng_that_would_hold_too_much_are_refused_before_rendering(tmp_path, name, frames):
+def test_an_apng_that_would_hold_too_much_is_refused_before_rendering(tmp_path):
     from preview.write import MAX_BUFFERED_BYTES
 
+    name, frames = "a.apng", 350
     motion = tmp_path / "m.mot"
     motion.write_bytes(write_mot(Motion(frames, True, [Curve.make(-1, "full", "rotation.y", [0, frames - 1],
                                                                   [0.0, 1.0])])))
-    # 700 frames of 1024² at 4 bytes a pixel held is 2.7 GiB (APNG 8 bytes: 350 frames)
-    assert frames * 1024 * 1024 * (4 if name.endswith("webp") else 8) > MAX_BUFFERED_BYTES
+    # 350 frames of 1024² at 8 bytes a pixel held is 2.7 GiB
+    assert frames * 1024 * 1024 * 8 > MAX_BUFFERED_BYTES
     proc = run_main(motion, "--skeleton", WOLF, "-o", tmp_path / name, "--size", "1024x1024", "-q")
     assert_one_line_error(proc, name, "GiB", "fewer frames")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.mot"]

@@ -62,6 +62,17 @@ def test_animations_are_exact_and_keep_time_and_loop(tmp_path, kind, name, forma
     assert loop_flag == (0 if loop else 1)   # 0: forever, 1: play once
 
 
+@pytest.mark.parametrize("fps", [30, 24, 12.5])
+def test_webp_frame_times_lie_on_the_exact_timeline_in_whole_milliseconds(tmp_path, fps):
+    """Frame i starts at round(i · 1000 / fps) ms, the last ends at round(n · 1000 / fps): at 30 fps
+    33, 34, 33 ms (libwebp's encoder at ffmpeg's default time base would truncate: 33, 33, 34)."""
+    path = tmp_path / "t.webp"
+    write_frames(moving_square(7), open_writer(str(path), "webp", fps=fps, loop=True))
+    durations = read_animation(path)[1]
+    starts = [round(i * 1000 / fps) for i in range(8)]
+    assert durations == [b - a for a, b in zip(starts, starts[1:])]
+
+
 def test_apng_delay_is_an_exact_thirtieth(tmp_path):
     path = tmp_path / "t.apng"
     write_frames(moving_square(3), open_writer(str(path), "apng", fps=30, loop=True))

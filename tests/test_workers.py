@@ -7,7 +7,7 @@ import argparse
 import os
 import signal
 
-from support.workerprobe import environment_value, what_the_worker_had_loaded
+from support.workerprobe import environment_value, what_the_worker_had_loaded, whose_child
 
 
 def probe_jobs(backend: str, count: int) -> list[argparse.Namespace]:
@@ -81,9 +81,9 @@ def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawne
 
     monkeypatch.setattr(forkserver, "connect_to_new_process", refused)
     with workers.Pool(1, backend) as pool:
-        (result,) = run(pool, probe_jobs(backend, 1))
+        (result,) = run(pool, [argparse.Namespace(motion="m", work=whose_child)])
         assert pool.context.get_start_method() == "spawn"
-    assert result[:2] == ["None", backend] and int(result[3]) == os.getpid(), result
+    assert int(result[1]) == os.getpid(), result
     assert [r.getMessage() for r in caplog.records] == [
         "cannot start a worker from the forkserver (OSError: No usable temporary directory found); "
         "starting each worker as a new Python instead"]

@@ -144,20 +144,35 @@ print(status("VmHWM") - base, WRITERS[kind].held_bytes(size, size, n))
 """
 
 
-@pytest.mark.parametrize("kind, name", [("webp", "a.webp"), ("apng", "a.png"), ("sheet", "s.png")])
-def test_what_the_held_kinds_count_covers_what_they_really_hold(tmp_path, kind, name):
+def measure(tmp_path, kind: str, name: str, frames: int) -> tuple[int, int]:
+    """(the writer's real peak above its start, what its kind counts as held), for ``frames`` frames of 1024²."""
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-c", MEASURE, kind, "1024", "4", str(tmp_path / name)],
+    proc = subprocess.run([sys.executable, "-c", MEASURE, kind, "1024", str(frames), str(tmp_path / name)],
                           capture_output=True, text=True, cwd=ROOT)
     if proc.returncode != 0 and "clear_refs" in proc.stderr:
         pytest.skip(f"this kernel does not reset the high-water mark: {proc.stderr.strip().splitlines()[-1]}")
     assert proc.returncode == 0, proc.stderr
     real, counted = map(int, proc.stdout.split())
+    return real, counted
+
+
+@pytest.mark.parametrize("kind, name", [("apng", "a.png"), ("sheet", "s.png")])
+def test_what_the_held_kinds_count_covers_what_they_really_hold(tmp_path, kind, name):
+    real, counted = measure(tmp_path, kind, name, 4)
     # Counted up front must cover the real peak (the frames held and the encoder's working
     # memory), and not by so much that reasonable outputs are refused.
     assert 0.5 * counted < real <= counted, (real / 2**20, counted / 2**20)
+
+
+def test_the_streamed_webp_holds_no_more_for_more_frames(tmp_path):
+    """Its frames go down ffmpeg's pipe: 16 frames of 1024² cost the writer what 4 do (give or take
+    a frame of 3 MiB), and however long a WebP is, it is not refused for memory."""
+    (real_4, counted_4), (real_16, counted_16) = (measure(tmp_path, "webp", f"{n}.webp", n) for n in (4, 16))
+    assert counted_4 == counted_16 == 0
+    assert real_16 < real_4 + 2 * 1024 * 1024 * 3, (real_4 / 2**20, real_16 / 2**20)
+    write.check_output_fits("webp", 4096, 4096, 100_000, "long.webp")       # does not raise
 
 
 class Collect(Writer):

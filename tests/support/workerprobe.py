@@ -22,3 +22,8 @@ def what_the_worker_had_loaded(args) -> JobResult:
 def environment_value(args) -> JobResult:
     """The worker's value of the environment variable ``args.variable`` ("-" when unset)."""
     return JobResult(args.motion, OK, os.environ.get(args.variable, "-"))
+
+
+def whose_child(args) -> JobResult:
+    """The worker's pid and its parent's, and nothing loaded for it."""
+    return JobResult(args.motion, OK, f"{os.getpid()} {os.getppid()}")

@@ -48,7 +48,7 @@ def render_file(args) -> str:
     times = selected_times(motion, args)
     shown = spread(len(times), args.sheet) if args.sheet is not None else None    # a sheet's tiles
     w, h = options.size
-    # Frames the output cannot hold, or cannot keep in memory (WebP/APNG, a sheet): refused up front.
+    # Frames the output cannot hold, or cannot keep in memory (APNG, a sheet): refused up front.
     check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
     # A large streamed output is smoothed and encoded in a second process, started now so that
     # it imports while this one loads the renderer (preview.encoder).
