@@ -8,8 +8,8 @@ Each row runs one ``mot-preview`` render of the wolf trot in its own process
 through ``bench/peak.py`` and prints its peak resident memory (VmHWM; ffmpeg
 is a process of its own and not counted), with what
 :meth:`preview.write.Writer.held_bytes` counts for that output before
-rendering. The streamed kinds (GIF, MP4, PNG frames) should peak the same for
-both frame counts: they hold frame-sized buffers only. WebP, APNG and a
+rendering. The streamed kinds (GIF, MP4, WebP, PNG frames) should peak the same for
+both frame counts: they hold frame-sized buffers only. APNG and a
 contact sheet hold their frames (or picture) until the end, so a row that
 would pass :data:`preview.write.MAX_BUFFERED_BYTES` ends in the one-line
 refusal, before anything is rendered, and costs next to nothing.
