@@ -29,10 +29,10 @@ repeated runs:
 
 Last measured (``--quick --repeats 3``, the project's 2-core machine with no
 other work on it; baseline / ours, 600 frames at 480x480, medians of 3):
-GIF 42.7 / 2.87 s wall = 14.9x (CPU 52.9 / 4.65 s = 11.4x), PNG directory
-41.0 / 3.35 s = 12.3x (CPU 9.4x), MP4 41.1 / 5.25 s = 7.8x (CPU 6.3x),
-WebP 39.4 / 6.63 s = 5.9x (CPU 6.1x), 9-frame sheet 2.45 / 1.63 s = 1.5x;
-the --model GIF 3.56 s against its stick figure's 3.51 s. See the README's
+GIF 38.8 / 2.71 s wall = 14.3x (CPU 46.9 / 4.26 s = 11.0x), PNG directory
+34.4 / 2.44 s = 14.1x (CPU 10.8x), MP4 32.0 / 3.49 s = 9.2x (CPU 7.3x),
+WebP 33.5 / 3.58 s = 9.4x (CPU 7.6x), 9-frame sheet 1.58 / 1.01 s = 1.6x;
+the --model GIF 2.83 s against its stick figure's 2.93 s. See the README's
 "Benchmark" and docs/speed.md.
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
