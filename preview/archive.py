@@ -206,6 +206,26 @@ def motion_specs(path: str, archive: Archive | None = None) -> list[str]:
     return [f"{path}:{m.name}" for m in archive.members if m.type.upper() == "MOT"]
 
 
+#: Member type tags of the game's model files (read by :mod:`preview.model`).
+MODEL_TYPES = ("MD", "MDB", "SCR")
+
+
+def model_spec(path: str, archive: Archive | None = None) -> str:
+    """``ARCHIVE.dat:NAME`` of an archive's one model member (MD, MDB or SCR), for an archive given
+    whole where a model is expected (``--model``, ``--skeleton``); an ArchiveError naming the
+    archive when it holds none, or several (which one is the user's to say)."""
+    archive = archive or load_archive(path)
+    models = [m for m in archive.members if m.type.upper() in MODEL_TYPES]
+    if len(models) == 1:
+        return f"{path}:{models[0].name}"
+    if not models:
+        raise ArchiveError("the archive holds no model (an MD, MDB or SCR member); name a model file "
+                           f"or member (mot-preview list {path})", file=path)
+    shown = ", ".join(m.name for m in models[:6]) + (", …" if len(models) > 6 else "")
+    raise ArchiveError(f"the archive holds {len(models)} models ({shown}); name one, as "
+                       f"{path}:{models[0].name}", file=path)
+
+
 def is_archive_path(path) -> bool:
     """A plain ``.dat`` file (not a member spec): the inputs a batch expands into its motions."""
     text = os.fspath(path)

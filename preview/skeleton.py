@@ -21,7 +21,14 @@ and the loader that picks one by file name (``skeletons.loader``).
 """
 
 from .skeletons.limits import MAX_BONES, MAX_FILE_BYTES, NO_INDEX, _parents_first, parents_first, read_limited  # noqa: F401
-from .skeletons.loader import FOREIGN_SUFFIXES, MODEL_SUFFIXES, READERS, load_skeleton, skeleton_kind  # noqa: F401
+from .skeletons.loader import (  # noqa: F401
+    FOREIGN_SUFFIXES,
+    MODEL_SUFFIXES,
+    READERS,
+    is_game_model_name,
+    load_skeleton,
+    skeleton_kind,
+)
 from .skeletons.schema import (  # noqa: F401
     _decode_json,
     closest_name,

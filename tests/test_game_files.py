@@ -111,6 +111,40 @@ def test_models_in_an_archive_are_named_after_archive_and_member(game):
     assert load_model(game / "creature.md").name == "creature"
 
 
+def test_a_whole_archive_given_as_the_model_or_skeleton_is_its_one_model(game):
+    """Where a model is expected, ``creature.dat`` stands for its one MD member, named as the member is."""
+    from preview.model import load_model
+
+    assert load_model(game / "creature.dat").name == "creature_0000"
+    assert load_skeleton(game / "creature.dat").names == load_skeleton(f"{game}/creature.dat:0000.md").names
+    by_member = run_main("dump", f"{game}/creature.dat:0001.mot", "--skeleton", f"{game}/creature.dat:0000.md",
+                         "--compact")
+    whole = run_main("dump", f"{game}/creature.dat:0001.mot", "--skeleton", game / "creature.dat", "--compact")
+    assert whole.returncode == 0 and whole.stdout == by_member.stdout, whole.stderr
+    out = game / "walk.gif"
+    proc = run_main(f"{game}/creature.dat:0001.mot", "--model", game / "creature.dat", "-o", out, "--size", "32x32",
+                    "--end", "2", "-q")
+    assert proc.returncode == 0 and out.exists(), proc.stderr
+
+
+@pytest.mark.parametrize("models, needles", [
+    (0, ("creature.dat", "holds no model", "mot-preview list")),
+    (2, ("creature.dat", "holds 2 models (0000.md, 0002.md)", "name one, as", "creature.dat:0000.md")),
+])
+def test_an_archive_with_no_model_or_several_is_one_line_saying_which(game, models, needles):
+    from support.gamefiles import hand_dat
+
+    walk = write_mot(creature_motions()["walk"])
+    members = [(b"MD", creature_model()), (b"MOT", walk), (b"MD", creature_model())][:models + 1] if models else \
+        [(b"MOT", walk)]
+    (game / "creature.dat").write_bytes(hand_dat(members))
+    (game / "walk.mot").write_bytes(walk)
+    assert_one_line_error(run_main("dump", game / "walk.mot", "--skeleton", game / "creature.dat"), *needles)
+    assert_one_line_error(run_main(game / "walk.mot", "--model", game / "creature.dat", "-o", game / "w.gif"),
+                          *needles)
+    assert not (game / "w.gif").exists()
+
+
 def test_a_broken_model_is_one_line_with_its_byte_offset(game):
     data = bytearray(creature_model())
     entry = struct.unpack_from("<I", data, 16)[0]

@@ -107,11 +107,11 @@ def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, ent
     ``drawn``: for a picture, so at least one bone must be drawn.
     """
     from ..errors import SkeletonError
-    from ..skeleton import MODEL_SUFFIXES, load_skeleton
+    from ..skeleton import is_game_model_name, load_skeleton
 
     if entry is _FROM_ARGS:
         entry = getattr(args, "entry", None)
-    if entry is not None and not (path.lower().endswith(MODEL_SUFFIXES) or ".dat:" in path.lower()):
+    if entry is not None and not is_game_model_name(path):
         warn(f"--entry {entry}: {path} is not a game model (.md, .mdb, .scr); --entry is ignored")
     skeleton = load_skeleton(path, index_map=index_map, entry=entry, skin=getattr(args, "skin", None),
                              up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn)
@@ -205,10 +205,10 @@ def load_drawn(args):
     for line in model.warnings:
         warn(f"{args.model}: {line}")
     if args.skeleton:
-        from ..skeleton import MODEL_SUFFIXES
+        from ..skeleton import is_game_model_name
 
         # --entry picks the model's entry; it picks the skeleton's only when that is a game model too.
-        game = args.skeleton.lower().endswith(MODEL_SUFFIXES) or ".dat:" in args.skeleton.lower()
+        game = is_game_model_name(args.skeleton)
         return load_skeleton_arg(args.skeleton, args.index_map, args, entry=entry if game else None), model
     if args.index_map:
         model = replace(model, skeleton=load_skeleton_arg(args.model, args.index_map, args))

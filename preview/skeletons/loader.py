@@ -49,9 +49,16 @@ MODEL_SUFFIXES = (".md", ".mdb", ".scr")
 READERS = {"JSON": _read_json, "BVH": _read_bvh, "glTF": _read_gltf, "model": _read_model}
 
 
+def is_game_model_name(name: str) -> bool:
+    """A game model's file name: ``.md``, ``.mdb``, ``.scr``, an archive member ``ARCHIVE.dat:MEMBER``,
+    or a whole ``.dat`` archive (its one model)."""
+    name = name.lower()
+    return name.endswith(MODEL_SUFFIXES) or ".dat:" in name or name.endswith(".dat")
+
+
 def skeleton_kind(name: str) -> str:
     """Which reader a file name asks for: a key of :data:`READERS`."""
-    if name.lower().endswith(MODEL_SUFFIXES) or ".dat:" in name.lower():
+    if is_game_model_name(name):
         return "model"
     return FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower(), "JSON")
 
