@@ -127,6 +127,26 @@ def test_a_whole_archive_given_as_the_model_or_skeleton_is_its_one_model(game):
     assert proc.returncode == 0 and out.exists(), proc.stderr
 
 
+def test_motions_of_an_archive_without_skeleton_or_model_are_drawn_on_its_own_model(game):
+    """As the game draws them; a warning names the model chosen. Same files as naming it."""
+    given = run_main(game / "creature.dat", "--model", f"{game}/creature.dat:0000.md", "-o", game / "given",
+                     "--size", "32x32", "--end", "3")
+    chosen = run_main(game / "creature.dat", "-o", game / "chosen", "--size", "32x32", "--end", "3")
+    assert given.returncode == chosen.returncode == 0, chosen.stderr
+    assert f"warning: no --skeleton or --model: drawn on the archive's own model, {game}/creature.dat:0000.md" \
+        in chosen.stderr
+    names = sorted(p.name for p in (game / "given").iterdir())
+    assert names == ["0001.gif", "0002.gif", "0003.gif"] == sorted(p.name for p in (game / "chosen").iterdir())
+    assert all((game / "given" / n).read_bytes() == (game / "chosen" / n).read_bytes() for n in names)
+    check = run_main("check", f"{game}/creature.dat:0001.mot", "--golden", game / "g", "--update", "--size", "32x32",
+                     "--frames", "0")
+    assert check.returncode == 0 and "drawn on the archive's own model" in check.stderr, check.stderr
+    # A loose motion beside them: no one archive to take a model from.
+    (game / "walk.mot").write_bytes(write_mot(creature_motions()["walk"]))
+    assert_one_line_error(run_main(f"{game}/creature.dat:0001.mot", game / "walk.mot", "-o", game / "mixed"),
+                          "rendering needs --skeleton FILE")
+
+
 @pytest.mark.parametrize("models, needles", [
     (0, ("creature.dat", "holds no model", "mot-preview list")),
     (2, ("creature.dat", "holds 2 models (0000.md, 0002.md)", "name one, as", "creature.dat:0000.md")),
@@ -143,6 +163,9 @@ def test_an_archive_with_no_model_or_several_is_one_line_saying_which(game, mode
     assert_one_line_error(run_main(game / "walk.mot", "--model", game / "creature.dat", "-o", game / "w.gif"),
                           *needles)
     assert not (game / "w.gif").exists()
+    # Nor is there a model to draw its motions on without --skeleton or --model.
+    assert_one_line_error(run_main(f"{game}/creature.dat:{'0001' if models else '0000'}.mot", "-o", game / "w.gif"),
+                          "rendering needs --skeleton FILE", "; creature.dat holds")
 
 
 def test_a_broken_model_is_one_line_with_its_byte_offset(game):

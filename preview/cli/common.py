@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
 import sys
 
 import numpy as np
@@ -180,6 +181,29 @@ def bvh_skeleton_default(args) -> None:
     if (not args.skeleton and not getattr(args, "model", None) and len(motions) == 1
             and motions[0].lower().endswith(".bvh")):
         args.skeleton = motions[0]
+
+
+def archive_model_default(args) -> str:
+    """Motions that all come from one ``.dat`` archive (given whole or as members) are drawn on that
+    archive's one model unless --skeleton or --model says otherwise, as the game draws them; a
+    warning says so. Returns "" or, when the archive cannot give one (none, several), the words
+    the usage error adds."""
+    if args.skeleton or getattr(args, "model", None):
+        return ""
+    from ..archive import is_archive_path, is_member_spec, model_spec, split_member_spec
+
+    motions = getattr(args, "motions", None) or [getattr(args, "motion", "")]
+    archives = {os.path.realpath(m) if is_archive_path(m) else
+                os.path.realpath(split_member_spec(m)[0]) if is_member_spec(m) else None for m in motions}
+    if len(archives) != 1 or None in archives:
+        return ""
+    archive = next(a for m in motions for a in [m if is_archive_path(m) else split_member_spec(m)[0]])
+    try:
+        args.model = model_spec(archive)
+    except PreviewError as exc:
+        return f"; {exc.message.replace('the archive', os.path.basename(archive), 1)}"
+    warn(f"no --skeleton or --model: drawn on the archive's own model, {args.model}")
+    return ""
 
 
 def load_drawn(args):

@@ -12,6 +12,7 @@ from ...errors import UsageError
 from ..common import (
     EXIT_MISMATCH,
     EXIT_OK,
+    archive_model_default,
     bvh_skeleton_default,
     load_drawn,
     load_motion,
@@ -143,8 +144,9 @@ def check_report_options(args) -> None:
 
 def cmd_check(args) -> int:
     bvh_skeleton_default(args)
+    hint = archive_model_default(args)
     if not args.skeleton and not args.model:
-        raise UsageError("check needs --skeleton FILE or --model FILE")
+        raise UsageError("check needs --skeleton FILE or --model FILE" + hint)
     check_report_options(args)
     from ...batch import expand_archives
 

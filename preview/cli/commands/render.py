@@ -10,6 +10,7 @@ from ...errors import OutputError, UsageError
 from ..common import (
     EXIT_OK,
     PROG,
+    archive_model_default,
     bvh_skeleton_default,
     load_drawn,
     load_motion,
@@ -120,8 +121,10 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
 
 def cmd_render(args) -> int:
     bvh_skeleton_default(args)
+    hint = archive_model_default(args)
     if not args.skeleton and not args.model:
-        raise UsageError("rendering needs --skeleton FILE (the bone hierarchy) or --model FILE (a game model)")
+        raise UsageError("rendering needs --skeleton FILE (the bone hierarchy) or --model FILE (a game model)"
+                         + hint)
     if not args.output:
         raise UsageError("rendering needs -o OUTPUT (.gif, .apng, .webp, .mp4, .png, a %04d.png pattern "
                          "or a directory)")
