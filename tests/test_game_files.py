@@ -141,6 +141,13 @@ def test_motions_of_an_archive_without_skeleton_or_model_are_drawn_on_its_own_mo
     check = run_main("check", f"{game}/creature.dat:0001.mot", "--golden", game / "g", "--update", "--size", "32x32",
                      "--frames", "0")
     assert check.returncode == 0 and "drawn on the archive's own model" in check.stderr, check.stderr
+    # export takes the model's skeleton the same way.
+    named = run_main("export", f"{game}/creature.dat:0001.mot", "--skeleton", f"{game}/creature.dat:0000.md",
+                     "-o", game / "named.glb")
+    taken = run_main("export", f"{game}/creature.dat:0001.mot", "-o", game / "taken.glb")
+    assert named.returncode == taken.returncode == 0, taken.stderr
+    assert "the skeleton of the archive's own model" in taken.stderr
+    assert (game / "named.glb").read_bytes() == (game / "taken.glb").read_bytes()
     # A loose motion beside them: no one archive to take a model from.
     (game / "walk.mot").write_bytes(write_mot(creature_motions()["walk"]))
     assert_one_line_error(run_main(f"{game}/creature.dat:0001.mot", game / "walk.mot", "-o", game / "mixed"),

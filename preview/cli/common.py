@@ -183,11 +183,12 @@ def bvh_skeleton_default(args) -> None:
         args.skeleton = motions[0]
 
 
-def archive_model_default(args) -> str:
+def archive_model_default(args, *, as_skeleton: bool = False) -> str:
     """Motions that all come from one ``.dat`` archive (given whole or as members) are drawn on that
     archive's one model unless --skeleton or --model says otherwise, as the game draws them; a
-    warning says so. Returns "" or, when the archive cannot give one (none, several), the words
-    the usage error adds."""
+    warning says so. ``as_skeleton``: the model's skeleton is the ``--skeleton`` (``export``).
+    Returns "" or, when the archive cannot give one (none, several), the words the usage error
+    adds."""
     if args.skeleton or getattr(args, "model", None):
         return ""
     from ..archive import is_archive_path, is_member_spec, model_spec, split_member_spec
@@ -199,10 +200,15 @@ def archive_model_default(args) -> str:
         return ""
     archive = next(a for m in motions for a in [m if is_archive_path(m) else split_member_spec(m)[0]])
     try:
-        args.model = model_spec(archive)
+        spec = model_spec(archive)
     except PreviewError as exc:
         return f"; {exc.message.replace('the archive', os.path.basename(archive), 1)}"
-    warn(f"no --skeleton or --model: drawn on the archive's own model, {args.model}")
+    if as_skeleton:
+        args.skeleton = spec
+        warn(f"no --skeleton: the skeleton of the archive's own model, {spec}")
+    else:
+        args.model = spec
+        warn(f"no --skeleton or --model: drawn on the archive's own model, {spec}")
     return ""
 
 

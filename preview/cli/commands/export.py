@@ -6,7 +6,15 @@ import sys
 
 from ...errors import OutputError, UsageError
 from ...mot import FPS
-from ..common import EXIT_OK, PROG, bvh_skeleton_default, load_motion, load_skeleton_arg, warn
+from ..common import (
+    EXIT_OK,
+    PROG,
+    archive_model_default,
+    bvh_skeleton_default,
+    load_motion,
+    load_skeleton_arg,
+    warn,
+)
 
 
 def cmd_export(args) -> int:
@@ -16,8 +24,9 @@ def cmd_export(args) -> int:
     from ...write import check_output_path
 
     bvh_skeleton_default(args)
+    hint = archive_model_default(args, as_skeleton=True)
     if not args.skeleton:
-        raise UsageError("export needs --skeleton (the bone hierarchy: .json, .bvh, .glb or .gltf)")
+        raise UsageError("export needs --skeleton (the bone hierarchy: .json, .bvh, .glb or .gltf)" + hint)
     if not args.output:
         raise UsageError("export needs -o OUTPUT.glb")
     if Path(args.output).suffix.lower() not in (".glb", ".gltf"):
