@@ -193,12 +193,14 @@ def archive_model_default(args, *, as_skeleton: bool = False) -> str:
         return ""
     from ..archive import is_archive_path, is_member_spec, model_spec, split_member_spec
 
+    def archive_of(motion: str) -> str | None:
+        return motion if is_archive_path(motion) else split_member_spec(motion)[0] if is_member_spec(motion) else None
+
     motions = getattr(args, "motions", None) or [getattr(args, "motion", "")]
-    archives = {os.path.realpath(m) if is_archive_path(m) else
-                os.path.realpath(split_member_spec(m)[0]) if is_member_spec(m) else None for m in motions}
-    if len(archives) != 1 or None in archives:
+    archives = [archive_of(m) for m in motions]
+    if None in archives or len({os.path.realpath(a) for a in archives}) != 1:
         return ""
-    archive = next(a for m in motions for a in [m if is_archive_path(m) else split_member_spec(m)[0]])
+    archive = archives[0]
     try:
         spec = model_spec(archive)
     except PreviewError as exc:
