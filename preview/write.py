@@ -38,10 +38,10 @@ from .animation import ApngWriter
 from .errors import OutputError
 from .log import warn
 from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
-from .webp import WebpWriter
 from .oserror import output_error
 from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
 from .swap import AtomicOutput, atomic_output, fsync_directory
+from .webp import WebpWriter
 from .writer import MAX_BUFFERED_BYTES, Writer  # noqa: F401
 
 GIF_PALETTE_SIZE = 255  # one index left free so a future transparent colour fits
