@@ -4,9 +4,9 @@
 
 The frames go down ffmpeg's pipe as they come (:class:`preview.ffmpeg.FfmpegWriter`):
 nothing is held here, and libwebp's animation encoder keeps the frames it has
-compressed and a canvas or two, so memory does not grow with the motion's
-length the way a whole animation handed to Pillow at the end did (600 frames
-of 480 × 480: 807 MB). Both go through libwebp's WebPAnimEncoder, lossless.
+compressed and a canvas or two, so memory grows by the compressed file's
+size (9 MB for 600 frames of 480 × 480), not by the raw frames the way a
+whole animation handed to Pillow at the end did (807 MB). Both go through libwebp's WebPAnimEncoder, lossless.
 """
 
 from __future__ import annotations
