@@ -11,7 +11,7 @@ saves: measured in one process, drawing and smoothing together took 4.9 ms of
 CPU a frame against 2.3 + 1.4 ms apart. In its own process the smoothing and
 the writer run beside the drawing with nothing shared but the frames.
 
-Only for outputs that stream (GIF, PNG frames, MP4: the writer keeps no
+Only for outputs that stream (GIF, PNG frames, MP4, WebP: the writer keeps no
 frames), and only for outputs large enough to repay starting a Python
 (:data:`MIN_PIXELS`); :func:`preview.write.write_frames` does the rest in
 threads of one process, and so does a command whose second process cannot
@@ -97,7 +97,6 @@ class EncodingProcess:
     def __init__(self):
         import socket
         import subprocess
-        import sys
         from multiprocessing.connection import Connection
 
         ours, theirs = socket.socketpair()

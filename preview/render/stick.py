@@ -83,8 +83,7 @@ class FigureRenderer(_Renderer):
         if not self._smooth:
             yield from super().frames(indices)
             return
-        order = range(self.frame_count) if indices is None else indices
-        yield from smooth_frames(self._draw(frame) for frame in order)
+        yield from smooth_frames(self.drawn(indices))
 
     def drawn(self, indices: Iterable[int] | None = None) -> Iterator[tuple[np.ndarray, tuple | None]]:
         """Pictures of ``indices`` (default: every frame, in order) as GL drew them, each with the box
