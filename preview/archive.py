@@ -210,20 +210,25 @@ def motion_specs(path: str, archive: Archive | None = None) -> list[str]:
 MODEL_TYPES = ("MD", "MDB", "SCR")
 
 
-def model_spec(path: str, archive: Archive | None = None) -> str:
-    """``ARCHIVE.dat:NAME`` of an archive's one model member (MD, MDB or SCR), for an archive given
-    whole where a model is expected (``--model``, ``--skeleton``); an ArchiveError naming the
-    archive when it holds none, or several (which one is the user's to say)."""
-    archive = archive or load_archive(path)
+def model_member(archive: Archive) -> Member:
+    """An archive's one model member (MD, MDB or SCR), for an archive given whole where a model is
+    expected (``--model``, ``--skeleton``); an ArchiveError naming the archive when it holds none,
+    or several (which one is the user's to say)."""
+    path = archive.file
     models = [m for m in archive.members if m.type.upper() in MODEL_TYPES]
     if len(models) == 1:
-        return f"{path}:{models[0].name}"
+        return models[0]
     if not models:
         raise ArchiveError("the archive holds no model (an MD, MDB or SCR member); name a model file "
                            f"or member (mot-preview list {path})", file=path)
     shown = ", ".join(m.name for m in models[:6]) + (", …" if len(models) > 6 else "")
     raise ArchiveError(f"the archive holds {len(models)} models ({shown}); name one, as "
                        f"{path}:{models[0].name}", file=path)
+
+
+def model_spec(path: str) -> str:
+    """``ARCHIVE.dat:NAME`` of the archive's one model member (:func:`model_member`)."""
+    return f"{path}:{model_member(load_archive(path)).name}"
 
 
 def is_archive_path(path) -> bool:

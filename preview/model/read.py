@@ -159,12 +159,14 @@ def load_model_skeleton(spec: str, *, entry: int | None = None, warn: Callable[[
 def read_model_bytes(spec) -> tuple[bytes, str]:
     """The bytes of a model file or archive member and the name it gives the model (the file's stem,
     ``<archive stem>_<member stem>`` for a member); an unreadable file is a ModelFormatError.
-    A whole archive stands for its one model member (:func:`preview.archive.model_spec`)."""
-    from ..archive import is_archive_path, is_member_spec, model_spec, open_member, split_member_spec
+    A whole archive stands for its one model member (:func:`preview.archive.model_member`)."""
+    from ..archive import is_archive_path, is_member_spec, load_archive, model_member, open_member, split_member_spec
 
     name = os.fspath(spec)
     if is_archive_path(name):
-        name = model_spec(name)
+        archive = load_archive(name)                   # read once: the member's bytes come from it
+        member = model_member(archive)
+        return archive.member_bytes(member), f"{_stem(name)}_{_stem(member.name)}"
     if is_member_spec(name):
         member, data = open_member(name)
         return data, f"{_stem(split_member_spec(name)[0])}_{_stem(member.name)}"
