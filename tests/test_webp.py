@@ -1,5 +1,6 @@
 """The WebP writer's last step, on files built by hand from the WebP Container Specification: the last
-frame's duration is set so that the animation ends on the exact timeline."""
+frame's duration is set so that the animation ends on the exact timeline. And the ffmpeg writers
+(WebP, MP4) when ffmpeg cannot start."""
 
 from __future__ import annotations
 
@@ -70,3 +71,23 @@ def test_a_file_not_laid_out_so_is_an_error_naming_the_output(tmp_path, data, en
         end_last_frame_at(str(path), end, "out.webp")
     assert caught.value.file == "out.webp"
     assert path.read_bytes() == data
+
+
+@pytest.mark.parametrize("kind, name", [("webp", "a.webp"), ("mp4", "a.mp4")])
+def test_an_ffmpeg_that_cannot_start_is_one_error_naming_the_output_and_leaves_nothing(tmp_path, monkeypatch,
+                                                                                       kind, name):
+    """imageio-ffmpeg raises RuntimeError when it finds no ffmpeg binary; both ffmpeg kinds say so."""
+    import numpy as np
+
+    from preview import ffmpeg
+    from preview.write import open_writer, write_frames
+
+    def missing(*args, **kwargs):
+        raise RuntimeError("No ffmpeg exe could be found. Install ffmpeg on your system.")
+
+    monkeypatch.setattr(ffmpeg, "encoder", missing)
+    target = tmp_path / name
+    with pytest.raises(OutputError, match="cannot start ffmpeg: No ffmpeg exe could be found") as caught:
+        write_frames([np.zeros((16, 16, 3), np.uint8)] * 3, open_writer(str(target), kind, fps=30, loop=True))
+    assert caught.value.file == str(target)
+    assert list(tmp_path.iterdir()) == []
