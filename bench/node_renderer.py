@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from preview.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
 from preview.render.base import _material, _Renderer  # noqa: E402
-from preview.render.platform import _gl_failure  # noqa: E402
+from preview.render.platform import gl_failure  # noqa: E402
 from preview.render.view import _ground_gain, _to_linear  # noqa: E402
 
 
@@ -37,7 +37,7 @@ class NodeRenderer(_Renderer):
         try:
             self._offscreen = self._pyrender.OffscreenRenderer(view.width, view.height)
         except Exception as exc:  # noqa: BLE001
-            raise _gl_failure(self.options.backend, exc) from None
+            raise gl_failure(self.options.backend, exc) from None
         self._gl_renderer = self._offscreen._renderer
 
     def _stop(self):

@@ -37,10 +37,10 @@ def gl_info(backend: str = "osmesa") -> dict:
     no context can be made (as rendering would raise).
     """
     if backend not in _CACHE:
-        from .render import _Context, load_pyrender
+        from .render import GLContext, load_pyrender
 
         pyrender = load_pyrender(backend)
-        context = _Context(pyrender, backend, 16, 16, multisample=False)
+        context = GLContext(pyrender, backend, 16, 16, multisample=False)
         try:
             from OpenGL import GL
 

@@ -109,29 +109,37 @@ def _rss_mb() -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
-def test_without_the_shader_fix_programs_pile_up(monkeypatch):
-    """The flat-count check above would catch the leak coming back in pyrender's own pass (a scene's
-    first frame; later ones replay it, preview.render.drawlist, and look no program up)."""
-    import OpenGL
-
+def test_pyrenders_own_pass_keeps_its_programs_over_hundreds_of_frames():
+    """The flat-count check above draws through the replay (preview.render.drawlist), which looks no
+    program up. pyrender's own pass looks one up per primitive per frame: the count must stay flat
+    there too, whichever PyOpenGL is installed (the cache is mended only where its key misses)."""
     p, par, col = walker(6, 21)
     with FigureRenderer(p, par, col, options=RenderOptions(size=(32, 32))) as r:
-        import pyrender.shader_program as sp
-
-        fixed = r.program_count
-        monkeypatch.setattr(sp, "OpenGL", OpenGL)          # undo the fix, for this renderer only
-        for _ in range(1, 6):
+        programs = r.program_count
+        for _ in range(200):
             r._gl.renderer.render(r.scene, r._gl.flags)
-        unfixed = r.program_count
-    assert unfixed >= fixed + 5, (fixed, unfixed)
+        assert r.program_count == programs
 
 
-def test_shader_cache_fix_is_applied_once():
-    pyrender = load_pyrender("osmesa")
-    patched = pyrender.shader_program.OpenGL
-    render_module.apply_shader_cache_fix(pyrender)
-    assert pyrender.shader_program.OpenGL is patched
-    assert patched.contextdata.getContext.stable_context_key
+def test_the_shader_cache_is_mended_exactly_where_its_key_misses():
+    import OpenGL.contextdata
+
+    from preview.render import compat
+
+    with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(16, 16))) as r:
+        r._gl.platform.make_current()
+        stable = compat.context_key_is_stable(OpenGL.contextdata.getContext)
+        assert r._gl.mended_shader_cache == (not stable)
+        assert compat.shader_cache_mended(r._pyrender) == (not stable)
+        assert compat.mend_shader_cache(r._pyrender) == (not stable)     # again: nothing changes
+    # The detector itself, on keys as PyOpenGL gives them.
+    assert compat.context_key_is_stable(lambda: 94102914354064)
+
+    class Pointer:                      # PyOpenGL 3.1's OSMesa pointers: equal hashes, unequal ==
+        def __hash__(self):
+            return 1
+
+    assert not compat.context_key_is_stable(Pointer)
 
 
 def test_lighting_shows_the_colour_where_the_light_falls():
@@ -301,17 +309,24 @@ def test_egl_backend_draws_the_same_picture(tmp_path):
         from support.synthetic import walker
         _, parents, colors = walker(1, 21)
         positions = np.load({str(tmp_path / "positions.npy")!r})
+        from preview.render import loaded_backend
+        options = RenderOptions(size=(96, 96), backend="egl")
         try:
-            with FigureRenderer(positions, parents, colors, options=RenderOptions(size=(96, 96), backend="egl")) as r:
+            with FigureRenderer(positions, parents, colors, options=options) as r:
                 np.save({str(tmp_path / "egl.npy")!r}, r.render(2))
-            print("ok")
+                with FigureRenderer(positions, parents, colors, options=options) as second:   # beside it
+                    beside = bool((second.render(2) == r.render(2)).all())
+            with FigureRenderer(positions, parents, colors, options=options) as third:        # after it
+                after = bool((third.render(2) == np.load({str(tmp_path / "egl.npy")!r})).all())
+            print("ok", loaded_backend(), beside, after)
         except RenderError as exc:
             print("no EGL:", exc)
     """)
     assert result.returncode == 0, result.stderr
     if result.stdout.startswith("no EGL: cannot load"):
         pytest.skip(result.stdout.strip())
-    assert result.stdout.strip() == "ok", result.stdout
+    # A second and a third renderer in the process draw as the first: the backend it recorded is egl.
+    assert result.stdout.strip() == "ok egl True True", result.stdout
     egl = np.load(tmp_path / "egl.npy")
     with FigureRenderer(positions, parents, colors, options=RenderOptions(size=(96, 96))) as r:
         osmesa = r.render(2)

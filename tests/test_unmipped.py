@@ -6,7 +6,7 @@ import pytest
 
 from preview.render import FigureRenderer, RenderOptions
 from preview.render import base as render_base
-from preview.render.platform import unmipped_texture
+from preview.render.compat import texture_id, unmipped_texture
 from support.synthetic import walker
 
 
@@ -22,13 +22,13 @@ def test_the_floor_has_no_mipmaps_and_draws_the_same(monkeypatch):
         from OpenGL import GL  # after the renderer has chosen PyOpenGL's platform
 
         texture = floor_texture(plain)
-        GL.glBindTexture(GL.GL_TEXTURE_2D, texture._texid)
+        GL.glBindTexture(GL.GL_TEXTURE_2D, texture_id(texture))
         assert GL.glGetTexLevelParameteriv(GL.GL_TEXTURE_2D, 0, GL.GL_TEXTURE_WIDTH) > 1
         assert GL.glGetTexLevelParameteriv(GL.GL_TEXTURE_2D, 1, GL.GL_TEXTURE_WIDTH) == 0    # no level 1
         unmipped = [plain.render(i) for i in range(6)]
     monkeypatch.setattr(render_base, "unmipped_texture", lambda pyrender, **kw: pyrender.Texture(**kw))
     with FigureRenderer(positions, parents, colors, options=options) as mipped:
-        GL.glBindTexture(GL.GL_TEXTURE_2D, floor_texture(mipped)._texid)
+        GL.glBindTexture(GL.GL_TEXTURE_2D, texture_id(floor_texture(mipped)))
         assert GL.glGetTexLevelParameteriv(GL.GL_TEXTURE_2D, 1, GL.GL_TEXTURE_WIDTH) > 0       # pyrender's own
         for i, picture in enumerate(unmipped):
             assert np.array_equal(picture, mipped.render(i)), i

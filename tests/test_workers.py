@@ -7,6 +7,8 @@ import argparse
 import os
 import signal
 
+import pytest
+
 from support.workerprobe import environment_value, what_the_worker_had_loaded, whose_child
 
 
@@ -87,3 +89,22 @@ def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawne
     assert [r.getMessage() for r in caplog.records] == [
         "cannot start a worker from the forkserver (OSError: No usable temporary directory found); "
         "starting each worker as a new Python instead"]
+
+
+@pytest.mark.slow
+def test_an_egl_batch_and_check_update_with_jobs_in_a_fresh_process(tmp_path):
+    """As a user runs them: the workers load egl and say so (the backend is recorded where it is
+    loaded, whichever PyOpenGL serves it). Before, PyOpenGL 4's one Linux class for egl and glx
+    read as "linux" and every motion failed."""
+    from conftest import ROOT, run_cli
+
+    motions = [ROOT / "assets/motions/wolf_trot.mot", ROOT / "assets/motions/wolf_idle.mot"]
+    skeleton = ROOT / "assets/skeletons/wolf.json"
+    common = ["--skeleton", skeleton, "--backend", "egl", "--jobs", "2", "--size", "48x48"]
+    render = run_cli(*motions, *common, "-o", tmp_path / "out/")
+    assert render.returncode == 0, render.stderr
+    assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["wolf_idle.gif", "wolf_trot.gif"]
+    check = run_cli("check", *motions, *common, "--golden", tmp_path / "golden", "--update", "--frames", "0,10")
+    assert check.returncode == 0, check.stderr
+    assert "2 motions: 2 ok, 0 failed, 0 errors" in check.stderr, check.stderr
+    assert sorted(p.name for p in (tmp_path / "golden").iterdir()) == ["wolf_idle", "wolf_trot"]

@@ -5,7 +5,8 @@
 The only package that touches GL, one module per step:
 
     RenderOptions (options) ──view.plan──▶ View ──base._Renderer──▶ stick.FigureRenderer / mesh.MeshRenderer
-                                   platform: load_pyrender, the GL context, pyrender's patches
+                                   platform: load_pyrender, loaded_backend, the GL context
+                                   compat: every touch of pyrender's and PyOpenGL's private names
 
 pyrender, and with it PyOpenGL, is imported lazily by :func:`load_pyrender`,
 because ``PYOPENGL_PLATFORM`` has to be set before the first import of OpenGL
@@ -38,12 +39,14 @@ set each frame, pyrender's lights and its stock offscreen renderer) is
 ``bench/node_renderer.py``: the benchmark's baseline and a cross-check of the
 fast path's pictures.
 
-:func:`apply_shader_cache_fix` patches pyrender once when rendering starts;
-without it memory grows without bound under OSMesa.
+Where PyOpenGL's context key misses pyrender's shader-program cache (3.1.x
+under OSMesa), :func:`preview.render.compat.mend_shader_cache` mends it when a
+context is made; without it memory grows without bound.
 """
 
 # Light: the options (no GL) and the platforms (ctypes; pyrender only when load_pyrender is called),
 # so that the command line takes its defaults from RenderOptions without loading the renderer.
+from .compat import program_count  # noqa: F401
 from .options import ANTIALIAS, MAX_SIDE, MIN_SIDE, RenderOptions, antialias_mode, check_size  # noqa: F401
 from .platform import (  # noqa: F401
     BACKENDS,
@@ -51,20 +54,12 @@ from .platform import (  # noqa: F401
     INSTALL_HINT,
     LIBRARIES,
     PLATFORMS,
+    GLContext,
     OSMesa,
     Platform,
-    _active_platform,
-    _color_reader,
-    _Context,
-    _context_key,
-    _gl_failure,
-    _library_error,
-    _probe_libraries,
-    _single_sampled_framebuffer,
-    _vertex_buffer,
-    apply_shader_cache_fix,
+    gl_failure,
     load_pyrender,
-    program_count,
+    loaded_backend,
 )
 
 #: Names loaded on first use (PEP 562): view imports the figure, and with it trimesh, which costs

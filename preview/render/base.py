@@ -37,8 +37,9 @@ import numpy as np
 
 from ..errors import RenderError
 from ..figure import as_figure, frames_of
+from .compat import program_count, unmipped_texture
 from .options import RenderOptions
-from .platform import load_pyrender, program_count, unmipped_texture
+from .platform import load_pyrender
 from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes
 
 

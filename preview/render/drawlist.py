@@ -11,7 +11,7 @@ and defines, a ``glGetUniformLocation`` per uniform per primitive, the node
 order, the material's textures and factors, about 60 GL calls through
 PyOpenGL's wrappers (each followed by a ``glGetError``). :class:`DrawList`
 looks each primitive's program, uniform locations, vertex array and material
-state up once, and then sets what ``pyrender.Renderer._forward_pass`` sets for
+state up once, and then sets what pyrender's forward pass sets for
 the ``FLAT`` flag (no lights, no shadows, no segmentation) — the same uniform
 values, the same state, the same draws in the same order — skipping every
 call that would set a value GL already holds (a program keeps its uniforms, a
@@ -46,6 +46,8 @@ import ctypes
 
 import numpy as np
 
+from . import compat
+
 # What a uniform is set with, as pyrender's ShaderProgram.set_uniform chooses it.
 _MAT4, _VEC, _FLOAT, _INT = "mat4", "vec", "float", "int"
 
@@ -58,8 +60,7 @@ class _Item:
         from pyrender.constants import GLTF, ProgramFlags, TexFlags
         from pyrender.material import MetallicRoughnessMaterial, SpecularGlossinessMaterial
 
-        program = renderer._get_primitive_program(primitive, flags, ProgramFlags.USE_MATERIAL)
-        self.program = pid = int(program._program_id)
+        self.program = pid = compat.primitive_program(renderer, primitive, flags, ProgramFlags.USE_MATERIAL)
 
         def location(name):
             return int(GL.glGetUniformLocation(pid, name))
@@ -82,7 +83,7 @@ class _Item:
             if tf & flag:
                 texture = getattr(material, attribute)
                 unit = len(self.textures)
-                self.textures.append((unit, int(texture.tex_type), int(texture._texid)))
+                self.textures.append((unit, int(texture.tex_type), compat.texture_id(texture)))
                 self.uniforms.append((location(f"material.{name}"), _INT, unit))
         factors = [("emissive_factor", material.emissiveFactor)]
         if isinstance(material, MetallicRoughnessMaterial):
@@ -101,7 +102,7 @@ class _Item:
         self.polygon = GL.GL_LINE if material.wireframe else GL.GL_FILL
         self.cull = not material.doubleSided
         self.point_size = float(renderer.point_size) if primitive.mode == GLTF.POINTS else None
-        self.vertex_array = int(primitive._vaid)
+        self.vertex_array = compat.vertex_array(primitive)
         self.mode = int(primitive.mode)
         self.instances = 1 if primitive.poses is None else len(primitive.poses)
         self.count = None if primitive.indices is None else int(primitive.indices.size)
@@ -136,19 +137,19 @@ class DrawList:
         renderer = self.renderer
         # Bound every frame: a multisampled read-back binds another draw framebuffer. Viewport
         # and depth test stay as pyrender's pass set them.
-        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, renderer._main_fb_ms)
-        V, P = renderer._get_camera_matrices(scene)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, compat.draw_framebuffer(renderer))
+        V, P = compat.camera_matrices(renderer, scene)
         V, P = np.asarray(V, dtype=np.float32), np.asarray(P, dtype=np.float32)
         eye = scene.get_pose(scene.main_camera_node)[:3, 3].astype(np.float32)
-        nodes = [node for node in renderer._sorted_mesh_nodes(scene) if node.mesh.is_visible]
+        nodes = [node for node in compat.sorted_mesh_nodes(renderer, scene) if node.mesh.is_visible]
         static = [node for node in nodes if id(node.mesh) in self._static]
         moving = [node for node in nodes if id(node.mesh) not in self._static]
         key = None
-        if static and renderer._main_fb_ms == renderer._main_fb:       # single-sampled
+        if static and compat.single_sampled(renderer):
             key = (V.tobytes(), P.tobytes(), tuple(float(c) for c in scene.bg_color),
                    tuple((id(node), np.asarray(scene.get_pose(node)).tobytes()) for node in static))
         if key is not None and key == self._backdrop_key:
-            self._copy(self._backdrop[0], renderer._main_fb_ms)
+            self._copy(self._backdrop[0], compat.draw_framebuffer(renderer))
             self.backdrop_frames += 1
         else:
             self._state("clear", tuple(float(c) for c in scene.bg_color), GL.glClearColor)
@@ -156,7 +157,7 @@ class DrawList:
             self._state("multisample", (GL.GL_MULTISAMPLE,), GL.glEnable)
             self._draw_nodes(scene, static, V, P, eye)
             if key is not None and key == self._last_key:
-                self._copy(renderer._main_fb_ms, self._backdrop_buffer()[0])
+                self._copy(compat.draw_framebuffer(renderer), self._backdrop_buffer()[0])
                 self._backdrop_key = key
             if key is not None:
                 self._last_key = key
@@ -164,7 +165,7 @@ class DrawList:
         # pyrender leaves program 0 in use; so do we, so that what follows sees what it would.
         self._state("program", (0,), GL.glUseProgram)
         GL.glFlush()
-        return renderer._read_main_framebuffer(scene, self.flags)
+        return compat.read_back(renderer, scene, self.flags)
 
     def _draw_nodes(self, scene, nodes, V, P, eye) -> None:
         from OpenGL import GL
@@ -198,7 +199,7 @@ class DrawList:
         """The framebuffer the backdrop is kept in, made like pyrender's single-sampled one."""
         if self._backdrop is None:
             from OpenGL import GL
-            width, height = self.renderer._main_fb_dims
+            width, height = compat.framebuffer_size(self.renderer)
             color, depth = GL.glGenRenderbuffers(2)
             GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, color)
             GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, width, height)
@@ -208,7 +209,7 @@ class DrawList:
             GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, framebuffer)
             GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, color)
             GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, depth)
-            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self.renderer._main_fb_ms)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, compat.draw_framebuffer(self.renderer))
             self._backdrop = (int(framebuffer), int(color), int(depth))
         return self._backdrop
 
@@ -216,12 +217,12 @@ class DrawList:
         """Colour and depth of framebuffer ``source`` into ``target``, pixel for pixel; leaves the
         main framebuffer bound for drawing."""
         from OpenGL import GL
-        width, height = self.renderer._main_fb_dims
+        width, height = compat.framebuffer_size(self.renderer)
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, source)
         GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, target)
         GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height,
                              GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT, GL.GL_NEAREST)
-        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self.renderer._main_fb_ms)
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, compat.draw_framebuffer(self.renderer))
 
     def delete(self) -> None:
         """Free the backdrop's framebuffer (the context must be current)."""

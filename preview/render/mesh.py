@@ -42,8 +42,8 @@ from ..errors import RenderError
 from ..figure import VERTEX, Figure, StickFigure
 from ..skin import Skin, box_corners, skin_vertices, skinned_bounds
 from .base import _material
+from .compat import vertex_buffer
 from .options import RenderOptions
-from .platform import _vertex_buffer
 from .stick import FigureRenderer
 from .view import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
 
@@ -131,7 +131,7 @@ class MeshRenderer(FigureRenderer):
         before = set(self.scene.meshes)
         self._add_ground(1.0)
         self._ground_meshes = [m for m in self.scene.meshes if m not in before]
-        self._buffers = [(primitive, b.view(np.float32).reshape(-1)) for primitive, b in zip(primitives, buffers)]
+        self._uploads = [(primitive, b.view(np.float32).reshape(-1)) for primitive, b in zip(primitives, buffers)]
         self._vbos = None
         self._overlay = None if self._figure_input is None else _Overlay(self, *self._figure_input)
 
@@ -152,14 +152,14 @@ class MeshRenderer(FigureRenderer):
         self._update_mesh(frame)
         self._gl.platform.make_current()
         if self._vbos is not None:
-            for vbo, (_, floats) in zip(self._vbos, self._buffers):
+            for vbo, (_, floats) in zip(self._vbos, self._uploads):
                 _upload(vbo, floats)
         if self._overlay is not None:
             self._overlay.update(frame)
         self._place_camera(frame)
         pixels = self._gl.render(self.scene, self._static_meshes)
         if self._vbos is None:        # the first render put the primitives in the context
-            self._vbos = [_vertex_buffer(primitive, floats.nbytes) for primitive, floats in self._buffers]
+            self._vbos = [vertex_buffer(primitive, floats.nbytes) for primitive, floats in self._uploads]
         if self._overlay is not None:
             self._overlay.draw_over(pixels)
         return pixels, (self._edge_box(frame) if self._smooth else None)
@@ -216,7 +216,7 @@ class _Overlay:
             for mesh in hidden:
                 mesh.is_visible = True
         if self._vbo is None:
-            self._vbo = _vertex_buffer(self._primitive, self._floats.nbytes)
+            self._vbo = vertex_buffer(self._primitive, self._floats.nbytes)
         # Channel by channel: np.any over a trailing axis of 3 is several times slower at these sizes.
         key = self._key
         mask = (figure[..., 0] != key[0]) | (figure[..., 1] != key[1]) | (figure[..., 2] != key[2])

@@ -1,6 +1,6 @@
-"""GL platform loading and the pyrender patches: the only module that decides which GL a process gets.
+"""GL platform loading and the GL context: the only module that decides which GL a process gets.
 
-    backend name ──PLATFORMS[name]──▶ Platform ──load_pyrender──▶ pyrender ──_Context──▶ offscreen GL context
+    backend name ──PLATFORMS[name]──▶ Platform ──load_pyrender──▶ pyrender ──GLContext──▶ offscreen GL context
 
 pyrender, and with it PyOpenGL, is imported lazily by :func:`load_pyrender`,
 because ``PYOPENGL_PLATFORM`` has to be set before the first import of OpenGL
@@ -10,17 +10,16 @@ system libraries it loads, what installs them, how its pyrender module is
 imported and how an offscreen context is made; :data:`PLATFORMS` holds one
 per name in :data:`BACKENDS`.
 
-:func:`apply_shader_cache_fix` patches pyrender once when rendering starts;
-without it memory grows without bound under OSMesa. :class:`_Context` replaces
-two methods of its one ``pyrender.Renderer`` (a single-sampled framebuffer,
-colour-only read-back), and :func:`_vertex_buffer` checks the buffer layout
-that in-place vertex updates rely on.
+The backend a process loaded is recorded by :func:`load_pyrender` as it loads
+it (:func:`loaded_backend`), not inferred from PyOpenGL's classes: PyOpenGL 4
+serves EGL and GLX from one class. Whatever reaches into pyrender's or
+PyOpenGL's private names lives in :mod:`preview.render.compat`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
-import functools
 import os
 import sys
 import types
@@ -28,6 +27,7 @@ import types
 import numpy as np
 
 from ..errors import RenderError
+from . import compat
 from .drawlist import DrawList
 
 
@@ -42,7 +42,8 @@ class Platform:
     OSError, AttributeError or RuntimeError when it cannot);
     :meth:`offscreen`: a pyrender platform object for a ``width`` × ``height``
     offscreen context, not yet initialised;
-    :meth:`check_context`: raise if ``init_context`` left no usable context.
+    :meth:`check_context`: raise if ``init_context`` left no usable context;
+    :meth:`release`: free a context made by :meth:`offscreen` (pyrender's ``delete_context`` by default).
     """
 
     name: str = ""
@@ -57,6 +58,9 @@ class Platform:
 
     def check_context(self, platform) -> None:
         """Nothing to check by default."""
+
+    def release(self, platform) -> None:
+        platform.delete_context()
 
 
 class OSMesa(Platform):
@@ -76,7 +80,7 @@ class OSMesa(Platform):
         return OSMesaPlatform(width, height)
 
     def check_context(self, platform) -> None:
-        if not platform._context:
+        if not compat.osmesa_has_context(platform):
             raise RuntimeError("OSMesaCreateContextAttribs returned no context")
 
 
@@ -98,7 +102,17 @@ class EGL(Platform):
     def offscreen(self, width: int, height: int):
         from pyrender.platforms import egl
         device = egl.get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0")))
+        self.live += 1
         return egl.EGLPlatform(width, height, device=device)
+
+    #: Contexts made by :meth:`offscreen` and not yet released: they share the device's display.
+    live = 0
+
+    def release(self, platform) -> None:
+        """Destroy the context; terminate the display only with the last one (pyrender's
+        ``delete_context`` terminates it at once, and with it every other context on the device)."""
+        self.live -= 1
+        compat.egl_release(platform, terminate=self.live == 0)
 
 
 #: Each backend by name.
@@ -112,39 +126,55 @@ LIBRARIES = {name: p.libraries for name, p in PLATFORMS.items()}
 # --------------------------------------------------------------------------- loading
 
 
-def _active_platform() -> str | None:
-    """Which platform PyOpenGL has loaded in this process (``"osmesa"``, ``"egl"``, ...), None if not yet."""
-    platform = sys.modules.get("OpenGL.platform")
-    if platform is None or getattr(platform, "PLATFORM", None) is None:
+#: The backend :func:`load_pyrender` loaded in this process (a forked child inherits it).
+_loaded: str | None = None
+
+
+def loaded_backend() -> str | None:
+    """Which backend PyOpenGL has loaded in this process (``"osmesa"``, ``"egl"``, ...), None if not yet.
+
+    :func:`load_pyrender` records the one it loads. Where OpenGL was imported before it, by
+    something else, PyOpenGL's own record answers: the platform plugin it matched and loaded
+    (``OpenGL.plugins.PlatformPlugin``, whose ``name`` is the key it matched: ``"egl"`` for
+    ``PYOPENGL_PLATFORM=egl`` on 3.1 and 4.0 alike, though 4.0 serves it from its ``linux`` class).
+    """
+    if _loaded is not None:
+        return _loaded
+    if "OpenGL.platform" not in sys.modules:
         return None
-    return type(platform.PLATFORM).__module__.rsplit(".", 1)[-1]    # "OpenGL.platform.osmesa" -> "osmesa"
+    from OpenGL.plugins import PlatformPlugin
+    names = [plugin.name for plugin in PlatformPlugin.all() if plugin.loaded]
+    return names[0] if names else "unknown"
 
 
 def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
-    """Import pyrender for ``backend`` and return it, with :func:`apply_shader_cache_fix` applied.
+    """Import pyrender for ``backend`` and return it.
 
     PyOpenGL picks its platform once per process, from ``PYOPENGL_PLATFORM``
     at its first import. So: an already-set variable is kept if it names this
     backend and overridden otherwise (the option is what the caller asked
     for); if PyOpenGL is already loaded for another platform, the process
     cannot switch and this raises RenderError. A missing system library also
-    raises RenderError, with the package to install.
+    raises RenderError, with the package to install, and so does a pyrender
+    that lacks a name :mod:`preview.render.compat` relies on.
     """
+    global _loaded
     if backend not in BACKENDS:
         raise RenderError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}")
-    active = _active_platform()
+    active = loaded_backend()
     if active is not None and active != backend:
         raise RenderError(f"OpenGL is already loaded for {active} in this process; "
                           f"the {backend} backend needs a new process")
     if os.environ.get("PYOPENGL_PLATFORM") != backend:
         os.environ["PYOPENGL_PLATFORM"] = backend
     _probe_libraries(backend)
+    _loaded = backend             # OpenGL.platform is loaded now, for this backend
     try:
         import pyrender
         PLATFORMS[backend].import_modules()
     except (ImportError, OSError, AttributeError, RuntimeError) as exc:
         raise _library_error(backend, exc) from None
-    apply_shader_cache_fix(pyrender)
+    compat.check_classes(pyrender)
     return pyrender
 
 def _probe_libraries(backend: str) -> None:
@@ -173,91 +203,15 @@ def _library_error(backend: str, exc: BaseException) -> RenderError:
     return RenderError(f"cannot load OpenGL for {backend} ({text}); install: {INSTALL_HINT[backend]}")
 
 
-def _context_key(original):
-    def key():
-        ctx = original()
-        if isinstance(ctx, int):
-            return ctx
-        return ctypes.cast(ctx, ctypes.c_void_p).value   # same context, same integer
-    key.stable_context_key = True
-    return key
-
-
-def apply_shader_cache_fix(pyrender: types.ModuleType) -> None:
-    """Make pyrender's shader-program cache hit again under OSMesa. Idempotent.
-
-    ``pyrender.shader_program.ShaderProgramCache.get_program`` keys its cache
-    on ``OpenGL.contextdata.getContext()``. Under OSMesa, PyOpenGL returns a
-    new ctypes pointer object for the same context on every call (equal hash,
-    unequal ``==``), so every lookup misses and every primitive of every
-    frame compiles and keeps a new GL program: memory grows by megabytes per
-    frame. The fix hands that module a ``getContext`` that returns the
-    context's integer address instead (EGL already returns an int), by
-    replacing the module's ``OpenGL`` name with a namespace holding only that
-    function; ``getContext`` is the only thing the module reaches through it.
-    """
-    module = pyrender.shader_program
-    current = getattr(getattr(module.OpenGL, "contextdata", None), "getContext", None)
-    if getattr(current, "stable_context_key", False):
-        return
-    import OpenGL.contextdata
-    module.OpenGL = types.SimpleNamespace(
-        contextdata=types.SimpleNamespace(getContext=_context_key(OpenGL.contextdata.getContext)))
-
-
-def unmipped_texture(pyrender, **kwargs):
-    """A ``pyrender.Texture`` (same arguments) uploaded without mipmaps, for a sampler that never
-    reads them (``minFilter`` GL_LINEAR or GL_NEAREST; refused otherwise).
-
-    pyrender's upload always calls ``glGenerateMipmap``: under llvmpipe about 65 ms of CPU for
-    the floor's texture, in every renderer a command or a test makes (measured over the test
-    suite: 252 uploads, 20.7 s of CPU), for levels a linear sampler never reads. The texture
-    with its base level alone samples the same: the pictures are identical.
-    """
-    from OpenGL import GL
-
-    sampler = kwargs.get("sampler")
-    if sampler is None or sampler.minFilter not in (GL.GL_LINEAR, GL.GL_NEAREST):
-        raise ValueError("an unmipped texture needs a sampler that reads no mipmaps")
-    return _unmipped_class(pyrender)(**kwargs)
-
-
-@functools.cache
-def _unmipped_class(pyrender):
-    module = sys.modules[pyrender.Texture.__module__]
-
-    class UnmippedTexture(pyrender.Texture):
-        def _add_to_context(self):
-            # pyrender's upload, with the one name it calls for mipmaps made a no-op meanwhile
-            # (GL calls are made from this thread only, so nothing else sees the swap).
-            generate = module.glGenerateMipmap
-            module.glGenerateMipmap = _no_mipmaps
-            try:
-                super()._add_to_context()
-            finally:
-                module.glGenerateMipmap = generate
-
-    return UnmippedTexture
-
-
-def _no_mipmaps(target) -> None:
-    pass
-
-
-def program_count(renderer) -> int:
-    """Number of GL programs a ``pyrender.Renderer`` has compiled and keeps."""
-    return len(renderer._program_cache._program_cache)
-
-
 # --------------------------------------------------------------------------- GL context
 
 
-def _gl_failure(backend: str, exc: BaseException) -> RenderError:
+def gl_failure(backend: str, exc: BaseException) -> RenderError:
     return RenderError(f"cannot create a {backend} GL context ({type(exc).__name__}: {exc}); "
                        f"check the drivers: {INSTALL_HINT[backend]}")
 
 
-class _Context:
+class GLContext:
     """One GL context (OSMesa or EGL) and one pyrender Renderer drawing into it.
 
     Always draws into an offscreen framebuffer (EGL has no other), which
@@ -267,7 +221,8 @@ class _Context:
 
     def __init__(self, pyrender, backend: str, width: int, height: int, *, multisample: bool):
         self.pyrender = pyrender
-        self.renderer = None
+        self.backend = backend
+        self.renderer = self.platform = None
         try:
             self.platform = PLATFORMS[backend].offscreen(width, height)
             self.platform.init_context()
@@ -275,15 +230,15 @@ class _Context:
             self.platform.make_current()
             self.renderer = pyrender.Renderer(width, height)
         except Exception as exc:  # noqa: BLE001  (any failure here means: no usable GL)
-            raise _gl_failure(backend, exc) from None
+            if self.platform is not None:
+                with contextlib.suppress(Exception):     # what was made of it, if anything
+                    PLATFORMS[backend].release(self.platform)
+            raise gl_failure(backend, exc) from None
         self.flags = pyrender.RenderFlags.FLAT | pyrender.RenderFlags.OFFSCREEN
-        # Two methods of this one Renderer instance are replaced (pyrender itself is
-        # untouched): the framebuffer it makes, and how it reads it back.
-        pixels = np.empty((height, width, 3), dtype=np.uint8)
-        renderer = self.renderer
-        if not multisample:
-            renderer._configure_main_framebuffer = types.MethodType(_single_sampled_framebuffer, renderer)
-        renderer._read_main_framebuffer = types.MethodType(_color_reader(pixels, multisample), renderer)
+        # With this context current: where PyOpenGL's context key misses, pyrender's program cache
+        # is mended before its first lookup (memory would grow by megabytes a frame).
+        self.mended_shader_cache = compat.mend_shader_cache(pyrender)
+        compat.fit_renderer(self.renderer, np.empty((height, width, 3), dtype=np.uint8), multisample=multisample)
         self._draw_list = None
 
     def render(self, scene, static=()) -> np.ndarray:
@@ -310,73 +265,5 @@ class _Context:
             if self._draw_list is not None:
                 self._draw_list.delete()
             self.renderer.delete()
-            self.platform.delete_context()
+            PLATFORMS[self.backend].release(self.platform)
             self.renderer = None
-
-
-def _single_sampled_framebuffer(self):
-    """Stands in for ``pyrender.Renderer._configure_main_framebuffer``: one
-    single-sampled framebuffer, which is also the one pyrender draws into
-    (``_main_fb_ms``). Its ``_delete_main_framebuffer`` frees it as it is."""
-    from OpenGL import GL
-    size = (self.viewport_width, self.viewport_height)
-    if self._main_fb is not None and self._main_fb_dims == size:
-        return
-    self._delete_main_framebuffer()
-    color, depth = GL.glGenRenderbuffers(2)
-    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, color)
-    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA, *size)
-    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, depth)
-    GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_DEPTH_COMPONENT24, *size)
-    framebuffer = GL.glGenFramebuffers(1)
-    GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, framebuffer)
-    GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, color)
-    GL.glFramebufferRenderbuffer(GL.GL_DRAW_FRAMEBUFFER, GL.GL_DEPTH_ATTACHMENT, GL.GL_RENDERBUFFER, depth)
-    self._main_fb = self._main_fb_ms = framebuffer
-    self._main_cb = self._main_cb_ms = color
-    self._main_db = self._main_db_ms = depth
-    self._main_fb_dims = size
-
-
-def _color_reader(out: np.ndarray, multisample: bool):
-    """Stands in for ``pyrender.Renderer._read_main_framebuffer``, reading colour only.
-
-    pyrender's version also resolves and reads the depth buffer and converts
-    it to metres with numpy; a preview needs colour only. Reads into ``out``
-    (H, W, 3) uint8 and returns a flipped copy (GL's first row is the bottom one).
-    """
-    from OpenGL import GL
-
-    def read(self, scene, flags):
-        width, height = self._main_fb_dims
-        if multisample:
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb_ms)
-            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._main_fb)
-            GL.glBlitFramebuffer(0, 0, width, height, 0, 0, width, height, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._main_fb)
-        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)   # rows of odd widths are not padded to 4 bytes
-        GL.glReadPixels(0, 0, width, height, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, out)
-        return out[::-1].copy()
-
-    return read
-
-def _vertex_buffer(primitive, nbytes: int) -> int:
-    """The GL name of ``primitive``'s interleaved vertex buffer, checked against what we write.
-
-    pyrender (0.1.45 and pyrender2) puts a primitive's positions, normals and
-    colours, interleaved, in its first buffer object; if that ever changes this
-    fails loudly instead of drawing garbage.
-    """
-    from OpenGL import GL
-    from pyrender.constants import BufFlags
-    expected = BufFlags.POSITION | BufFlags.NORMAL | BufFlags.COLOR_0
-    buffers = getattr(primitive, "_buffers", None)
-    if primitive.buf_flags != expected or not buffers:
-        raise RenderError("this pyrender lays out vertex buffers differently; cannot update them in place")
-    vbo = int(buffers[0])
-    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, vbo)
-    size = int(GL.glGetBufferParameteriv(GL.GL_ARRAY_BUFFER, GL.GL_BUFFER_SIZE))
-    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
-    if size != nbytes:
-        raise RenderError(f"pyrender's vertex buffer is {size} bytes, expected {nbytes}; cannot update it in place")
-    return vbo

@@ -15,8 +15,9 @@ from .. import camera as cam
 from ..figure import StickFigure
 from .antialias import smooth_edges, smooth_frames
 from .base import _primitive, _Renderer
+from .compat import vertex_buffer
 from .options import antialias_mode
-from .platform import _Context, _vertex_buffer
+from .platform import GLContext
 from .view import SHADOW_COLOR, _shadow_lift, _to_linear, shade
 
 
@@ -39,7 +40,7 @@ class FigureRenderer(_Renderer):
     def _start(self):
         options, view = self.options, self.view
         mode = antialias_mode(options.antialias)
-        self._gl = _Context(self._pyrender, options.backend, view.width, view.height, multisample=mode == "msaa")
+        self._gl = GLContext(self._pyrender, options.backend, view.width, view.height, multisample=mode == "msaa")
         self._smooth = mode == "fxaa"
         self._gl_renderer = self._gl.renderer
 
@@ -106,7 +107,7 @@ class FigureRenderer(_Renderer):
         self._place_camera(frame)
         pixels = self._gl.render(self.scene, self._static_meshes)
         if self._vbo is None:        # the first render put the primitive in the context
-            self._vbo = _vertex_buffer(self._primitive, self._vertex_floats.nbytes)
+            self._vbo = vertex_buffer(self._primitive, self._vertex_floats.nbytes)
         return pixels, (self._edge_box(frame) if self._smooth else None)
 
     def _edge_box(self, frame: int):

@@ -12,11 +12,11 @@ from preview.batch import OK, JobResult
 def what_the_worker_had_loaded(args) -> JobResult:
     """Which GL platform PyOpenGL had loaded before this job (None: none yet), then whether the
     job's own backend loads, and the worker's pid and parent pid."""
-    from preview.render import _active_platform, load_pyrender
+    from preview.render import load_pyrender, loaded_backend
 
-    before = _active_platform()
+    before = loaded_backend()
     load_pyrender(args.backend)
-    return JobResult(args.motion, OK, f"{before} {_active_platform()} {os.getpid()} {os.getppid()}")
+    return JobResult(args.motion, OK, f"{before} {loaded_backend()} {os.getpid()} {os.getppid()}")
 
 
 def environment_value(args) -> JobResult:

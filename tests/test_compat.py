@@ -1,0 +1,48 @@
+"""The contract with pyrender's and PyOpenGL's private names (preview.render.compat), on the installed
+versions: each name the package relies on is there, and a missing one is one message naming it."""
+
+from __future__ import annotations
+
+import types
+
+import pytest
+
+from preview import RenderError
+from preview.render import FigureRenderer, RenderOptions, compat
+from support.synthetic import walker
+
+
+def test_every_private_name_relied_on_is_there():
+    with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(16, 16))) as r:
+        r._gl.platform.make_current()
+        renderer = r._gl.renderer
+        nodes = compat.sorted_mesh_nodes(renderer, r.scene)
+        primitive = next(p for node in nodes for p in node.mesh.primitives
+                         if p.material.baseColorTexture is None)
+        floor = next(p for node in nodes for p in node.mesh.primitives
+                     if p.material.baseColorTexture is not None)
+        problems = compat.broken_contract(renderer, primitive, floor.material.baseColorTexture,
+                                          r._gl.platform)
+    assert not problems, "\n".join(problems)
+
+
+def test_a_name_that_moved_is_named_with_what_relies_on_it():
+    with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(16, 16))) as r:
+        r._gl.platform.make_current()
+        renderer = r._gl.renderer
+        primitive = compat.sorted_mesh_nodes(renderer, r.scene)[0].mesh.primitives[0]
+        moved = types.SimpleNamespace(**{k: v for k, v in vars(primitive).items() if k != "_vaid"})
+        problems = compat.broken_contract(renderer, moved, None)
+    assert any(p.startswith("pyrender/PyOpenGL changed: Primitive has no _vaid any more, which the replay's "
+                            "vertex arrays relies on") for p in problems), problems
+    assert any("Texture has no _texid" in p for p in problems), problems
+
+
+def test_loading_a_pyrender_whose_classes_moved_is_one_error(monkeypatch):
+    pyrender = __import__("preview.render", fromlist=["load_pyrender"]).load_pyrender("osmesa")
+    compat.check_classes(pyrender)                       # the installed one holds
+    renamed = type("Renderer", (), {k: v for k, v in vars(pyrender.Renderer).items() if k != "_sorted_mesh_nodes"})
+    monkeypatch.setattr(pyrender, "Renderer", renamed)
+    with pytest.raises(RenderError, match=r"Renderer has no _sorted_mesh_nodes any more, which the replay's "
+                                          r"drawing order relies on \(checked against pyrender2"):
+        compat.check_classes(pyrender)
