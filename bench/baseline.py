@@ -4,7 +4,7 @@
 
 Decodes and poses with the project's code (so both sides draw the same
 poses), renders every frame with ``NodeRenderer`` (stock pyrender offscreen
-renderer, shader-cache fix applied), keeps the frames in a list and writes
+renderer, shader-cache mend applied where needed), keeps the frames in a list and writes
 them with imageio: ``imwrite(out.gif, frames, duration=…, loop=0)``, the
 same for ``.webp``, ``imwrite(out.mp4, frames, fps=30)``, or one ``imwrite``
 per PNG. A ``.png`` with SHEET_N renders those N frames only and pastes them

@@ -10,7 +10,7 @@ repeated runs:
 - decode + sample + FK: ``read_mot`` → ``sample_channels`` → world joints;
 - render ms/frame: ours (``FigureRenderer``) and the baseline
   (``NodeRenderer``: one pyrender node per joint and per bone, stock
-  offscreen renderer, shader-cache fix applied) over the same poses;
+  offscreen renderer, shader-cache mend applied where needed) over the same poses;
 - smooth edges: CPU ms/frame of ours with and without antialiasing, and
   their ratio (the default picture's cost);
 - encode ms/frame: ours (streaming GIF with one palette, unfiltered PNG at

@@ -46,3 +46,21 @@ def test_loading_a_pyrender_whose_classes_moved_is_one_error(monkeypatch):
     with pytest.raises(RenderError, match=r"Renderer has no _sorted_mesh_nodes any more, which the replay's "
                                           r"drawing order relies on \(checked against pyrender2"):
         compat.check_classes(pyrender)
+
+
+def test_no_module_but_compat_reaches_into_those_names():
+    """The private names of :data:`compat.CONTRACT` are read or set nowhere else in the package or the
+    benchmark, so an upstream change is mended in one place."""
+    import ast
+
+    from conftest import ROOT
+
+    private = {name for _, name, _ in compat.CONTRACT if name.startswith("_")}
+    found = []
+    for path in sorted([*(ROOT / "preview").rglob("*.py"), *(ROOT / "bench").glob("*.py")]):
+        if path.name == "compat.py" and path.parent.name == "render":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Attribute) and node.attr in private:
+                found.append(f"{path.relative_to(ROOT)}:{node.lineno}: .{node.attr}")
+    assert not found, "\n".join(found)
