@@ -64,3 +64,16 @@ def test_no_module_but_compat_reaches_into_those_names():
             if isinstance(node, ast.Attribute) and node.attr in private:
                 found.append(f"{path.relative_to(ROOT)}:{node.lineno}: .{node.attr}")
     assert not found, "\n".join(found)
+
+
+def test_gl_errors_are_checked_with_glgeterror_not_a_callback_the_driver_calls():
+    """A Python debug callback run inside a GL call is where ctypes would print and drop a Ctrl-C
+    (PyOpenGL 4.0's default); the same errors are raised by glGetError checks."""
+    import OpenGL
+
+    with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(16, 16))) as r:
+        r._gl.platform.make_current()
+        assert getattr(OpenGL, "ERROR_DEBUG_OUTPUT", False) is False
+        if hasattr(OpenGL, "ERROR_DEBUG_OUTPUT"):           # PyOpenGL 4: ask it how it checks
+            from OpenGL import dispatch
+            assert dispatch.error_checking_mode() == "get-error"
