@@ -5,7 +5,8 @@
 
 What a BVH frame means (the Biovision convention, [kin] in ``docs/mot-format.md``
 terms: how every BVH reader and writer we know poses it): a joint's local
-transform is ``T(OFFSET + position channels) · R`` with ``R`` the product of
+transform is ``T(OFFSET + position channels) · R`` (or ``T(position channels)
+· R`` where the channels restate the OFFSET: :func:`position_mode`) with ``R`` the product of
 its rotation channels **in the order they are listed** (``Zrotation Xrotation
 Yrotation`` is ``Rz · Rx · Ry``, intrinsic axes), angles in degrees. The
 ``.mot`` holds Euler XYZ about fixed axes (R = Rz·Ry·Rx), so every frame's
@@ -55,6 +56,9 @@ if TYPE_CHECKING:
 FAMILIES = ("auto", "full", "semi", "quantized")
 #: Smallest first, by bytes per key (quantized 4, semi 8, full 16).
 AUTO_ORDER = ("quantized", "semi", "full")
+#: ``--bvh-positions``: a joint's position channels added to its OFFSET (the Biovision description,
+#: three.js) or replacing it (Blender).
+POSITION_MODES = ("add", "replace")
 #: Default ``--max-error``, in the channel's unit (radians; model units for positions).
 DEFAULT_MAX_ERROR = 1e-3
 #: The record count of a ``.mot`` is a u8 and the terminator is one of them.
@@ -98,14 +102,62 @@ class Encoded:
 # BVH frames -> local transforms
 
 
-def bvh_local_pose(skeleton, bvh) -> tuple[np.ndarray, Rotation, list[int]]:
+def position_mode(skeleton, bvh, positions: str | None = None, *, warn: Callable[[str], None] | None = None,
+                  source: str | None = None) -> str:
+    """How ``bvh``'s position channels meet the OFFSETs of ``skeleton`` (its hierarchy): ``"add"`` or
+    ``"replace"`` (:data:`POSITION_MODES`).
+
+    ``positions`` given is the answer. Otherwise each joint with position channels and a non-zero
+    OFFSET on their axes votes: its channels restate the OFFSET when, over the frames, they lie
+    nearer the OFFSET than zero (median distance). "replace" when most do, else "add"; ``warn``
+    hears which was chosen and why, whenever the two readings differ. A file whose joints have zero
+    OFFSETs on their position axes reads the same either way, and nothing is said.
+    """
+    if positions is not None:
+        if positions not in POSITION_MODES:
+            raise ValueError(f"positions must be one of {POSITION_MODES}, got {positions!r}")
+        return positions
+    at = {name: b for b, name in enumerate(skeleton.names)}
+    by_bone: dict[int, list[tuple[int, int]]] = {}
+    for column, (bone, channel) in enumerate(bvh.channels):
+        if channel.endswith("position"):
+            by_bone.setdefault(at[bone], []).append((column, "XYZ".index(channel[0])))
+    votes = []            # (bone, restates)
+    for b, columns in by_bone.items():
+        offset = np.asarray(skeleton.rest[b, [axis for _, axis in columns]], dtype=np.float64)
+        if not offset.any():
+            continue
+        values = bvh.values[:, [column for column, _ in columns]]
+        near_offset = np.median(np.linalg.norm(values - offset, axis=1))
+        votes.append((b, bool(near_offset < np.median(np.linalg.norm(values, axis=1)))))
+    if not votes:
+        return "add"
+    restating = [b for b, yes in votes if yes]
+    mode = "replace" if len(restating) * 2 > len(votes) else "add"
+    if warn:
+        where = f"{source}: " if source else ""
+        if mode == "replace":
+            warn(f"{where}the position channels of {len(restating)} of {len(votes)} joints with an OFFSET restate "
+                 f"it (e.g. {skeleton.names[restating[0]]!r}): they replace the OFFSET, as Blender reads them; "
+                 "--bvh-positions add adds them to it, as three.js does")
+        else:
+            names = [skeleton.names[b] for b, yes in votes if not yes]
+            warn(f"{where}the position channels of {len(names)} of {len(votes)} joints with an OFFSET (e.g. "
+                 f"{names[0]!r}) are added to it, as the Biovision description and three.js read them; "
+                 "--bvh-positions replace lets them replace it, as Blender does")
+    return mode
+
+
+def bvh_local_pose(skeleton, bvh, positions: str = "add") -> tuple[np.ndarray, Rotation, list[int]]:
     """Each joint's local transform at each BVH frame.
 
     ``skeleton``: the :class:`~preview.skeleton.Skeleton` of the BVH's
-    hierarchy (B bones); ``bvh``: its :class:`~preview.bvh.BvhMotion` (N frames).
+    hierarchy (B bones); ``bvh``: its :class:`~preview.bvh.BvhMotion` (N frames);
+    ``positions``: ``"add"`` or ``"replace"`` (see :func:`position_mode`).
     Returns ``(translation (N, B, 3) model units, rotation (N·B rotations, frame
     major), animated)``: translation is the rest offset plus any position
-    channels; ``animated`` lists the bones with rotation channels.
+    channels ("add"), or the channels on the axes they name ("replace");
+    ``animated`` lists the bones with rotation channels.
     """
     from scipy.spatial.transform import Rotation
 
@@ -120,7 +172,9 @@ def bvh_local_pose(skeleton, bvh) -> tuple[np.ndarray, Rotation, list[int]]:
     for b, columns in by_bone.items():
         for column, channel in columns:
             if channel.endswith("position"):
-                translation[:, b, "XYZ".index(channel[0])] += bvh.values[:, column]
+                axis = "XYZ".index(channel[0])
+                base = translation[:, b, axis] if positions == "add" else 0.0
+                translation[:, b, axis] = base + bvh.values[:, column]
         rotations = [(column, channel[0]) for column, channel in columns if channel.endswith("rotation")]
         if rotations:
             # Uppercase axes are intrinsic in scipy: "ZXY" is Rz · Rx · Ry, the BVH order.
@@ -326,17 +380,20 @@ def _decoded_errors(curves: list[Curve], sources: list[np.ndarray], frames_n: in
 
 
 def encode_bvh(skeleton, bvh, *, family: str = "auto", fps: float = FPS, max_error: float = DEFAULT_MAX_ERROR,
-               warn: Callable[[str], None] | None = None, source: str | None = None) -> Encoded:
+               warn: Callable[[str], None] | None = None, source: str | None = None,
+               positions: str | None = None) -> Encoded:
     """A BVH motion on its own skeleton as ``.mot`` curves (see the module docstring).
 
     ``skeleton``: the BVH hierarchy as a :class:`~preview.skeleton.Skeleton`
     (an index map applied or not); ``bvh``: its :class:`~preview.bvh.BvhMotion`.
     ``fps``: the rate the motion is resampled to; a ``.mot`` plays at 30, so
-    another rate changes its speed (said through ``warn``).
+    another rate changes its speed (said through ``warn``). ``positions``: ``"add"``, ``"replace"`` or
+    None to tell from the file (:func:`position_mode`, which says what it chose through ``warn``).
     """
     if not (math.isfinite(fps) and fps > 0):
         raise EncodeError(f"--fps {fps:g}: expected a positive number of frames per second", file=source)
-    translation, rotation, animated = bvh_local_pose(skeleton, bvh)
+    mode = position_mode(skeleton, bvh, positions, warn=warn, source=source)
+    translation, rotation, animated = bvh_local_pose(skeleton, bvh, mode)
     rate = source_rate(bvh.frame_time)
     translation, rotation, count = resample(translation, rotation, rate, fps)
     pose = np.repeat(np.asarray(skeleton.rest, dtype=np.float64)[None], count, axis=0)
@@ -373,7 +430,8 @@ def joint_error(motion: Motion, skeleton, pose: np.ndarray) -> float:
 
 
 def encode_bvh_file(path, *, index_map=None, family: str = "auto", fps: float = FPS,
-                    max_error: float = DEFAULT_MAX_ERROR, warn: Callable[[str], None] | None = None) -> Encoded:
+                    max_error: float = DEFAULT_MAX_ERROR, warn: Callable[[str], None] | None = None,
+                    positions: str | None = None) -> Encoded:
     """Read ``path`` (a ``.bvh``) and encode its motion on its own hierarchy (:func:`encode_bvh`).
 
     ``index_map``: as for :func:`preview.skeleton.load_skeleton`, choosing which
@@ -391,5 +449,6 @@ def encode_bvh_file(path, *, index_map=None, family: str = "auto", fps: float = 
             index_map, (str, os.PathLike)) else (index_map, None)
         obj = with_index_map(obj, mapping, file=map_file, skeleton_file=name)
     skeleton = parse_skeleton(obj, file=name)
-    return encode_bvh(skeleton, bvh, family=family, fps=fps, max_error=max_error, warn=warn, source=name)
+    return encode_bvh(skeleton, bvh, family=family, fps=fps, max_error=max_error, warn=warn, source=name,
+                      positions=positions)
 

@@ -85,8 +85,9 @@ def axis_matrix(axis: str, degrees: np.ndarray) -> np.ndarray:
     return np.moveaxis(np.array(rows), (0, 1), (-2, -1))        # (F, 3, 3)
 
 
-def bvh_fk(values: np.ndarray, joints=WALKER) -> dict[str, np.ndarray]:
-    """World positions (F, 3) of every joint, straight from the BVH convention."""
+def bvh_fk(values: np.ndarray, joints=WALKER, replace: bool = False) -> dict[str, np.ndarray]:
+    """World positions (F, 3) of every joint, straight from the BVH convention; ``replace``: a position
+    channel replaces the OFFSET on its axis (Blender's reading) instead of adding to it."""
     frames = len(values)
     world = {}
     column = 0
@@ -98,7 +99,7 @@ def bvh_fk(values: np.ndarray, joints=WALKER) -> dict[str, np.ndarray]:
             v = values[:, column]
             column += 1
             if channel.endswith("position"):
-                local[:, "XYZ".index(channel[0]), 3] += v
+                local[:, "XYZ".index(channel[0]), 3] = v + (0 if replace else local[:, "XYZ".index(channel[0]), 3])
             else:
                 rotation = rotation @ axis_matrix(channel[0], v)
         local[:, :3, :3] = rotation
@@ -261,3 +262,72 @@ def test_a_bvh_previews_its_own_motion(walk, tmp_path):
     assert proc.returncode == 0, proc.stderr
     with Image.open(out) as gif:
         assert gif.n_frames == 10
+
+
+# Position channels on every joint, each equal to the joint's OFFSET (as some studios' exporters write
+# them); the root's channel is where the hips are, OFFSET included.
+RESTATED = [(name, parent, offset, "Xposition Yposition Zposition " + " ".join(channels.split()[-3:]))
+            for name, parent, offset, channels in WALKER]
+
+
+def restated_values(frames: int) -> np.ndarray:
+    values = walk_values(frames, 30.0, RESTATED)
+    for k, (_, _, offset, _) in enumerate(RESTATED):
+        values[:, 6 * k:6 * k + 3] = offset
+    values[:, 0] += np.linspace(0, 50, frames)                    # the hips travel and bob about the OFFSET
+    values[:, 1] += 2 * np.sin(np.linspace(0, 6, frames))
+    return values
+
+
+def encoded_joints(path, **keywords) -> tuple[dict[str, np.ndarray], list[str]]:
+    from preview.pipeline import pose_motion
+
+    said = []
+    encoded = encode_bvh_file(path, family="full", warn=said.append, **keywords)
+    skeleton = parse_skeleton(parse_bvh(path.read_text()))
+    joints = pose_motion(encoded.motion, skeleton, warn=None, drawable=False)
+    return {name: joints[:, b] for b, name in enumerate(skeleton.names)}, said
+
+
+def test_position_channels_that_restate_the_offset_replace_it(tmp_path):
+    values = restated_values(20)
+    path = tmp_path / "restated.bvh"
+    path.write_text(bvh_text(values, 30.0, RESTATED))
+    joints, said = encoded_joints(path)
+    expected = bvh_fk(values, RESTATED, replace=True)
+    for name in expected:
+        np.testing.assert_allclose(joints[name], expected[name], atol=1e-4, err_msg=name)
+    # Bone lengths are the OFFSETs' (as Blender shows them), the hips at their channel's height, not twice it.
+    for name, parent, offset, _ in RESTATED[1:]:
+        np.testing.assert_allclose(np.linalg.norm(joints[name] - joints[parent], axis=1), np.linalg.norm(offset),
+                                   rtol=1e-6, err_msg=name)
+    assert abs(joints["Hips"][0, 1] - 90) < 1e-4
+    assert len(said) == 1 and "7 of 7 joints" in said[0] and "replace the OFFSET" in said[0], said
+    assert "--bvh-positions add" in said[0] and str(path) in said[0]
+
+
+def test_bvh_positions_add_overrides_the_detection(tmp_path):
+    values = restated_values(10)
+    path = tmp_path / "restated.bvh"
+    path.write_text(bvh_text(values, 30.0, RESTATED))
+    joints, said = encoded_joints(path, positions="add")
+    expected = bvh_fk(values, RESTATED)                            # every bone twice its OFFSET
+    for name in expected:
+        np.testing.assert_allclose(joints[name], expected[name], atol=1e-4, err_msg=name)
+    assert abs(joints["Hips"][0, 1] - 180) < 1e-4 and not said
+    proc = run_main("encode", path, "-o", tmp_path / "o.mot", "--bvh-positions", "add", "-q")
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    proc = run_main("encode", path, "-o", tmp_path / "o.mot", "--bvh-positions", "both")
+    assert proc.returncode == 2 and "invalid choice" in proc.stderr
+
+
+def test_channels_about_zero_are_added_with_a_warning_and_zero_offsets_need_none(walk, tmp_path):
+    path, values = walk                                            # the hips' OFFSET is 90 high, channels bob about 0
+    joints, said = encoded_joints(path)
+    assert abs(joints["Hips"][0, 1] - (90 + values[0, 1])) < 1e-4
+    assert len(said) == 1 and "are added to it" in said[0] and "'Hips'" in said[0]
+    assert "--bvh-positions replace" in said[0]
+    joints_, values_ = many_joints(3, animated=[1])                # a zero root OFFSET: both readings agree
+    still = tmp_path / "zero.bvh"
+    still.write_text(bvh_text(values_, 30.0, joints_))
+    assert encoded_joints(still)[1] == []

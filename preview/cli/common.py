@@ -82,7 +82,8 @@ def load_motion(path: str, args) -> Motion:
     if path.lower().endswith(".bvh"):
         from ..encode import encode_bvh_file
 
-        return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn).motion
+        return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
+                               positions=getattr(args, "bvh_positions", None)).motion
     if is_archive_path(path) and getattr(args, "command", None) not in ("render", "check"):
         raise UsageError(f"{path} is a .dat archive; name one motion in it, ARCHIVE.dat:MEMBER "
                          f"(see {PROG} list {path})")

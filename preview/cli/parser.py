@@ -141,6 +141,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--game", choices=list(GAMES),
                        help="the game whose .mot layout to read (default: told from the bytes; "
                             "Okami's 8-byte or God Hand's 12-byte records)")
+        bvh_positions_arg(p)
+
+    def bvh_positions_arg(p):
+        from ..encode import POSITION_MODES
+
+        p.add_argument("--bvh-positions", choices=POSITION_MODES,
+                       help="a .bvh motion's position channels: added to the joint's OFFSET (as three.js reads "
+                            "them) or replacing it (as Blender does); default: replace where they restate the "
+                            "OFFSET, else add, with a warning saying which")
 
     p = command("render", "cmd_render", "render a motion to a GIF, APNG, WebP, MP4, PNG frames or a contact sheet "
                                       "(the default command)")
@@ -217,6 +226,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(radians; model units for positions; default {DEFAULT_MAX_ERROR:g})")
     p.add_argument("--index-map", metavar="JSON",
                    help='{"joint name": index, ...}: which joints get a .mot index, and so curves')
+    bvh_positions_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 
     p = command("skeleton", "cmd_skeleton", "work with skeleton files ('skeleton convert in.bvh -o bones.json')")

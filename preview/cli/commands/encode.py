@@ -25,7 +25,7 @@ def cmd_encode(args) -> int:
     for target in (args.output, map_path):
         check_output_path(target, "mot", inputs=[args.input, args.index_map])
     encoded = encode_bvh_file(args.input, index_map=args.index_map, family=args.family, fps=args.fps,
-                              max_error=args.max_error, warn=warn)
+                              max_error=args.max_error, warn=warn, positions=args.bvh_positions)
     index_map = json.dumps(dict(sorted(encoded.index_map.items(), key=lambda kv: kv[1])), indent=1,
                            ensure_ascii=False)
     write_bytes_atomically(map_path, (index_map + "\n").encode("utf-8"))
