@@ -173,7 +173,8 @@ def model_skin(model, *, warn: Callable[[str], None] | None = _stderr, source: s
         raise ModelFormatError("the model has no triangles to draw; --skeleton draws its bones as a stick figure",
                                file=source)
     if skin.unweighted and warn:
-        warn(f"{skin.unweighted} of {skin.vertex_count} vertices carry no bone weight; they move with the root")
+        warn(f"{skin.unweighted} of {skin.vertex_count} vertices carry no bone weight; they stay at rest, as "
+             "Blender leaves them")
     return skin
 
 

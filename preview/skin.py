@@ -8,9 +8,11 @@ Linear-blend skinning: a vertex ``v`` given in the bind pose, with joints
 ``j_k`` and weights ``w_k`` (k = 1..3), is drawn at ``Σ_k w_k · M_{j_k} · v``
 where ``M_j(t) = W_j(t) · W_j(bind)⁻¹`` takes the bind pose to frame t. The
 bind pose is the skeleton's rest pose (the model file says so: its bone table
-*is* the rest pose). Weights are used as stored: the model reader warns about
-sums other than 1, which pull a vertex towards (or past) the model's origin;
-a vertex with no weight at all moves rigidly with the root (joint 0).
+*is* the rest pose). Skinning is the model tools' (:func:`normalized_weights`):
+a vertex's weights are divided by their sum, so weights that do not add up to
+1 still place it among its bones, and a vertex with no weight at all stays
+where it is in the bind pose, as Blender's armature deform does with the
+weights the Okami HD add-on imports (``docs/model-format.md``).
 
 Pure numpy: no files, no GL. Everything is vectorised over vertices and
 frames; only forward kinematics (in :mod:`preview.pose`) walks the bones.
@@ -25,10 +27,30 @@ import numpy as np
 
 from .pose import Pose
 
-#: Joint 0, the first root (parents come first): where unweighted vertices go.
+#: Joint 0, the first root (parents come first): what a joint no other skeleton's bone drives follows.
 ROOT = 0
 #: Vertices skinned at once when a whole motion is skinned for its bounds: about 40 MB of scratch.
 CHUNK_VERTICES = 1 << 17
+
+
+def normalized_weights(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Weights as the model tools apply them: ``(joints (V, K) int64, weights (V, K) float64, rest (V,) bool)``.
+
+    A slot counts when its joint is ≥ 0 and its weight finite and above 0;
+    the others get weight 0 (and joint :data:`ROOT`, so that any matrix table
+    can be indexed by it). A vertex's counted weights are divided by their
+    sum (Blender's armature deform divides the blend by the total weight,
+    ``armature_deform.c``); ``rest`` marks the vertices with none, which that
+    deform leaves where they are.
+    """
+    joints = np.asarray(joints, dtype=np.int64)
+    weights = np.asarray(weights, dtype=np.float64)
+    used = (joints >= 0) & np.isfinite(weights) & (weights > 0)
+    weights = np.where(used, weights, 0.0)
+    total = weights.sum(axis=1)
+    rest = total <= 0
+    weights = weights / np.where(rest, 1.0, total)[:, None]
+    return np.where(used, joints, ROOT), weights, rest
 
 
 def bind_matrices(skeleton) -> np.ndarray:
@@ -70,7 +92,7 @@ def posed_skin_matrices(world: np.ndarray, skeleton, bind_skeleton=None) -> tupl
     skeleton driving the bones, joint j follows bone :func:`joint_map` (j):
     ``M_j = W_bone(t) · bind_j⁻¹``, so the mesh keeps the shape it was bound
     in when the two rest poses agree; a joint with no such bone moves rigidly
-    with ``skeleton``'s root, like an unweighted vertex. Returns
+    with ``skeleton``'s root. Returns
     ``(matrices, unmapped joint names)``.
     """
     world = np.asarray(world, dtype=np.float64)
@@ -91,12 +113,13 @@ class Skin:
     ``positions``: (V, 3) float64 bind-pose positions. ``triangles``: (T, 3)
     int64 into them. ``colors``: (V, 3) float64 RGB in 0..1, white where a
     mesh has no vertex colours. ``joints``: (V, 3) int64, the joint (position
-    in the bind skeleton) of each influence. ``weights``: (V, 3) float64
-    as stored, 0 in unused slots (an unweighted vertex gets weight 1 on
-    :data:`ROOT`). ``joint_count``: J, the number of bind-skeleton joints the
+    in the bind skeleton) of each influence. ``weights``: (V, 3) float64,
+    :func:`normalized_weights`: summing to 1, or all 0 for a vertex that
+    stays at rest. ``joint_count``: J, the number of bind-skeleton joints the
     matrices given to :func:`skin_vertices` must have. ``unweighted``: how
-    many vertices had no weight and follow the root (counted so that the
-    caller can tell the user). ``groups``: (V,) int64, the same number for
+    many vertices had no weight and stay at rest (counted so that the
+    caller can tell the user). ``rest``: (V,) bool, those vertices, or
+    None when there are none. ``groups``: (V,) int64, the same number for
     vertices at the same bind position with the same joints and weights
     (the copies triangle strips make), which :func:`vertex_normals` gives
     one normal so that the lighting shows no seams between strips.
@@ -110,6 +133,7 @@ class Skin:
     weights: np.ndarray
     joint_count: int
     unweighted: int = 0
+    rest: np.ndarray | None = None
     groups: np.ndarray | None = None
     sums: object = None
 
@@ -167,16 +191,10 @@ class Skin:
             offset += n
         if not positions:
             raise ValueError("the model has no meshes")
-        joints_all = np.concatenate(joints)
-        weights_all = np.concatenate(weights)
-        used = (joints_all >= 0) & np.isfinite(weights_all) & (weights_all > 0)
-        if np.any(joints_all[used] >= joint_count):
-            raise ValueError(f"a vertex is bound to joint {int(joints_all[used].max())}; "
+        joints_all, weights_all, none = normalized_weights(np.concatenate(joints), np.concatenate(weights))
+        if np.any(joints_all >= joint_count):
+            raise ValueError(f"a vertex is bound to joint {int(joints_all.max())}; "
                              f"the skeleton has {joint_count} joints")
-        weights_all = np.where(used, weights_all, 0.0)
-        joints_all = np.where(used, joints_all, ROOT)
-        none = weights_all.sum(axis=1) <= 0
-        weights_all[none] = (1.0, 0.0, 0.0)
         positions_all = np.concatenate(positions)
         key = np.column_stack([positions_all, joints_all, weights_all])
         _, groups = np.unique(key, axis=0, return_inverse=True)
@@ -185,14 +203,16 @@ class Skin:
         return cls(positions=positions_all, triangles=triangles_all,
                    colors=np.clip(np.nan_to_num(np.concatenate(colors), nan=1.0), 0.0, 1.0),
                    joints=joints_all, weights=weights_all, joint_count=int(joint_count),
-                   unweighted=int(none.sum()), groups=groups, sums=corner_sums(triangles_all, groups))
+                   unweighted=int(none.sum()), rest=none if none.any() else None, groups=groups,
+                   sums=corner_sums(triangles_all, groups))
 
 
 def skin_vertices(skin: Skin, matrices: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Skinned positions: (..., V, 3) float64 from skin matrices (..., J, 4, 4) (or (..., J, 3, 4)).
 
     The three influences' matrices are blended first (Σ w_k M_{j_k}, one 3×4
-    matrix per vertex) and applied once. ``out``: where to write, (..., V, 3).
+    matrix per vertex) and applied once; a vertex at rest (:attr:`Skin.rest`)
+    keeps its bind position. ``out``: where to write, (..., V, 3).
     """
     m = np.asarray(matrices)[..., :3, :]
     if m.shape[-3] != skin.joint_count:
@@ -200,6 +220,8 @@ def skin_vertices(skin: Skin, matrices: np.ndarray, out: np.ndarray | None = Non
     blended = np.einsum("vk,...vkij->...vij", skin.weights, m[..., skin.joints, :, :])   # (..., V, 3, 4)
     result = np.einsum("...vij,vj->...vi", blended[..., :3], skin.positions, out=out)
     result += blended[..., 3]
+    if skin.rest is not None:
+        result[..., skin.rest, :] = skin.positions[skin.rest]       # their weights are 0: the blend gave 0
     return result
 
 

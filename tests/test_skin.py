@@ -46,16 +46,17 @@ def random_world(rng, frames, joints):
 
 
 def loop_skin(positions, joints, weights, matrices):
-    """Σ w_k M_{j_k} v one vertex at a time; unweighted vertices follow joint 0."""
+    """Blender's linear armature deform, one vertex at a time: the offsets Σ w_k (M_{j_k} v − v) divided by
+    the total weight and added to v; a vertex whose total is not above 1e-4 left as it is."""
     out = np.zeros_like(positions)
     for v, p in enumerate(positions):
         total = 0.0
-        acc = np.zeros(3)
+        offset = np.zeros(3)
         for j, w in zip(joints[v], weights[v]):
             if j >= 0 and w > 0:
-                acc += w * (matrices[j] @ np.append(p, 1.0))[:3]
+                offset += w * ((matrices[j] @ np.append(p, 1.0))[:3] - p)
                 total += w
-        out[v] = acc if total > 0 else (matrices[0] @ np.append(p, 1.0))[:3]
+        out[v] = p + offset / total if total > 1e-4 else p
     return out
 
 
@@ -110,7 +111,7 @@ def test_rest_pose_gives_back_the_bind_positions():
                                np.concatenate([m.positions for m in model.meshes])[None], atol=1e-12)
 
 
-def test_unweighted_and_weightless_meshes_follow_the_root():
+def test_unweighted_and_weightless_meshes_stay_at_rest():
     rng = np.random.default_rng(2)
     J = 4
     world = random_world(rng, 2, J)
@@ -119,21 +120,25 @@ def test_unweighted_and_weightless_meshes_follow_the_root():
     for m in (mesh(positions), mesh(positions, joints=np.full((6, 3), -1), weights=np.zeros((6, 3)))):
         skin = Skin.from_meshes([m], J)
         assert skin.unweighted == 6
-        expect = np.einsum("fij,vj->fvi", world[:, ROOT, :3, :3], positions) + world[:, ROOT, None, :3, 3]
-        np.testing.assert_allclose(skin_vertices(skin, matrices), expect, atol=1e-12)
+        np.testing.assert_array_equal(skin_vertices(skin, matrices), np.broadcast_to(positions, (2, 6, 3)))
+    # Joint 0 moves in this pose, so following it (the old reading) would not pass.
+    assert np.abs(matrices[:, ROOT] - np.eye(4)).max() > 0.1
 
 
-def test_weights_are_used_as_stored():
-    positions = np.zeros((3, 3))
+def test_weights_are_divided_by_their_sum():
+    positions = np.zeros((4, 3))
     positions[:, 0] = 1.0
-    joints = np.array([[0, 1, -1], [0, 1, -1], [1, -1, 0]])
-    weights = np.array([[0.5, 0.5, 0], [0.25, 0.25, 0], [1.0, 0.7, 0]])    # -1 slot: its weight counts for nothing
+    joints = np.array([[0, 1, -1], [0, 1, -1], [1, -1, 0], [1, -1, -1]])
+    # -1 slot: its weight counts for nothing; 200/255 alone is the whole of the vertex's weight.
+    weights = np.array([[0.5, 0.5, 0], [0.25, 0.25, 0], [1.0, 0.7, 0], [200 / 255, 0, 0]])
     skin = Skin.from_meshes([mesh(positions, joints=joints, weights=weights)], 2)
     world = np.stack([np.eye(4), np.eye(4)])[None].copy()
     world[0, 1, :3, 3] = (0, 2, 0)
     got = skin_vertices(skin, world)[0]
-    # Half the weight: half way to the origin, as Σ w M v says.
-    np.testing.assert_allclose(got, [[1, 1, 0], [0.5, 0.5, 0], [1, 2, 0]])
+    # Numbers by hand: joint 1 lifts by 2; each vertex moves by 2 × (its share of joint 1's weight).
+    np.testing.assert_allclose(got, [[1, 1, 0], [1, 1, 0], [1, 2, 0], [1, 2, 0]], atol=1e-12)
+    np.testing.assert_allclose(got, loop_skin(positions, joints, weights, world[0]), atol=1e-12)
+    np.testing.assert_allclose(skin.weights.sum(axis=1), 1, atol=1e-12)
 
 
 def test_meshes_are_joined_with_their_triangles_offset():

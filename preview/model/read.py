@@ -67,8 +67,9 @@ class ModelMesh:
     ``colors``: (V, 4) float32 RGBA in 0..1, None when the file has none.
     ``joints``: (V, 3) int64 positions in ``Model.skeleton``'s arrays (its
     ``names`` order, not raw MDB indices), −1 for an unused slot.
-    ``weights``: (V, 3) float32, 0 where ``joints`` is −1; a vertex whose
-    weights are all zero follows the skeleton's root.
+    ``weights``: (V, 3) float32 as stored, 0 where ``joints`` is −1; skinning
+    divides them by their sum and leaves a vertex whose weights are all zero
+    at rest (:func:`preview.skin.normalized_weights`).
     ``texture``: the mesh header's texture index (informational; not drawn).
     """
 
@@ -401,7 +402,8 @@ class _Reader:
         if len(off):
             v = int(off[0])
             self.warn(offset + WEIGHT.itemsize * v, f"the weights of {len(off)} vertices do not sum to 1 (first: "
-                                                    f"vertex {v}, {float(total[v]):.3g}); used as stored")
+                                                    f"vertex {v}, {float(total[v]):.3g}); divided by their sum when "
+                                                    "skinned, as Blender does")
         return joints.astype(np.int64), weights
 
 
