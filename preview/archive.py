@@ -9,7 +9,8 @@ The layout is in ``docs/model-format.md`` ("DAT archives"): a u32 entry count
 type tag per entry, five u32 of flags; each member's data starts at its
 offset with a 32-byte header just before it and ends where the next member's
 header begins. The archive holds no file names, so members are named from
-their index and type tag: ``0003.mot``. Encrypted archives (the HD release's)
+their index and type tag: ``0003.mot``; the archive tool's names (``MOT_1``,
+``MOT/MOT_1.mot``: type and rank by offset) name them too. Encrypted archives (the HD release's)
 are recognised by their implausible tables and refused in one line; no key is
 shipped.
 """
@@ -41,6 +42,8 @@ TRAILER_MAGIC = b"RUNOFS64"
 # The reader tests all tags at once (_plausible_tags); the writer checks its own with this.
 _TAG = re.compile(rb"^[A-Za-z0-9_]*[\x00 ]*$")
 _SPEC = re.compile(r"^(.+\.dat):(.+)$", re.IGNORECASE)
+# The rank at the end of a tool name (``mot_3``, ``mot/mot_3.mot``), lower-cased: for a hint when the type is wrong.
+_TOOL_RANK = re.compile(r"^(?:\w+/)?\w+_(\d+)(?:\.\w+)?$")
 
 # Refused before reading: the game's archives are at most tens of megabytes.
 MAX_FILE_BYTES = 1024 * 1024 * 1024
@@ -54,13 +57,25 @@ ENCRYPTED = "encrypted; decrypt it with the game's tools first"
 @dataclass(frozen=True)
 class Member:
     """One file in an archive: its ``index`` in the offset table, ``type`` tag, listed ``name``,
-    ``offset`` of its data and ``size`` in bytes."""
+    ``offset`` of its data, ``size`` in bytes, and ``rank``: its place among the members sorted by
+    offset, which the archive tool's name for it (:attr:`tool_name`) carries."""
 
     index: int
     type: str
     name: str
     offset: int
     size: int
+    rank: int = 0
+
+    @property
+    def tool_name(self) -> str:
+        """The archive tool's name for it: ``MOT_3``, extracted as ``MOT/MOT_3.mot``."""
+        return tool_member_name(self.rank, self.type)
+
+    def spellings(self) -> tuple[str, ...]:
+        """Every name that finds it (case aside): ours, and the tool's with and without its folder."""
+        file = f"{self.tool_name}.{self.type.lower()}"
+        return self.name, self.tool_name, file, f"{self.type}/{file}"
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,10 +91,18 @@ class Archive:
         return self.data[member.offset:member.offset + member.size]
 
     def find(self, key: str) -> Member:
-        """The member listed as ``key`` (``0003.mot``, case-insensitive) or with index ``key`` (``3``)."""
+        """The member listed as ``key`` (``0003.mot``), with index ``key`` (``3``), or named ``key`` by the
+        archive tool (``MOT_3``, ``MOT_3.mot``, ``MOT/MOT_3.mot``); names are compared case-insensitively."""
+        wanted = key.replace("\\", "/").lower()
         for member in self.members:
-            if key.lower() == member.name.lower() or (key.isdigit() and int(key) == member.index):
+            if wanted in (n.lower() for n in member.spellings()) or (key.isdigit() and int(key) == member.index):
                 return member
+        rank = _TOOL_RANK.match(wanted)
+        if rank and int(rank[1]) < len(self.members):
+            other = next(m for m in self.members if m.rank == int(rank[1]))
+            raise ArchiveError(f"no member {key!r}; the archive tool's member {other.rank} is {other.tool_name} "
+                               f"(ours {other.name}): the tool numbers all members by offset, whatever their "
+                               f"type (mot-preview list {self.file})", file=self.file)
         shown = ", ".join(m.name for m in self.members[:6]) + (", …" if len(self.members) > 6 else "")
         held = f"it holds {shown}" if self.members else "it holds no members"
         raise ArchiveError(f"no member {key!r}; {held} (mot-preview list {self.file})", file=self.file)
@@ -88,6 +111,12 @@ class Archive:
 def member_name(index: int, tag: str) -> str:
     """The name a member is listed under: its index and type tag, ``0003.mot``."""
     return f"{index:04d}.{tag.lower() or 'bin'}"
+
+
+def tool_member_name(rank: int, tag: str) -> str:
+    """The archive tool's name for a member: its type tag and its rank among the members sorted by
+    offset, blank slots left out, ``MOT_3`` [tool: ``DAT.gd`` extracts it as ``MOT/MOT_3.mot``]."""
+    return f"{tag}_{rank}"
 
 
 def read_archive(data: bytes, *, file: str | None = None) -> Archive:
@@ -146,7 +175,8 @@ def read_archive(data: bytes, *, file: str | None = None) -> Archive:
              f"entry {after}'s data at byte {int(offsets[after])} begins within 32 bytes of entry {here}'s "
              f"(byte {int(offsets[here])}); each member has a 32-byte header before its data")
     size = dict(zip(order.tolist(), (ends - offsets[order]).tolist()))
-    members = tuple(Member(i, _tag(chars[i]), member_name(i, _tag(chars[i])), int(offsets[i]), size[i])
+    rank = {int(i): r for r, i in enumerate(order.tolist())}
+    members = tuple(Member(i, _tag(chars[i]), member_name(i, _tag(chars[i])), int(offsets[i]), size[i], rank[i])
                     for i in used.tolist())
     return Archive(file=name, data=data, members=members, warnings=tuple(warnings))
 
@@ -278,7 +308,8 @@ def write_dat(members: Sequence[tuple[str, bytes]], *, headers: Sequence[bytes] 
 
 
 def listing(archive: Archive, warn=None) -> list[dict]:
-    """One row per member: index, type, name, offset, size; motions also their frames and curves.
+    """One row per member: index, type, name, the archive tool's name, offset, size; motions also their
+    frames and curves.
 
     A motion that does not read is listed with ``frames`` and ``curves``
     None, and ``warn`` hears why.
@@ -288,8 +319,8 @@ def listing(archive: Archive, warn=None) -> list[dict]:
 
     rows = []
     for member in archive.members:
-        row = {"index": member.index, "type": member.type, "name": member.name, "offset": member.offset,
-               "size": member.size}
+        row = {"index": member.index, "type": member.type, "name": member.name, "tool_name": member.tool_name,
+               "offset": member.offset, "size": member.size}
         if member.type.upper() == "MOT":
             spec = f"{archive.file}:{member.name}"
             try:

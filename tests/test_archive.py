@@ -53,6 +53,34 @@ def test_members_are_found_by_listed_name_or_by_index():
         archive.find("run.mot")
 
 
+def swapped_slots(data: bytes, a: int, b: int) -> bytes:
+    """``data`` (an archive from hand_dat) with table slots a and b swapped, offset and tag: the same
+    members, listed in another order than their data lies in."""
+    count = struct.unpack_from("<I", data)[0]
+    out = bytearray(data)
+    for at, size in ((4, 4), (4 + 4 * count, 4)):
+        first, second = at + size * a, at + size * b
+        out[first:first + size], out[second:second + size] = data[second:second + size], data[first:first + size]
+    return bytes(out)
+
+
+def test_the_archive_tools_names_find_members_by_type_and_rank_by_offset():
+    # Table slots 0 and 2 swapped: slot 2 holds the MD, whose data comes first (DAT.gd ranks by offset).
+    archive = read_archive(swapped_slots(hand_dat(MEMBERS), 0, 2), file="pl00.dat")
+    assert [(m.index, m.type, m.name, m.tool_name) for m in archive.members] == [
+        (0, "DDP", "0000.ddp", "DDP_2"), (1, "MOT", "0001.mot", "MOT_1"), (2, "MD", "0002.md", "MD_0")]
+    for key in ("MD_0", "md_0", "MD_0.md", "MD/MD_0.md", "MD\\MD_0.md", "0002.md", "2"):
+        assert archive.find(key).index == 2, key
+    assert archive.member_bytes(archive.find("DDP/DDP_2.ddp")) == b"texture!"
+    with pytest.raises(ArchiveError, match=r"no member 'MOT_0'; the archive tool's member 0 is MD_0 \(ours 0002.md\)"):
+        archive.find("MOT_0")
+    with pytest.raises(ArchiveError, match=r"no member 'MOT_7'; it holds"):
+        archive.find("MOT_7")
+    # Blank slots take no rank: the tool leaves them out before numbering.
+    blanked = read_archive(hand_dat(MEMBERS, blank={0}), file="pl00.dat")
+    assert [m.tool_name for m in blanked.members] == ["MOT_0", "DDP_1"]
+
+
 def test_member_specs(tmp_path):
     assert split_member_spec("a/b.DAT:0003.mot") == ("a/b.DAT", "0003.mot")
     assert is_member_spec("pl00.dat:3") and not is_member_spec("pl00.dat") and not is_member_spec("x.mot")
@@ -60,6 +88,8 @@ def test_member_specs(tmp_path):
     path.write_bytes(hand_dat(MEMBERS))
     assert read_member(f"{path}:1") == MOT
     assert read_member(f"{path}:0002.ddp") == b"texture!"
+    assert read_member(f"{path}:MOT_1") == MOT and read_member(f"{path}:DDP/DDP_2.ddp") == b"texture!"
+    assert_one_line_error(run_main("info", f"{path}:MOT_0"), str(path), "the archive tool's member 0 is MD_0")
 
 
 def test_writer_output_reads_like_the_hand_built_archive():
@@ -161,9 +191,11 @@ def test_list_command_prints_a_table_and_json(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0] == f"{path}: 3 members"
-    assert lines[3].split() == ["1", "MOT", "0001.mot", str(len(MOT)), "12", "1"]
+    assert lines[1].split() == ["index", "type", "name", "tool", "name", "size", "frames", "curves"]
+    assert lines[3].split() == ["1", "MOT", "0001.mot", "MOT_1", str(len(MOT)), "12", "1"]
     doc = json.loads(run_main("list", path, "--json").stdout)
     assert [m["name"] for m in doc["members"]] == ["0000.md", "0001.mot", "0002.ddp"]
+    assert [m["tool_name"] for m in doc["members"]] == ["MD_0", "MOT_1", "DDP_2"]
 
 
 def test_unpack_command_in_a_real_process(tmp_path):

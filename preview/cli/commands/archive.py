@@ -18,13 +18,13 @@ def cmd_list(args) -> int:
         print()
         return EXIT_OK
     print(f"{args.archive}: {len(rows)} members")
-    table = [("index", "type", "name", "size", "frames", "curves")]
+    table = [("index", "type", "name", "tool name", "size", "frames", "curves")]
     for r in rows:
-        table.append((str(r["index"]), r["type"], r["name"], str(r["size"]),
+        table.append((str(r["index"]), r["type"], r["name"], r["tool_name"], str(r["size"]),
                       *("-" if r.get(k) is None else str(r[k]) for k in ("frames", "curves"))))
     widths = [max(len(row[i]) for row in table) for i in range(len(table[0]))]
     for row in table:
-        print("  ".join(cell.rjust(w) if i in (0, 3, 4, 5) else cell.ljust(w)
+        print("  ".join(cell.rjust(w) if i in (0, 4, 5, 6) else cell.ljust(w)
                         for i, (cell, w) in enumerate(zip(row, widths))).rstrip())
     return EXIT_OK
 
