@@ -299,3 +299,30 @@ def test_errors_from_a_library_call_name_the_file(bvh_file):
     with pytest.raises(SkeletonError) as info:
         load_skeleton(bvh_file)
     assert info.value.file == str(bvh_file) and info.value.where == "line 3"
+
+
+def test_a_rig_likely_in_the_wrong_units_or_axis_gets_a_hint(tmp_path):
+    path = tmp_path / "cm.bvh"
+    path.write_text(BVH)           # centimetres: 90 to the hips, 40 down the leg, 12 to the head's tip
+    said = []
+    load_skeleton(path, warn=said.append)
+    # Rest extent by hand: Y from the foot (90 - 3 - 40 = 47) to the head's tip (90 + 10.5 + 20 + 12 = 132.5).
+    assert len(said) == 1 and "the rest pose is 85.5 m across, taller than a building" in said[0], said
+    assert "--scale 0.01 makes it 0.855 m" in said[0] and str(path) in said[0]
+    said.clear()
+    load_skeleton(path, scale=0.01, warn=said.append)
+    assert said == []
+    load_skeleton(path, scale=1e-5, warn=said.append)
+    assert len(said) == 1 and "smaller than a coin" in said[0] and "--scale 0.01 makes it" not in said[0]
+    # The same rig modelled Z up: its Y becomes Z, so read as Y up it lies on its back.
+    lying = tmp_path / "zup.bvh"
+    lying.write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n"
+                     "JOINT b\n{\nOFFSET 0.1 0.05 0.9\nEnd Site\n{\nOFFSET 0 0 0.8\n}\n}\n}\n")
+    said.clear()
+    load_skeleton(lying, warn=said.append)
+    assert len(said) == 1 and "lies along the ground (0.05 high, 1.7 along Z)" in said[0] and "--up z" in said[0]
+    said.clear()
+    from preview.pose import Pose
+
+    upright = Pose.rest(load_skeleton(lying, up="z", warn=said.append)).joints()[0]
+    assert said == [] and math.isclose(np.ptp(upright[:, 1]), 1.7)

@@ -14,7 +14,7 @@ import os
 from ..errors import SkeletonError
 from .limits import read_limited
 from .schema import _decode_json, load_index_map, parse_skeleton, with_index_map
-from .skeleton import Skeleton, with_view
+from .skeleton import Skeleton, misread_hints, with_view
 
 
 def _read_json(name: str, **_) -> dict:
@@ -98,4 +98,16 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
             index_map, (str, os.PathLike)) else (index_map, None)
         obj = with_index_map(obj, mapping, file=map_file, skeleton_file=name)
     skeleton = parse_skeleton(obj, file=name)
-    return with_view(skeleton, up=up, scale=scale, warn=lambda message: warn(f"{name}: {message}"))
+    skeleton = with_view(skeleton, up=up, scale=scale, warn=lambda message: warn(f"{name}: {message}"))
+    kind = skeleton_kind(name)
+    if kind in ("BVH", "glTF"):      # another tool's rig: its units and axes are where imports go wrong
+        import numpy as np
+
+        from ..pose import Pose
+
+        with np.errstate(all="ignore"):          # numbers too large to draw are refused later, in words
+            rest = Pose.rest(skeleton).joints()[0]
+        if np.isfinite(rest).all():
+            for line in misread_hints(rest, flat=kind == "BVH" and up is None):
+                warn(f"{name}: {line}")
+    return skeleton

@@ -213,6 +213,34 @@ def with_view(skeleton: Skeleton, *, up: str | None = None, scale: float | None 
     return replace(skeleton, up=skeleton.up if up is None else up, scale=scale)
 
 
+#: A rest pose larger than this, in metres, is taller than a building: likely centimetres or millimetres
+#: read as metres [guess].
+BUILDING_METRES = 20.0
+#: A rest pose smaller than this, in metres, is smaller than a coin: likely a scale applied twice [guess].
+COIN_METRES = 0.025
+#: A rest pose whose height (Y) is under this share of its extent along Z, Z its longest, lies along the
+#: ground: likely a Z-up rig read as Y up [guess; a long, low animal can look the same].
+FLAT_SHARE = 0.25
+
+
+def misread_hints(rest: np.ndarray, *, flat: bool = True) -> list[str]:
+    """What looks misread about a rig, from its rest joints (B, 3) as drawn (metres, Y up): one line
+    each, naming the option that would fix it. ``flat``: also look for a rest pose lying along the
+    ground (for files that do not say which axis is up)."""
+    extent = np.ptp(np.asarray(rest, dtype=np.float64), axis=0) if len(rest) else np.zeros(3)
+    size = float(extent.max(initial=0.0))
+    hints = []
+    if size > BUILDING_METRES or 0 < size < COIN_METRES:
+        factor = 10.0 ** round(math.log10(1.7 / size))       # the power of ten that makes a person-sized figure
+        what = "taller than a building" if size > BUILDING_METRES else "smaller than a coin"
+        hints.append(f"the rest pose is {size:.3g} m across, {what}; --scale F sets metres per model unit "
+                     f"(--scale {factor:g} makes it {size * factor:.3g} m)")
+    if flat and size > 0 and extent[2] == size and extent[1] < FLAT_SHARE * size:
+        hints.append(f"the rest pose lies along the ground ({extent[1]:.3g} high, {extent[2]:.3g} along Z): a "
+                     "Z-up rig? --up z stands it upright")
+    return hints
+
+
 # --------------------------------------------------------------------------
 # Side guessing.
 
