@@ -228,12 +228,33 @@ def test_a_hierarchy_on_one_line_parses(tmp_path):
     (lambda t: t.replace("Frames: 90", "Frames: 91") + "1 2 3", ["2163 numbers", "91 frames of 24 channels need 2184"]),
     (lambda t: t.replace("Frame Time:", "Frame Tim:"), ["Frame Time"]),
     (lambda t: t.split("MOTION")[0], ["no MOTION section"]),
-    (lambda t: t.replace("\n0.000000 ", "\nabc ", 1), ["'abc'", "MOTION frame 0"]),
+    (lambda t: t.replace("\n0.000000 ", "\nabc ", 1), ["'abc'", "MOTION line 52, frame 0"]),
 ])
 def test_bad_motion_sections_are_one_line(walk, tmp_path, change, needles):
     path, _ = walk
     path.write_text(change(path.read_text()))
     assert_one_line_error(run_main("encode", path, "-o", tmp_path / "o.mot"), str(path), *needles)
+
+
+def test_a_motion_cut_mid_frame_names_the_line_and_the_frame(walk, tmp_path):
+    path, values = walk
+    lines = path.read_text().splitlines()
+    first = lines.index("Frame Time: 0.0333333") + 2                 # 1-based number of frame 0's line
+    assert lines[first - 1].split()[0] == f"{values[0, 0]:.6f}"
+    cut = lines[:first - 1 + 40]                                       # frames 0..39 whole
+    cut.append(" ".join(lines[first - 1 + 40].split()[:19]))           # frame 40: 19 of its 24 numbers
+    path.write_text("\n".join(cut) + "\n")
+    assert_one_line_error(run_main("encode", path, "-o", tmp_path / "o.mot"), str(path),
+                          f"MOTION line {first + 40}", "the numbers stop in frame 40 after 19 of its 24 channels",
+                          "979 numbers", "90 frames of 24 channels need 2160")
+    # Frames laid out over two lines each: the line is still where the numbers stop.
+    halves = [part for line in lines[first - 1:first + 9] for part in (line.split()[:12], line.split()[12:])]
+    path.write_text("\n".join(lines[:first - 1] + [" ".join(h) for h in halves[:-1]]) + "\n")
+    assert_one_line_error(run_main("encode", path, "-o", tmp_path / "o.mot"), f"MOTION line {first - 1 + 19}",
+                          "the numbers stop in frame 9 after 12 of its 24 channels")
+    path.write_text("\n".join(lines) + "\n1 2 3\n")
+    assert_one_line_error(run_main("encode", path, "-o", tmp_path / "o.mot"), f"MOTION line {len(lines) + 1}",
+                          "numbers go on past the 90 frames announced")
 
 
 def test_a_frame_count_that_disagrees_with_whole_frames_is_a_warning(walk, tmp_path):
@@ -331,3 +352,13 @@ def test_channels_about_zero_are_added_with_a_warning_and_zero_offsets_need_none
     still = tmp_path / "zero.bvh"
     still.write_text(bvh_text(values_, 30.0, joints_))
     assert encoded_joints(still)[1] == []
+
+
+def test_dump_of_a_bvh_alone_gives_its_joints_as_its_own_forward_kinematics(walk):
+    path, values = walk
+    proc = run_main("dump", path)
+    assert proc.returncode == 0, proc.stderr
+    joints = {j["name"]: np.array(j["positions"]) for j in json.loads(proc.stdout)["joints"]}
+    expected = bvh_fk(np.round(values, 6))
+    for name in expected:
+        np.testing.assert_allclose(joints[name], expected[name], atol=1e-4 * figure_height(), err_msg=name)

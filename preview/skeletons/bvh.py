@@ -142,8 +142,10 @@ def parse_bvh_motion(text: str, *, file: str | None = None, name: str = "skeleto
     skeleton, channels, motion, line = _parse(text, file, name, warn if numbering else None)
     if motion is None:
         fail("no MOTION section after the hierarchy; expected MOTION, Frames: N and Frame Time: T", f"line {line}")
-    # Numbers, joined whatever their layout in lines.
-    rest = " ".join([motion[0], *(s for _, s in motion[1])])
+    # Numbers, joined whatever their layout in lines; where each line's text starts, for errors.
+    parts = [(line, motion[0]), *motion[1]]
+    rest = " ".join(text for _, text in parts)
+    starts = np.cumsum([0] + [len(text) + 1 for _, text in parts[:-1]])
     match = re.match(r"\s*Frames:\s*(\S+)\s+Frame\s+Time:\s*(\S+)", rest, re.IGNORECASE)
     if match is None:
         fail("expected 'Frames: N' and 'Frame Time: T' after MOTION", f"line {line}")
@@ -157,6 +159,13 @@ def parse_bvh_motion(text: str, *, file: str | None = None, name: str = "skeleto
              f"line {line}")
     tokens = rest[match.end():].split()
     width = len(channels)
+
+    def line_of(k: int) -> str:
+        """``line L`` of number k after the frame time (the last one when k is past them)."""
+        spans = [m.start() for m in re.finditer(r"\S+", rest[match.end():])]
+        at = match.end() + (spans[min(max(k, 0), len(spans) - 1)] if spans else 0)
+        return f"line {parts[int(np.searchsorted(starts, at, side='right')) - 1][0]}"
+
     if len(tokens) != count * width:
         if width and tokens and len(tokens) % width == 0:
             # A recording cut short (or padded) but made of whole frames: those frames are the motion.
@@ -165,16 +174,26 @@ def parse_bvh_motion(text: str, *, file: str | None = None, name: str = "skeleto
                      f"{len(tokens) // width} frames of {width} channels; using those")
             count = len(tokens) // width
         else:
-            fail(f"{len(tokens)} numbers after the frame time; {count} frames of {width} channels need "
-                 f"{count * width}", "MOTION")
+            # Where the frames stop adding up: the last number of a section cut short, or the first one
+            # past the frames that Frames: announces.
+            short = len(tokens) < count * width
+            where = line_of(len(tokens) - 1 if short else count * width)
+            if short:
+                detail = (f"the numbers stop in frame {len(tokens) // width} after {len(tokens) % width} of its "
+                          f"{width} channels" if width else "no channels")
+            else:
+                detail = f"numbers go on past the {count} frames announced"
+            fail(f"{detail}: {len(tokens)} numbers after the frame time; {count} frames of {width} channels need "
+                 f"{count * width}", f"MOTION {where}")
     try:
         values = np.array(tokens, dtype=np.float64).reshape(count, width)
     except ValueError:
         k = next(k for k, t in enumerate(tokens) if not _is_number(t))
-        fail(f"expected a number, found {tokens[k][:20]!r}", f"MOTION frame {k // max(width, 1)}")
+        fail(f"expected a number, found {tokens[k][:20]!r}", f"MOTION {line_of(k)}, frame {k // max(width, 1)}")
     bad = np.argwhere(~np.isfinite(values))
     if len(bad):
-        fail(f"expected a finite number, found {values[tuple(bad[0])]}", f"MOTION frame {bad[0][0]}")
+        fail(f"expected a finite number, found {values[tuple(bad[0])]}",
+             f"MOTION {line_of(int(bad[0][0]) * width + int(bad[0][1]))}, frame {bad[0][0]}")
     return skeleton, BvhMotion(frame_time, values, channels)
 
 

@@ -7,7 +7,7 @@ import sys
 
 from ...dump import curve_table
 from ...mot import FPS, GAMES
-from ..common import EXIT_OK, load_motion, load_skeleton_arg, warn
+from ..common import EXIT_OK, bvh_skeleton_default, load_motion, load_skeleton_arg, warn
 
 
 def cmd_info(args) -> int:
@@ -48,6 +48,7 @@ def cmd_info(args) -> int:
 
 
 def cmd_dump(args) -> int:
+    bvh_skeleton_default(args)                 # a BVH's joints come with it, as render and export pose it
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map, args) if args.skeleton else None
     from ... import dumpstream
