@@ -79,7 +79,8 @@ class Encoded:
     """The result of :func:`encode_bvh`.
 
     ``motion``: the curves, as :func:`preview.mot.read_mot` reads them back
-    from ``data``, the ``.mot`` bytes. ``index_map``: ``{bone name: .mot
+    from ``data``, the ``.mot`` bytes (for a motion made ``written=False``,
+    the curves as made, and ``data`` empty). ``index_map``: ``{bone name: .mot
     index}`` of the bones the curves address. ``families``: how many curves
     of each family. ``worst``: the largest difference between a decoded curve
     and its source, in the channel's unit. ``joint_error``: the largest
@@ -253,14 +254,17 @@ def continuous_euler(rotation: Rotation, frames: int) -> np.ndarray:
 
 def encode_pose(skeleton, pose: np.ndarray, channels: dict[int, list[int]], *, family: str = "auto",
                 max_error: float = DEFAULT_MAX_ERROR, warn: Callable[[str], None] | None = None,
-                source: str | None = None) -> Encoded:
+                source: str | None = None, written: bool = True) -> Encoded:
     """Curves for a local pose sampled at every frame.
 
     ``pose``: (F, B, 9) float64 in ``.mot`` channel order (translation, Euler
     XYZ radians, scale) at frames 0 … F − 1; ``channels``: for each bone
     position, the channels (0–8) the source animates. Bones without a ``.mot``
     index get no curves. Raises :class:`EncodeError` (naming ``source``) for
-    what a ``.mot`` cannot hold.
+    what a ``.mot`` cannot hold. ``written``: False for a motion kept in memory
+    (a preview): then it may hold more than :data:`MAX_CURVES` curves, since
+    no record count has to fit a byte, ``motion`` is the curves as made, not
+    read back, and ``data`` is empty.
     """
     from .skeleton import NO_INDEX
 
@@ -288,7 +292,7 @@ def encode_pose(skeleton, pose: np.ndarray, channels: dict[int, list[int]], *, f
             if not np.array_equal(values, np.full(frames_n, skeleton.rest[b, c])):
                 wanted.append((b, c, values))
     constant = [np.ptp(v) == 0 for _, _, v in wanted]
-    if len(wanted) > MAX_CURVES:
+    if written and len(wanted) > MAX_CURVES:
         # Records are what is limited, not keys, so a single-pose record saves nothing here:
         # only leaving a channel to the rest pose does, which is fair for one within max_error of it.
         near = [k for k, (b, c, v) in enumerate(wanted) if np.abs(v - skeleton.rest[b, c]).max() <= max_error]
@@ -298,7 +302,7 @@ def encode_pose(skeleton, pose: np.ndarray, channels: dict[int, list[int]], *, f
                 f"to the rest pose, to fit the {MAX_CURVES} records a .mot holds")
             wanted = [wanted[k] for k in sorted(keep)]
             constant = [np.ptp(v) == 0 for _, _, v in wanted]
-    if len(wanted) > MAX_CURVES:
+    if written and len(wanted) > MAX_CURVES:
         raise EncodeError(f"{len(wanted)} animated channels need {len(wanted)} curves; a .mot holds at most "
                           f"{MAX_CURVES} records. --index-map can give fewer joints a .mot index, or "
                           "--max-error can let more channels rest", file=source)
@@ -335,8 +339,8 @@ def encode_pose(skeleton, pose: np.ndarray, channels: dict[int, list[int]], *, f
             errors[k] = float(np.abs(np.float32(curve.values[0]) - wanted[k][2]).max())
 
     motion = Motion(frame_count=frames_n, loop=False, curves=list(chosen))
-    data = write_mot(motion)
-    back = read_mot(data, name=source)
+    data = write_mot(motion) if written else b""
+    back = read_mot(data, name=source) if written else motion
     counts: dict[str, int] = {}
     for curve in chosen:
         counts[curve.family] = counts.get(curve.family, 0) + 1
@@ -363,7 +367,10 @@ def _decoded_errors(curves: list[Curve], sources: list[np.ndarray], frames_n: in
 
     if not curves:
         return np.zeros(0)
-    back = read_mot(write_mot(Motion(frame_count=frames_n, loop=False, curves=curves)))
+    back = Motion(frame_count=frames_n, loop=False)
+    for first in range(0, len(curves), MAX_CURVES):           # as many as a .mot holds at a time
+        part = curves[first:first + MAX_CURVES]
+        back.curves += read_mot(write_mot(Motion(frame_count=frames_n, loop=False, curves=part))).curves
     at = np.arange(frames_n, dtype=np.float64)
     mid = at[:-1] + 0.5
     out = np.empty(len(curves))
@@ -381,7 +388,7 @@ def _decoded_errors(curves: list[Curve], sources: list[np.ndarray], frames_n: in
 
 def encode_bvh(skeleton, bvh, *, family: str = "auto", fps: float = FPS, max_error: float = DEFAULT_MAX_ERROR,
                warn: Callable[[str], None] | None = None, source: str | None = None,
-               positions: str | None = None) -> Encoded:
+               positions: str | None = None, written: bool = True) -> Encoded:
     """A BVH motion on its own skeleton as ``.mot`` curves (see the module docstring).
 
     ``skeleton``: the BVH hierarchy as a :class:`~preview.skeleton.Skeleton`
@@ -389,6 +396,8 @@ def encode_bvh(skeleton, bvh, *, family: str = "auto", fps: float = FPS, max_err
     ``fps``: the rate the motion is resampled to; a ``.mot`` plays at 30, so
     another rate changes its speed (said through ``warn``). ``positions``: ``"add"``, ``"replace"`` or
     None to tell from the file (:func:`position_mode`, which says what it chose through ``warn``).
+    ``written``: as for :func:`encode_pose` (False: a motion for a preview, not limited to what a
+    ``.mot`` file holds).
     """
     if not (math.isfinite(fps) and fps > 0):
         raise EncodeError(f"--fps {fps:g}: expected a positive number of frames per second", file=source)
@@ -405,7 +414,8 @@ def encode_bvh(skeleton, bvh, *, family: str = "auto", fps: float = FPS, max_err
         if channel.endswith("position"):
             b = at[bone]
             channels[b] = sorted(set(channels.get(b, [])) | {"XYZ".index(channel[0])})
-    result = encode_pose(skeleton, pose, channels, family=family, max_error=max_error, warn=warn, source=source)
+    result = encode_pose(skeleton, pose, channels, family=family, max_error=max_error, warn=warn, source=source,
+                         written=written)
     result.joint_error = joint_error(result.motion, skeleton, pose)
     if fps != FPS:
         line = (f"resampled to {fps:g} frames/s; a .mot plays at {FPS}, so this one runs {FPS / fps:.3g}× "
@@ -431,7 +441,7 @@ def joint_error(motion: Motion, skeleton, pose: np.ndarray) -> float:
 
 def encode_bvh_file(path, *, index_map=None, family: str = "auto", fps: float = FPS,
                     max_error: float = DEFAULT_MAX_ERROR, warn: Callable[[str], None] | None = None,
-                    positions: str | None = None) -> Encoded:
+                    positions: str | None = None, written: bool = True) -> Encoded:
     """Read ``path`` (a ``.bvh``) and encode its motion on its own hierarchy (:func:`encode_bvh`).
 
     ``index_map``: as for :func:`preview.skeleton.load_skeleton`, choosing which
@@ -450,5 +460,5 @@ def encode_bvh_file(path, *, index_map=None, family: str = "auto", fps: float = 
         obj = with_index_map(obj, mapping, file=map_file, skeleton_file=name)
     skeleton = parse_skeleton(obj, file=name)
     return encode_bvh(skeleton, bvh, family=family, fps=fps, max_error=max_error, warn=warn, source=name,
-                      positions=positions)
+                      positions=positions, written=written)
 

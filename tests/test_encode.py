@@ -217,6 +217,23 @@ def test_too_many_curves_is_one_clear_error(tmp_path):
     assert not (tmp_path / "busy.mot").exists()
 
 
+def test_a_bvh_of_more_channels_than_a_mot_holds_still_previews(tmp_path):
+    joints, values = many_joints(100, animated=[])
+    values[:, 6:] = np.linspace(0, 40, 10)[:, None] * np.linspace(0.1, 1, values.shape[1] - 6)   # 297 rotate
+    path = tmp_path / "busy.bvh"
+    path.write_text(bvh_text(values, 30.0, joints))
+    proc = run_main("dump", path)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    got = {j["name"]: np.array(j["positions"]) for j in doc["joints"]}
+    expected = bvh_fk(np.round(values, 6), joints)
+    for name in expected:
+        np.testing.assert_allclose(got[name], expected[name], atol=1e-5, err_msg=name)
+    assert len(encode_bvh_file(path, family="full", written=False).motion.curves) == 297
+    with pytest.raises(EncodeError, match="at most 254"):
+        encode_bvh_file(path, family="full")
+
+
 def test_a_hierarchy_on_one_line_parses(tmp_path):
     values = walk_values(3, 30.0)
     skeleton, motion = parse_bvh_motion(bvh_text(values, 30.0, one_line=True))

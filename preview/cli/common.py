@@ -75,7 +75,8 @@ def warn(message: str) -> None:
 def load_motion(path: str, args) -> Motion:
     """Read a .mot for a command, turning read failures into one-line errors.
 
-    A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it;
+    A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it, but not limited to
+    the 254 curves a file holds;
     ``ARCHIVE.dat:MEMBER`` is read out of the archive."""
     from ..archive import is_archive_path, is_member_spec, read_member
 
@@ -83,7 +84,7 @@ def load_motion(path: str, args) -> Motion:
         from ..encode import encode_bvh_file
 
         return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
-                               positions=getattr(args, "bvh_positions", None)).motion
+                               positions=getattr(args, "bvh_positions", None), written=False).motion
     if is_archive_path(path) and getattr(args, "command", None) not in ("render", "check"):
         raise UsageError(f"{path} is a .dat archive; name one motion in it, ARCHIVE.dat:MEMBER "
                          f"(see {PROG} list {path})")
