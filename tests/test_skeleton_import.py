@@ -202,13 +202,36 @@ def test_gltf_node_tree_without_a_skin(tmp_path):
     check_bones(skeleton, RIG_BONES)  # the mesh node sits outside the scene's root
 
 
+def test_gltf_without_a_skin_takes_the_largest_root_tree_or_the_one_given(tmp_path):
+    gltf = rig_gltf(skin=False)
+    gltf.scenes[0].nodes = [5, 0]                            # the mesh node first, then the armature's tree
+    path = save(gltf, tmp_path / "tree.glb")
+    said = []
+    check_bones(load_skeleton(path, warn=said.append), RIG_BONES)
+    assert len(said) == 2 and "have no name" in said[1], said
+    assert "node 0 ('Armature') (5 nodes), the largest of 2 root nodes (also 5 ('body'): 1)" in said[0]
+    assert "--root NODE picks another" in said[0]
+    for key in ("5", "body"):
+        assert load_skeleton(path, root=key, warn=None).names == ["body"]
+    out = tmp_path / "body.json"
+    proc = run_main("skeleton", "convert", path, "--root", "body", "-o", out, "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert [b["name"] for b in json.loads(out.read_text())["bones"]] == ["body"]
+    assert_one_line_error(run_main("skeleton", "convert", path, "--root", "knee", "-o", out), str(path),
+                          "--root knee: no node with that index (0..5) or name")
+    skinned = save(rig_gltf(), tmp_path / "rig.glb")
+    assert_one_line_error(run_main("skeleton", "convert", skinned, "--root", "0", "-o", out), "--skin N picks one")
+    assert_one_line_error(run_main("skeleton", "convert", tmp_path / "x.bvh", "--root", "0", "-o", out),
+                          "only a glTF file")
+
+
 def test_gltf_extras_carry_the_mot_index(tmp_path):
     skeleton = load_skeleton(save(rig_gltf(extras=True), tmp_path / "rig.glb"))
     assert [None if i == NO_INDEX else int(i) for i in skeleton.indices] == [None, 7, None, 8, None]
 
 
 @pytest.mark.parametrize("change, needles", [
-    (lambda g: setattr(g.scenes[0], "nodes", [0, 5]) or setattr(g, "skins", []), ["2 root nodes", "skin"]),
+    (lambda g: setattr(g.scenes[0], "nodes", []) or setattr(g, "skins", []), ["no root nodes", "skin"]),
     (lambda g: g.nodes[1].children.append(4), ["node 4 is a child of both"]),
     (lambda g: setattr(g.nodes[4], "matrix", [1, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]),
      ["$.nodes[4].matrix", "shears"]),

@@ -105,7 +105,8 @@ _FROM_ARGS = object()
 def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, entry=_FROM_ARGS,
                       drawn: bool = False):
     """The skeleton a command was given (.json, .bvh, .glb, .gltf, .vrm, a game model or an archive member),
-    with --index-map, --entry (the entry of an MD or SCR; ``entry`` overrides it), --skin, --up and --scale.
+    with --index-map, --entry (the entry of an MD or SCR; ``entry`` overrides it), --skin, --root, --up and
+    --scale.
 
     ``drawn``: for a picture, so at least one bone must be drawn.
     """
@@ -117,7 +118,8 @@ def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, ent
     if entry is not None and not is_game_model_name(path):
         warn(f"--entry {entry}: {path} is not a game model (.md, .mdb, .scr); --entry is ignored")
     skeleton = load_skeleton(path, index_map=index_map, entry=entry, skin=getattr(args, "skin", None),
-                             up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn)
+                             up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn,
+                             root=getattr(args, "root", None))
     if drawn and not skeleton.drawn.any():
         raise SkeletonError('every bone has "draw": false; there is nothing to draw', path="$.bones", file=path)
     return skeleton

@@ -53,7 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     def view_args(p):
         p.add_argument("--entry", type=int, metavar="N",
                        help="with a game model (.md, .scr): the entry whose skeleton to take (default 0)")
-        p.add_argument("--skin", type=int, metavar="N", help="a glTF file's skin N (default the first)")
+        p.add_argument("--skin", type=int, metavar="N",
+                       help="a glTF file's skin N (default: the one with the most joints)")
+        p.add_argument("--root", metavar="NODE",
+                       help="a glTF file without skins: the node (index or name) whose tree is the skeleton "
+                            "(default: the scene root with the most nodes)")
         p.add_argument("--up", choices=["y", "z"], help="the rig's up axis (default: the skeleton's, else y); "
                                                         "z turns a Z-up rig upright")
         p.add_argument("--scale", type=float, metavar="F",

@@ -17,12 +17,13 @@ from scipy.spatial.transform import Rotation
 from ..errors import SkeletonError
 
 
-def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], None] | None = None) -> dict:
+def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], None] | None = None,
+                       root: str | None = None) -> dict:
     """The bone hierarchy of a ``.glb``/``.gltf`` file as a skeleton file dict (see :func:`gltf_skeleton`).
 
     Only the JSON part is read (node transforms live there), so a ``.gltf``
     whose buffers are separate files needs none of them (a VRM avatar is a
-    ``.glb`` under another name). ``skin`` and ``warn`` as for
+    ``.glb`` under another name). ``skin``, ``root`` and ``warn`` as for
     :func:`gltf_skeleton`. Raises :class:`SkeletonError` naming the file.
     """
     import pygltflib
@@ -43,7 +44,7 @@ def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], N
         raise SkeletonError("cannot read as glTF 2.0", file=name)
     try:
         return gltf_skeleton(document, file=name, name=os.path.splitext(os.path.basename(name))[0] or "skeleton",
-                             skin=skin, warn=warn)
+                             skin=skin, warn=warn, root=root)
     except (TypeError, ValueError, AttributeError, KeyError) as exc:
         # pygltflib keeps whatever types the JSON had; a value of the wrong kind that the
         # checks in gltf_skeleton did not foresee still means a broken file, not a bug here.
@@ -121,14 +122,16 @@ def _node_rest(node, i: int, fail) -> list[float]:
 
 
 def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", skin: int | None = None,
-                  warn: Callable[[str], None] | None = None) -> dict:
+                  warn: Callable[[str], None] | None = None, root: str | None = None) -> dict:
     """The bone hierarchy of a parsed glTF (``pygltflib.GLTF2``) as a skeleton file dict.
 
     Which nodes are bones: skin ``skin``'s joints (default the skin with the
     most joints, the first of those),
     joined up through the nodes between them and their lowest common ancestor
     when they have more than one top joint; without a skin, the whole tree
-    under the default scene's single root node. The nodes above the top bone
+    under node ``root`` (``--root``: a node index or name), else under the
+    default scene's root node, the one with the most nodes below it where
+    there are several (said through ``warn``). The nodes above the top bone
     count too: the product of their matrices (TRS or ``matrix``, exactly)
     becomes the skeleton's ``placement``, so joint world positions equal the
     scene graph's. Bones are listed in node order, except that a
@@ -199,6 +202,8 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
         return f"{k} ({named!r})" if named else str(k)
 
     skins = list(document.skins or [])
+    if root is not None and skins:
+        fail(f"--root {root}: the file has skins, whose joints are the bones; --skin N picks one", "$.skins")
     if skin is not None and not 0 <= skin < len(skins):
         fail(f"--skin {skin}: the file has {len(skins) or 'no'} skin{'' if len(skins) == 1 else 's'}"
              + (f"; expected 0..{len(skins) - 1}" if skins else ""), "$.skins")
@@ -234,14 +239,24 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
         roots = scenes[scene].nodes if scenes else [i for i in range(len(nodes)) if parent[i] < 0]
         if not isinstance(roots, list):
             fail("expected a list of node indices", f"$.scenes[{scene}].nodes")
-        if len(roots) != 1:
-            fail(f"{len(roots)} root nodes and no skin; expected a skin, or one root node holding the bone "
-                 "hierarchy", f"$.scenes[{scene}].nodes" if scenes else "$.nodes")
-        root = roots[0]
-        if not isinstance(root, int) or not 0 <= root < len(nodes):
-            fail(f"expected a node index 0..{len(nodes) - 1}, found {root!r}", f"$.scenes[{scene}].nodes[0]")
+        for k, top in enumerate(roots):
+            if not isinstance(top, int) or not 0 <= top < len(nodes):
+                fail(f"expected a node index 0..{len(nodes) - 1}, found {top!r}", f"$.scenes[{scene}].nodes[{k}]")
         members = None
-        say(f"no skin; using the node tree under node {label(nodes, root)}")
+        if root is not None:
+            root = _named_node(nodes, root, fail)
+            say(f"no skin; using the node tree under node {label(nodes, root)} (--root)")
+        elif not roots:
+            fail("no root nodes and no skin; expected a skin, or a root node holding the bone hierarchy",
+                 f"$.scenes[{scene}].nodes" if scenes else "$.nodes")
+        else:
+            size = _tree_sizes(parent)
+            root = max(roots, key=lambda r: (size[r], -roots.index(r)))
+            others = [r for r in roots if r != root]
+            say(f"no skin; using the node tree under node {label(nodes, root)}"
+                + (f" ({size[root]} nodes), the largest of {len(roots)} root nodes (also "
+                   + ", ".join(f"{label(nodes, r)}: {size[r]}" for r in others[:3])
+                   + (" …" if len(others) > 3 else "") + "); --root NODE picks another" if others else ""))
     placement = _placement(nodes, chain(root)[1:], fail)
 
     # Bones in node order, parents moved before their children (the order parse_skeleton keeps).
@@ -311,6 +326,30 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
         out["placement"] = placement.tolist()
     out["bones"] = bones
     return out
+
+
+def _named_node(nodes, key: str, fail) -> int:
+    """The node ``--root`` names: an index, or a node's name (the first node of that name)."""
+    text = str(key).strip()
+    if text.isdigit() and int(text) < len(nodes):
+        return int(text)
+    for i, node in enumerate(nodes):
+        if node.name == text:
+            return i
+    fail(f"--root {key}: no node with that index (0..{len(nodes) - 1}) or name", "$.nodes")
+
+
+def _tree_sizes(parent: np.ndarray) -> np.ndarray:
+    """How many nodes each node's tree holds (itself included); nodes in a cycle of children count nowhere."""
+    size = np.zeros(len(parent), dtype=np.int64)
+    for i in range(len(parent)):
+        seen, n = [], i
+        while n >= 0 and len(seen) <= len(parent):
+            seen.append(n)
+            n = int(parent[n])
+        if n < 0:
+            size[seen] += 1
+    return size
 
 
 def _placement(nodes, above: list[int], fail) -> np.ndarray | None:

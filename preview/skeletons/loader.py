@@ -33,10 +33,10 @@ def _read_bvh(name: str, *, warn=None, **_) -> dict:
     return read_bvh(name, warn=warn)
 
 
-def _read_gltf(name: str, *, skin=None, warn=None, **_) -> dict:
+def _read_gltf(name: str, *, skin=None, root=None, warn=None, **_) -> dict:
     from .gltf import read_gltf_skeleton
 
-    return read_gltf_skeleton(name, skin=skin, warn=warn)
+    return read_gltf_skeleton(name, skin=skin, root=root, warn=warn)
 
 
 #: File name endings read by another tool's importer rather than as skeleton JSON.
@@ -63,7 +63,7 @@ def skeleton_kind(name: str) -> str:
     return FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower(), "JSON")
 
 def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, up: str | None = None,
-                  scale: float | None = None, warn=None) -> Skeleton:
+                  scale: float | None = None, warn=None, root: str | None = None) -> Skeleton:
     """Read and check a skeleton: our JSON format, or a BVH or glTF file's bone hierarchy.
 
     The kind follows the extension: ``.bvh`` (:func:`preview.bvh.read_bvh`),
@@ -78,7 +78,9 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
     a JSON file holding one (:func:`load_index_map`). Bones it does not name
     get no index.
 
-    ``skin``: which skin of a glTF file (default the one with the most joints). ``up`` (``"y"``
+    ``skin``: which skin of a glTF file (default the one with the most joints); ``root``: the node
+    (index or name) whose tree is the skeleton of a glTF file without skins (default the scene
+    root with the most nodes). ``up`` (``"y"``
     or ``"z"``) and ``scale`` (metres per model unit) replace the file's up
     axis and unit factor (see :class:`Skeleton`). ``warn``: called with one
     line for each choice the importers make for the user (default: stderr).
@@ -92,7 +94,9 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
         from ..pipeline import _stderr as warn
     if skin is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":
         raise SkeletonError(f"--skin {skin}: only a glTF file has skins", file=name)
-    obj = READERS[skeleton_kind(name)](name, entry=entry, skin=skin, warn=warn)
+    if root is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":
+        raise SkeletonError(f"--root {root}: only a glTF file's node tree has a root to choose", file=name)
+    obj = READERS[skeleton_kind(name)](name, entry=entry, skin=skin, root=root, warn=warn)
     if index_map is not None:
         mapping, map_file = (load_index_map(index_map), os.fspath(index_map)) if isinstance(
             index_map, (str, os.PathLike)) else (index_map, None)
