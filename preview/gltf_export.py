@@ -11,8 +11,9 @@ What an exported file holds:
 * **nodes**: one per bone, in the skeleton's parents-first order, named after
   the bone, with the rest pose as translation / rotation (a quaternion made
   from the Euler XYZ rest angles with scipy) / scale. A bone's ``.mot`` index
-  is kept in the node's ``extras`` as ``{"mot_index": i}``, so reading the file
-  back finds the mapping again. A skeleton whose ``world_placement`` is not the
+  is kept in the node's ``extras`` as ``{"mot_index": i}``, and a bone marked
+  ``"draw": false`` as ``{"draw": false}``, so reading the file back finds the
+  mapping and the undrawn bones again. A skeleton whose ``world_placement`` is not the
   identity (a placement, Z up, units other than metres) gets one more node
   above the root holding it as a ``matrix``, which reading folds back into the
   placement;
@@ -163,8 +164,11 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
             node.rotation = [float(x) for x in rest_quats[b]]
         if np.any(rest[b, 6:9] != 1):
             node.scale = [float(x) for x in rest[b, 6:9]]
-        if skeleton.indices[b] != NO_INDEX:
-            node.extras = {"mot_index": int(skeleton.indices[b])}
+        extras = {} if skeleton.indices[b] == NO_INDEX else {"mot_index": int(skeleton.indices[b])}
+        if not skeleton.drawn[b]:
+            extras["draw"] = False
+        if extras:
+            node.extras = extras
         gltf.nodes.append(node)
 
     roots = [b for b in range(B) if skeleton.parents[b] < 0]

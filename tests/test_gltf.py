@@ -194,6 +194,7 @@ def test_export_reads_back_as_the_same_skeleton(exported):
     assert np.array_equal(again.parents, original.parents)
     assert np.array_equal(again.indices, original.indices)  # from the nodes' extras.mot_index
     assert np.array_equal(again.rest, original.rest)
+    assert not original.drawn.all() and np.array_equal(again.drawn, original.drawn)   # extras.draw
 
 
 def test_rest_rotation_and_scale_survive_the_round_trip(tmp_path):

@@ -236,6 +236,7 @@ def test_gltf_extras_carry_the_mot_index(tmp_path):
     (lambda g: setattr(g.nodes[4], "matrix", [1, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]),
      ["$.nodes[4].matrix", "shears"]),
     (lambda g: setattr(g.nodes[1], "extras", {"mot_index": 300}), ["$.nodes[1].extras.mot_index"]),
+    (lambda g: setattr(g.nodes[3], "extras", {"draw": "no"}), ["$.nodes[3].extras.draw", "true or false"]),
     (lambda g: setattr(g.skins[0], "joints", [1, 99]), ["$.skins[0].joints"]),
     (lambda g: setattr(g, "nodes", []), ["no nodes"]),
 ])

@@ -141,7 +141,8 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
     ``node<i>``, and a name used twice is made unique as ``<name> (node <i>)``.
 
     ``.mot`` indices: from the nodes' ``extras.mot_index`` where any bone has
-    one (mot-preview's own export writes them), otherwise the root −1 and the
+    one (mot-preview's own export writes them, and ``extras.draw`` false for a
+    bone not drawn), otherwise the root −1 and the
     others 0, 1, … in the listed order (up to 127; later bones get none). Units are metres, as glTF
     defines them.
 
@@ -300,6 +301,13 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
             fail(f"expected an integer -1..127, found {value!r}", f"$.nodes[{i}].extras.mot_index")
         return value
 
+    def drawn(i: int) -> bool:
+        extras = nodes[i].extras
+        value = extras.get("draw", True) if isinstance(extras, dict) else True
+        if not isinstance(value, bool):
+            fail(f"expected true or false, found {value!r}", f"$.nodes[{i}].extras.draw")
+        return value
+
     stored = {i: mot_index(i) for i in order}
     use_stored = any(v is not None for v in stored.values())
     if not use_stored and len(order) - 1 > 128:
@@ -318,6 +326,8 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
             bone["rotation"] = rest[3:6]
         if any(v != 1.0 for v in rest[6:9]):
             bone["scale"] = rest[6:9]
+        if not drawn(i):
+            bone["draw"] = False
         bones.append(bone)
     for note in notes if warn else ():
         warn(note)
