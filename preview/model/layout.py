@@ -25,6 +25,8 @@ MESH_HEADER = np.dtype([("vertices", "<u4"), ("normals", "<u4"), ("uvs", "<u4"),
 MD_VERTEX = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("flag", "<u4")])
 SCR_VERTEX = np.dtype([("x", "<i2"), ("y", "<i2"), ("z", "<i2"), ("flag", "<u2")])  # positions × 1/100
 COLOR = np.dtype([("rgba", "u1", (4,))])                               # 128 = full intensity
+UV = np.dtype([("u", "<i2"), ("v", "<i2")])                            # × 1/4096, image top-left origin
+NORMAL = np.dtype([("xyz", "i1", (3,)), ("pad", "u1")])                # MD only: (b + 128) / 127.5 − 1
 WEIGHT = np.dtype([("pad", "u1"), ("bones", "u1", (3,)), ("weights", "u1", (3,)), ("end", "u1")])
 CONTAINER_HEADER = np.dtype([("magic", "S4"), ("version", "<u4"), ("entry_count", "<u4"), ("unknown", "<u4")])
 ENTRY_OFFSET = np.dtype("<u4")                                         # from the file's start
@@ -57,6 +59,7 @@ def known_part(dtype: np.dtype) -> np.dtype:
 STRIP_RESTART, STRIP_FRONT, STRIP_BACK = 0x8000, 0, 1
 
 COLOR_SCALE = 128.0          # [tool] u8 / 128, so 0x80 is 1.0 and the top half is over-bright
+UV_SCALE = 4096.0            # [tool] i16 / 4096
 WEIGHT_SCALE = 255.0         # [tool] u8 / 255; the writer makes the three sum to 255
 PS2_INDEX_SCALE = 4          # [tool] the PS2 release stores bone index × 4 …
 PS2_WEIGHT_SCALE = 100.0     # … and weights in hundredths

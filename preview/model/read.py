@@ -30,11 +30,14 @@ from .layout import (
     MDB_VARIANT,
     MESH_HEADER,
     MESH_OFFSET,
+    NORMAL,
     PS2_INDEX_SCALE,
     PS2_WEIGHT_SCALE,
     STRIP_BACK,
     STRIP_FRONT,
     STRIP_RESTART,
+    UV,
+    UV_SCALE,
     VARIANTS,
     WEIGHT,
     WEIGHT_SCALE,
@@ -71,6 +74,11 @@ class ModelMesh:
     divides them by their sum and leaves a vertex whose weights are all zero
     at rest (:func:`preview.skin.normalized_weights`).
     ``texture``: the mesh header's texture index (informational; not drawn).
+    ``uvs``: (V, 2) float32 texture coordinates (u, v), the image's top-left
+    corner (0, 0) and v running down it, as glTF has them; None when the
+    file has none. ``normals``: (V, 3) float32 unit normals in model space,
+    from an MD's normal table; None when it has none (and for an SCR, whose
+    normal layout is not known).
     """
 
     positions: np.ndarray
@@ -79,6 +87,8 @@ class ModelMesh:
     joints: np.ndarray | None
     weights: np.ndarray | None
     texture: int
+    uvs: np.ndarray | None = None
+    normals: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -349,8 +359,26 @@ class _Reader:
         joints = weights = None
         if head["weights"]:
             joints, weights = self.weights(at + int(head["weights"]), count, bone_count, to_skeleton, at + 16)
+        uvs = None
+        if head["uvs"]:
+            raw = self.table(at + int(head["uvs"]), UV, count, f"mesh at byte {at}: UVs", at + 8)
+            uvs = np.column_stack([raw["u"], raw["v"]]).astype(np.float32) / np.float32(UV_SCALE)
         return ModelMesh(_frozen(positions), _frozen(triangles), _frozen(colors), _frozen(joints), _frozen(weights),
-                         int(head["texture"]))
+                         int(head["texture"]), _frozen(uvs), _frozen(self.normals(head, at, count)))
+
+    def normals(self, head, at: int, count: int) -> np.ndarray | None:
+        """An MD mesh's unit normals (V, 3), each s8 mapped -128…127 to -1…1 and normalised, as the add-on's
+        importer maps them [tool]; None without a table. An SCR's table is not read (its layout is not
+        known), with a warning."""
+        if not head["normals"]:
+            return None
+        if self.variant.name != "MD":
+            self.warn(at + 4, "an SCR mesh's normal table is not read (its layout is not known); normals "
+                              "come from the triangles")
+            return None
+        raw = self.table(at + int(head["normals"]), NORMAL, count, f"mesh at byte {at}: normals", at + 4)["xyz"]
+        mapped = (raw.astype(np.float32) + np.float32(128)) / np.float32(127.5) - np.float32(1)
+        return mapped / np.linalg.norm(mapped, axis=1, keepdims=True)     # never 0: no byte maps to 0
 
     def strips(self, flags: np.ndarray, at: int, stride: int) -> np.ndarray:
         """Strip flags (V,) -> triangles (T, 3) int64: vertex k closes (k−2, k−1, k) or (k−1, k−2, k)."""

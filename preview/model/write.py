@@ -22,7 +22,9 @@ from .layout import (
     STRIP_BACK,
     STRIP_FRONT,
     STRIP_RESTART,
+    UV,
     VARIANTS,
+    WEIGHT,
 )
 
 # --------------------------------------------------------------------------
@@ -34,14 +36,17 @@ class MeshTables:
     """One mesh as the file stores it.
 
     ``vertices``: (V,) :data:`MD_VERTEX` (or :data:`SCR_VERTEX` in an SCR)
-    with the strip flags; ``colors``: (V, 4) uint8 or None; ``weights``: (V,)
-    :data:`WEIGHT` or None; ``texture``: the texture index.
+    with the strip flags; ``colors``: (V, 4) uint8 or None (written as the
+    exporter's 0x80 grey-white); ``weights``: (V,) :data:`WEIGHT` or None;
+    ``texture``: the texture index; ``uvs``: (V,) :data:`UV` or None
+    (written as zeros).
     """
 
     vertices: np.ndarray
     colors: np.ndarray | None = None
     weights: np.ndarray | None = None
     texture: int = 0
+    uvs: np.ndarray | None = None
 
 
 def strip_flags(strips: Sequence[int]) -> np.ndarray:
@@ -59,8 +64,21 @@ def strip_flags(strips: Sequence[int]) -> np.ndarray:
 def write_mdb(bones: np.ndarray, meshes: Sequence[MeshTables]) -> bytes:
     """An MDB: header, mesh offsets, the bone table (:data:`BONE`), then each mesh's header and tables.
 
-    Tables start at multiples of 16, as the game's exporter aligns them.
+    Laid out as the Okami HD add-on's exporter writes one, so that its
+    importer reads it (``docs/model-format.md``, "What the add-on's importer
+    needs"): tables at multiples of 16; every mesh with vertices, a UV table
+    and a colour table; a weight table in every mesh when any has one (a
+    mesh without weights gets unweighted records); no normal table. Raises
+    ValueError for a bone whose parent comes after it, which that importer
+    cannot place.
     """
+    parents = np.asarray(bones, dtype=BONE)["parent"]
+    late = np.flatnonzero(parents >= np.arange(len(parents)))
+    if len(late):
+        b = int(late[0])
+        raise ValueError(f"bone {b}'s parent {int(parents[b])} does not come before it; the add-on's importer "
+                         "needs every parent listed first")
+    weighted = any(mesh.weights is not None for mesh in meshes)
     out = bytearray(MDB_HEADER.itemsize + MESH_OFFSET.itemsize * len(meshes))
     _align(out)
     head = np.zeros(1, MDB_HEADER)
@@ -76,7 +94,11 @@ def write_mdb(bones: np.ndarray, meshes: Sequence[MeshTables]) -> bytes:
         header[0]["vertex_count"], header[0]["texture"] = len(mesh.vertices), mesh.texture
         header[0]["vertices"] = len(out) - at
         out += mesh.vertices.tobytes()
-        for key, table in (("colors", _colors(mesh.colors)), ("weights", mesh.weights)):
+        n = len(mesh.vertices)
+        uvs = np.zeros(n, UV) if mesh.uvs is None else mesh.uvs
+        colors = _colors(np.full((n, 4), 128, np.uint8) if mesh.colors is None else mesh.colors)
+        weights = np.zeros(n, WEIGHT) if mesh.weights is None and weighted else mesh.weights
+        for key, table in (("uvs", uvs), ("colors", colors), ("weights", weights)):
             if table is not None:
                 _align(out)
                 header[0][key] = len(out) - at

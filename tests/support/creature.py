@@ -10,7 +10,8 @@ project's writers (:mod:`preview.model`, :mod:`preview.mot`,
 the hips, facing +Z, its left side at +X as in the game's models: 20 bones,
 a tube of triangle strips along every bone (about 600 vertices in two
 meshes), each vertex weighted to one to three bones, coloured by part
-(vertex colours, 128 = full intensity).
+(vertex colours, 128 = full intensity), and mapped (UVs: u around the tube,
+v along it).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import math
 
 import numpy as np
 
-from preview.model import BONE, MD_VERTEX, WEIGHT, MeshTables, strip_flags, write_container, write_mdb
+from preview.model import BONE, MD_VERTEX, UV, UV_SCALE, WEIGHT, MeshTables, strip_flags, write_container, write_mdb
 from preview.mot import Curve, Motion
 
 # bone, parent (-1: the implicit root), offset from the parent (model units), tube radius
@@ -117,8 +118,9 @@ def creature_meshes() -> list[MeshTables]:
             points = np.vstack([rings[s + 1], rings[s]])[order]
             station = np.tile([s + 1, s], RING + 1)
             down = np.repeat(belly, 2)
+            uv = np.column_stack([np.repeat(np.arange(RING + 1), 2) / RING, station / (STATIONS - 1)])
             target = legs if BONES[stations[1][0][0]][0] in LEGS else body
-            target.append((points, [stations[k] for k in station], down, part))
+            target.append((points, [stations[k] for k in station], down, part, uv))
     return [_mesh(body, texture=0), _mesh(legs, texture=1)]
 
 
@@ -127,10 +129,12 @@ def _mesh(strips, texture: int) -> MeshTables:
     vertices = np.zeros(count, MD_VERTEX)
     weights = np.zeros(count, WEIGHT)
     colors = np.zeros((count, 4), np.uint8)
+    uvs = np.zeros(count, UV)
     at = 0
-    for points, influences, down, part in strips:
+    for points, influences, down, part, uv in strips:
         n = len(points)
         vertices["x"][at:at + n], vertices["y"][at:at + n], vertices["z"][at:at + n] = points.T
+        uvs["u"][at:at + n], uvs["v"][at:at + n] = np.round(uv * UV_SCALE).astype(np.int16).T
         for k, pairs in enumerate(influences):
             total = 0
             for slot, (bone, weight) in enumerate(pairs):
@@ -142,7 +146,7 @@ def _mesh(strips, texture: int) -> MeshTables:
         colors[at:at + n, 3] = 128
         at += n
     vertices["flag"] = strip_flags([len(points) for points, *_ in strips])
-    return MeshTables(vertices, colors, weights, texture)
+    return MeshTables(vertices, colors, weights, texture, uvs)
 
 
 def creature_model() -> bytes:

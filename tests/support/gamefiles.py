@@ -13,18 +13,26 @@ import struct
 RESTART = 0x8000
 
 
-def hand_mdb(bones, vertices, *, colors=None, weights=None, texture=7, scr=False, mesh_at=None) -> bytes:
+def hand_mdb(bones, vertices, *, colors=None, weights=None, texture=7, scr=False, mesh_at=None, uvs=None,
+             normals=None) -> bytes:
     """An MDB: 32-byte header, one mesh offset at 32, bones at 48, the mesh header at 48 + 16·B.
 
     ``bones``: [(x, y, z, parent)]; ``vertices``: [(x, y, z, flag)];
-    ``colors``: [(r, g, b, a)] bytes; ``weights``: [((b0, b1, b2), (w0, w1, w2))].
+    ``colors``: [(r, g, b, a)] bytes; ``weights``: [((b0, b1, b2), (w0, w1, w2))];
+    ``uvs``: [(u, v)] i16 as stored; ``normals``: [(x, y, z)] s8 as stored (then a pad byte).
     """
     bones_at = 48
     mesh_at = bones_at + 16 * len(bones) if mesh_at is None else mesh_at
     vertex_format, stride = ("<hhhH", 8) if scr else ("<fffI", 16)
     tables = b"".join(struct.pack(vertex_format, *v) for v in vertices)
     vertices_off = 32
-    colors_off = weights_off = 0
+    colors_off = weights_off = uvs_off = normals_off = 0
+    if normals is not None:
+        normals_off = vertices_off + len(tables)
+        tables += b"".join(struct.pack("<bbbx", *n) for n in normals)
+    if uvs is not None:
+        uvs_off = vertices_off + len(tables)
+        tables += b"".join(struct.pack("<hh", *uv) for uv in uvs)
     if colors is not None:
         colors_off = vertices_off + len(tables)
         tables += b"".join(bytes(c) for c in colors)
@@ -35,7 +43,8 @@ def hand_mdb(bones, vertices, *, colors=None, weights=None, texture=7, scr=False
     out += struct.pack("<I", mesh_at) + bytes(12)
     out += b"".join(struct.pack("<fffi", *b) for b in bones)
     out += bytes(mesh_at - len(out))
-    out += struct.pack("<IIIIIHH", vertices_off, 0, 0, colors_off, weights_off, len(vertices), texture) + bytes(8)
+    out += struct.pack("<IIIIIHH", vertices_off, normals_off, uvs_off, colors_off, weights_off, len(vertices),
+                       texture) + bytes(8)
     return out + tables
 
 
