@@ -132,8 +132,20 @@ def check_bind_pose(skeleton) -> np.ndarray:
     return rest_world
 
 
-def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray, channels, mesh: dict, *,
-                  name: str = "motion", generator: str = "mot-preview"):
+#: A primitive's joint index meaning "stays at rest" (:func:`gltf_document`): the unanimated node on top.
+REST_JOINT = -1
+
+
+def figure_primitive(mesh: dict) -> dict:
+    """The stick figure (:func:`preview.figure_mesh.stick_figure_mesh`, colours sRGB) as a primitive for
+    :func:`gltf_document`: each vertex wholly on its one joint."""
+    n = len(mesh["joint"])
+    return {**mesh, "joints": np.column_stack([mesh["joint"], np.zeros((n, 3), np.int64)]),
+            "weights": np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)), "material": "stick figure", "name": "stick figure"}
+
+
+def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray, channels, mesh=None, *,
+                  name: str = "motion", generator: str = "mot-preview", primitives=None):
     """A glTF 2.0 document (``pygltflib.GLTF2``, buffer held as its binary blob) of a posed motion.
 
     ``motion``: the decoded ``.mot`` (its loop flag and frame count go into the
@@ -141,12 +153,22 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     numbers keyed, at ``frame / 30`` s; ``pose``: (F, B, 9) channel values at
     those frames and ``channels`` the sampled curves' keys
     (:func:`preview.pipeline.motion_pose`); ``mesh``: the stick figure in the bind
-    pose (:func:`preview.figure_mesh.stick_figure_mesh`, colours sRGB);
+    pose (:func:`preview.figure_mesh.stick_figure_mesh`, colours sRGB), or
+    ``primitives``: the meshes to skin instead, one dict each with
+    ``position`` (V, 3) in the bind pose as drawn (``skeleton.world_placement``
+    applied), ``normal`` (V, 3) unit, ``color`` (V, 3) sRGB, ``faces`` (T, 3),
+    ``joints`` (V, 4) bone positions (:data:`REST_JOINT`: a node that never
+    moves, for vertices that stay at rest), ``weights`` (V, 4) summing to 1,
+    optionally ``uv`` (V, 2) (origin top-left), ``material`` and ``name``
+    strings (primitives with the same material share one) and
+    ``double_sided`` (whether that material shows back faces).
     ``name``: the animation's name; ``generator``: the asset's generator string.
     Raises :class:`SkeletonError` when a rest pose cannot be inverted.
     """
     import pygltflib
 
+    if primitives is None:
+        primitives = [figure_primitive(mesh)] if len(mesh["faces"]) else []
     rest = np.asarray(skeleton.rest, dtype=np.float64)
     rest_world = check_bind_pose(skeleton)
 
@@ -181,27 +203,27 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
         gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=roots,
                                          matrix=[float(x) for x in placement.T.reshape(16)]))
         scene_nodes = [len(gltf.nodes) - 1]
-    if len(mesh["faces"]):
-        index_type = UNSIGNED_SHORT if len(mesh["position"]) < 65536 else UNSIGNED_INT
-        attributes = pygltflib.Attributes(
-            POSITION=blob.accessor(mesh["position"], "VEC3", FLOAT, target=ARRAY_BUFFER, bounds=True),
-            NORMAL=blob.accessor(mesh["normal"], "VEC3", FLOAT, target=ARRAY_BUFFER),
-            COLOR_0=blob.accessor(srgb_to_linear(mesh["color"]), "VEC3", FLOAT, target=ARRAY_BUFFER),
-            JOINTS_0=blob.accessor(np.column_stack([mesh["joint"], np.zeros((len(mesh["joint"]), 3))]),
-                                   "VEC4", UNSIGNED_SHORT, target=ARRAY_BUFFER),
-            WEIGHTS_0=blob.accessor(np.tile([1.0, 0.0, 0.0, 0.0], (len(mesh["joint"]), 1)), "VEC4", FLOAT,
-                                    target=ARRAY_BUFFER))
-        indices = blob.accessor(mesh["faces"].reshape(-1), "SCALAR", index_type, target=ELEMENT_ARRAY_BUFFER)
-        gltf.materials.append(pygltflib.Material(
-            name="stick figure", pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8)))
-        gltf.meshes.append(pygltflib.Mesh(name=f"{skeleton.name} stick figure", primitives=[
-            pygltflib.Primitive(attributes=attributes, indices=indices, material=0, mode=pygltflib.TRIANGLES)]))
+    if primitives:
+        joint_nodes, binds, top = list(range(B)), list(rest_world), roots[0]
+        if any(np.any(p["joints"] == REST_JOINT) for p in primitives):
+            # Vertices that stay at rest follow a node above the whole rig that no channel moves (the
+            # placement node, or an identity node made for them): its joint matrix is the identity.
+            still = placement
+            if scene_nodes == roots:
+                gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} rest", children=roots))
+                scene_nodes, still = [len(gltf.nodes) - 1], np.eye(4)
+            top = scene_nodes[0]
+            joint_nodes.append(top)
+            binds.append(still)
+        materials: dict[str, int] = {}
+        built = [_primitive(blob, primitive, materials, gltf, B) for primitive in primitives]
+        label = primitives[0].get("name", "mesh") if len(primitives) == 1 else "mesh"
+        gltf.meshes.append(pygltflib.Mesh(name=f"{skeleton.name} {label}", primitives=built))
         # glTF column-major matrices: the transpose of each, flattened row by row.
-        inverse_bind = np.linalg.inv(rest_world).transpose(0, 2, 1).reshape(B, 16)
-        gltf.skins.append(pygltflib.Skin(name=skeleton.name, joints=list(range(B)), skeleton=roots[0],
+        inverse_bind = np.linalg.inv(np.asarray(binds)).transpose(0, 2, 1).reshape(len(binds), 16)
+        gltf.skins.append(pygltflib.Skin(name=skeleton.name, joints=joint_nodes, skeleton=top,
                                          inverseBindMatrices=blob.accessor(inverse_bind, "MAT4", FLOAT)))
-        gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} stick figure", mesh=0, skin=0))
+        gltf.nodes.append(pygltflib.Node(name=gltf.meshes[0].name, mesh=0, skin=0))
         scene_nodes.append(len(gltf.nodes) - 1)
     gltf.scenes.append(pygltflib.Scene(name=skeleton.name, nodes=scene_nodes))
     gltf.scene = 0
@@ -226,6 +248,37 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
         gltf.animations.append(animation)
     blob.finish()
     return gltf
+
+
+def _primitive(blob: _Blob, primitive: dict, materials: dict, gltf, bones: int):
+    """One primitive's accessors, and its material (made once per name)."""
+    import pygltflib
+
+    n = len(primitive["position"])
+    joints = np.where(primitive["joints"] == REST_JOINT, bones, primitive["joints"])
+    weights = np.array(primitive["weights"], dtype=np.float32)
+    # Summing to 1 as float32 too: the rounding goes to each vertex's largest weight.
+    weights[np.arange(n), weights.argmax(axis=1)] += np.float32(1) - weights.sum(axis=1, dtype=np.float32)
+    attributes = pygltflib.Attributes(
+        POSITION=blob.accessor(primitive["position"], "VEC3", FLOAT, target=ARRAY_BUFFER, bounds=True),
+        NORMAL=blob.accessor(primitive["normal"], "VEC3", FLOAT, target=ARRAY_BUFFER),
+        COLOR_0=blob.accessor(srgb_to_linear(primitive["color"]), "VEC3", FLOAT, target=ARRAY_BUFFER),
+        JOINTS_0=blob.accessor(joints, "VEC4", UNSIGNED_SHORT, target=ARRAY_BUFFER),
+        WEIGHTS_0=blob.accessor(weights, "VEC4", FLOAT, target=ARRAY_BUFFER))
+    if primitive.get("uv") is not None:
+        attributes.TEXCOORD_0 = blob.accessor(primitive["uv"], "VEC2", FLOAT, target=ARRAY_BUFFER)
+    index_type = UNSIGNED_SHORT if n < 65536 else UNSIGNED_INT
+    indices = blob.accessor(np.asarray(primitive["faces"]).reshape(-1), "SCALAR", index_type,
+                            target=ELEMENT_ARRAY_BUFFER)
+    material = primitive.get("material", "mesh")
+    if material not in materials:
+        materials[material] = len(gltf.materials)
+        gltf.materials.append(pygltflib.Material(
+            name=material, doubleSided=bool(primitive.get("double_sided", False)),
+            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
+                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8)))
+    return pygltflib.Primitive(attributes=attributes, indices=indices, material=materials[material],
+                               mode=pygltflib.TRIANGLES)
 
 
 def gltf_bytes(gltf, binary: bool = True) -> bytes:
