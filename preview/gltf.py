@@ -1,6 +1,7 @@
 """glTF 2.0: a motion posed and written out, a bone hierarchy read in (the names callers import).
 
     Motion + Skeleton ──pipeline.motion_pose──▶ pose ──gltf_export.gltf_document──▶ GLTF2 ──save_gltf──▶ .glb / .gltf
+    Motion + Model ──model_motion_to_gltf (model_primitives: skin.Skin)──▶ the same, the model's meshes skinned
     .glb / .gltf / .vrm ──skeletons.gltf.read_gltf_skeleton──▶ skeleton file dict
 
 This module only joins the steps: it poses the motion and builds the stick-figure
@@ -20,6 +21,7 @@ from .gltf_export import (  # noqa: F401  (the names this module has always offe
     ELEMENT_ARRAY_BUFFER,
     FLOAT,
     PATHS,
+    REST_JOINT,
     UNSIGNED_INT,
     UNSIGNED_SHORT,
     check_bind_pose,
@@ -95,4 +97,82 @@ def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
     check_bind_pose(skeleton)
     mesh = _figure_mesh(skeleton, Pose.of(skeleton, pose))        # joint sizes from the pose a chunk at a time
     return gltf_document(motion, skeleton, frames, pose, channels, mesh, name=name,
+                         generator=f"mot-preview {__version__}")
+
+
+def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None = _stderr,
+                     source: str | None = None) -> list[dict]:
+    """A game model's meshes as primitives for :func:`preview.gltf_export.gltf_document`, one per mesh.
+
+    Skinned as the preview skins them (:class:`~preview.skin.Skin`): weights
+    divided by their sum, a vertex with none at rest (:data:`REST_JOINT`), a
+    bone named twice in a vertex's slots counted once. Positions in the bind
+    pose seen through ``skeleton.world_placement`` (``skeleton``: the model's
+    own, with ``--up``/``--scale`` applied; default ``model.skeleton``);
+    normals the file's where every vertex of the mesh has one, else made from
+    the triangles (the copies of a point that strips store once per strip
+    sharing one; a vertex on no triangle with an area gets +Y); colours the
+    vertex colours (sRGB, white without); UVs where the file has them; one
+    material per texture index, double-sided unless the surface is closed.
+    Raises :class:`~preview.errors.ModelFormatError` naming ``source`` when there
+    is nothing to draw.
+    """
+    from .pipeline import model_skin
+
+    skeleton = model.skeleton if skeleton is None else skeleton
+    skin = model_skin(model, warn=warn, source=source)
+    placement = np.asarray(skeleton.world_placement, dtype=np.float64)
+    linear = placement[:3, :3]
+    positions = skin.positions @ linear.T + placement[:3, 3]
+    made = skin.normals(positions)
+    made[np.linalg.norm(made, axis=1) == 0] = (0.0, 1.0, 0.0)
+    joints, weights = _merged_slots(skin.joints, skin.weights)
+    if skin.rest is not None:
+        joints[skin.rest], weights[skin.rest] = (REST_JOINT, 0, 0, 0), (1.0, 0.0, 0.0, 0.0)
+    out, first, corner = [], 0, 0
+    for mesh in model.meshes:
+        n, t = len(mesh.positions), len(mesh.triangles)
+        part = slice(first, first + n)
+        normals = made[part]
+        if mesh.normals is not None:
+            turned = np.asarray(mesh.normals, dtype=np.float64) @ np.linalg.inv(linear)
+            normals = turned / np.linalg.norm(turned, axis=1, keepdims=True)
+        if t:
+            out.append({"position": positions[part], "normal": normals, "color": skin.colors[part],
+                        "faces": skin.triangles[corner:corner + t] - first, "joints": joints[part],
+                        "weights": weights[part], "uv": mesh.uvs, "material": f"texture {mesh.texture}",
+                        "name": "mesh", "double_sided": not skin.closed})
+        first, corner = first + n, corner + t
+    return out
+
+
+def _merged_slots(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) joints and weights as (V, 4) glTF slots, a joint named in two slots once (weights added)."""
+    joints = np.column_stack([joints, np.zeros(len(joints), np.int64)])
+    weights = np.column_stack([weights, np.zeros(len(weights))])
+    for a, b in ((0, 1), (0, 2), (1, 2)):
+        same = (joints[:, a] == joints[:, b]) & (weights[:, a] > 0) & (weights[:, b] > 0)
+        weights[same, a] += weights[same, b]
+        weights[same, b], joints[same, b] = 0.0, 0
+    return joints, weights
+
+
+def model_motion_to_gltf(motion: Motion, model, skeleton=None, *, name: str = "motion",
+                         warn: Callable[[str], None] | None = _stderr, source: str | None = None):
+    """A glTF 2.0 document of a game model posed by ``motion``: its skeleton as nodes, its meshes skinned
+    (:func:`model_primitives`), the motion as one animation (as :func:`motion_to_gltf`, which writes
+    the stick figure instead). ``skeleton``: the model's own skeleton seen through ``--up``/``--scale``
+    (default ``model.skeleton``); another skeleton's bones are refused (ValueError)."""
+    from . import __version__
+    from .pipeline import motion_pose
+    from .sample import default_frames
+
+    skeleton = model.skeleton if skeleton is None else skeleton
+    if list(skeleton.names) != list(model.skeleton.names):
+        raise ValueError("a model is exported with its own skeleton")
+    frames = default_frames(motion)
+    pose, channels = motion_pose(motion, skeleton, frames, warn=warn)       # (F, B, 9)
+    check_bind_pose(skeleton)
+    primitives = model_primitives(model, skeleton, warn=warn, source=source)
+    return gltf_document(motion, skeleton, frames, pose, channels, name=name, primitives=primitives,
                          generator=f"mot-preview {__version__}")

@@ -213,6 +213,7 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
                 gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} rest", children=roots))
                 scene_nodes, still = [len(gltf.nodes) - 1], np.eye(4)
             top = scene_nodes[0]
+            gltf.nodes[top].extras = {**(gltf.nodes[top].extras or {}), "rest_joint": True}   # not a bone
             joint_nodes.append(top)
             binds.append(still)
         materials: dict[str, int] = {}

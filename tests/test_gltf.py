@@ -24,7 +24,7 @@ FPS = 30
 # A small glTF evaluator, written from the specification and sharing no code with the exporter.
 
 COMPONENTS = {5126: "<f4", 5123: "<u2", 5125: "<u4", 5121: "u1"}
-WIDTH = {"SCALAR": 1, "VEC3": 3, "VEC4": 4, "MAT4": 16}
+WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 
 def accessor_array(gltf: pygltflib.GLTF2, index: int) -> np.ndarray:
@@ -51,6 +51,7 @@ def node_world_matrices(gltf: pygltflib.GLTF2, t: float) -> dict[int, np.ndarray
     """World matrix of every node of the default scene at animation time t (seconds)."""
     trs = {i: [n.translation or [0, 0, 0], n.rotation or [0, 0, 0, 1], n.scale or [1, 1, 1]]
            for i, n in enumerate(gltf.nodes)}
+    fixed = {i: np.array(n.matrix, dtype=np.float64).reshape(4, 4).T for i, n in enumerate(gltf.nodes) if n.matrix}
     for animation in gltf.animations:
         for channel in animation.channels:
             sampler = animation.samplers[channel.sampler]
@@ -62,7 +63,7 @@ def node_world_matrices(gltf: pygltflib.GLTF2, t: float) -> dict[int, np.ndarray
     world: dict[int, np.ndarray] = {}
 
     def visit(i, above):
-        world[i] = above @ trs_matrix(*trs[i])
+        world[i] = above @ (fixed[i] if i in fixed else trs_matrix(*trs[i]))
         for child in gltf.nodes[i].children or []:
             visit(child, world[i])
 
@@ -268,3 +269,94 @@ def test_gltf_json_output_carries_the_buffer_inline(tmp_path):
     assert doc["buffers"][0]["uri"].startswith("data:application/octet-stream;base64,")
     assert struct.unpack("<I", path.read_bytes()[:4])[0] != 0x46546C67  # JSON, not the GLB magic
     assert len(trimesh.load(str(path)).geometry) == 1
+
+
+# ----------------------------------------------------------------------------------------------
+# A game model exported whole: its meshes skinned by the file's own nodes, joints and weights.
+
+
+def gltf_skinned(gltf: pygltflib.GLTF2, t: float | None) -> np.ndarray:
+    """Every vertex of the skinned mesh at animation time t (None: no animation, the bind pose), as the
+    specification skins it: Σ w · (mesh node world)⁻¹ · joint world · inverse bind · v."""
+    animations = gltf.animations
+    if t is None:
+        gltf.animations = []
+    try:
+        world = node_world_matrices(gltf, t or 0.0)
+    finally:
+        gltf.animations = animations
+    (node,) = [i for i, n in enumerate(gltf.nodes) if n.mesh is not None]
+    skin = gltf.skins[gltf.nodes[node].skin]
+    inverse_bind = accessor_array(gltf, skin.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1)
+    joint = np.stack([np.linalg.inv(world[node]) @ world[j] @ inverse_bind[k] for k, j in enumerate(skin.joints)])
+    out = []
+    for primitive in gltf.meshes[gltf.nodes[node].mesh].primitives:
+        position = accessor_array(gltf, primitive.attributes.POSITION)
+        joints = accessor_array(gltf, primitive.attributes.JOINTS_0).astype(int)
+        weights = accessor_array(gltf, primitive.attributes.WEIGHTS_0)
+        blended = np.einsum("vk,vkij->vij", weights, joint[joints])
+        out.append(np.einsum("vij,vj->vi", blended, np.column_stack([position, np.ones(len(position))]))[:, :3])
+    return np.concatenate(out)
+
+
+def half_weighted_creature(tmp_path):
+    """The creature with its legs' weight table left out: 288 vertices that stay at rest."""
+    from preview.model import MeshTables, write_container, write_mdb
+    from support.creature import creature_bones, creature_meshes
+
+    meshes = creature_meshes()
+    meshes[1] = MeshTables(meshes[1].vertices, meshes[1].colors, None, 1, meshes[1].uvs)
+    path = tmp_path / "half.md"
+    path.write_bytes(write_container([write_mdb(creature_bones(), meshes)]))
+    return path
+
+
+@pytest.mark.parametrize("which", ["creature", "half"])
+def test_a_model_exports_skinned_as_our_renderer_skins_it(tmp_path, which):
+    from preview.model import read_model
+    from preview.pipeline import model_skin, pose_model
+    from preview.skin import skin_vertices
+
+    game = ASSETS / "game"
+    model_file = game / "creature.md" if which == "creature" else half_weighted_creature(tmp_path)
+    out = tmp_path / "creature.glb"
+    proc = run_main("export", f"{game}/creature.dat:MOT_1", "--model", model_file, "-o", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "21 bones, 600 vertices in 2 meshes, 8 animated channels, 41 frames" in proc.stderr
+    assert ("288 of 600 vertices carry no bone weight; they stay at rest" in proc.stderr) == (which == "half")
+    gltf = pygltflib.GLTF2().load(str(out))
+    model = read_model(model_file.read_bytes(), file=str(model_file))
+    skin = model_skin(model, warn=None)
+    size = float(np.ptp(skin.positions, axis=0).max())
+    np.testing.assert_allclose(gltf_skinned(gltf, None), skin.positions, atol=1e-6 * size)     # the bind pose
+    from preview.archive import read_member
+
+    motion = read_mot(read_member(f"{game}/creature.dat:MOT_1"))
+    frames = np.array([0, 7, 13, 33])        # the walk loops in 40 frames, its body in 20: 20 and 40 look like 0
+    matrices, _ = pose_model(motion, model, frames, warn=None)
+    ours = skin_vertices(skin, matrices)
+    for k, frame in enumerate(frames):
+        got = gltf_skinned(gltf, frame / FPS)
+        np.testing.assert_allclose(got, ours[k], atol=1e-4 * size, err_msg=f"frame {frame}")
+        if k:
+            assert np.abs(got - ours[0]).max() > 0.02 * size           # the mesh does move
+    if which == "half":
+        legs = slice(len(model.meshes[0].positions), None)
+        np.testing.assert_allclose(gltf_skinned(gltf, 20 / FPS)[legs], skin.positions[legs], atol=1e-6)
+    primitives = gltf.meshes[0].primitives
+    uv = np.concatenate([accessor_array(gltf, p.attributes.TEXCOORD_0) for p in primitives])
+    np.testing.assert_allclose(uv, np.concatenate([m.uvs for m in model.meshes]), atol=1e-7)
+    for p in primitives:
+        np.testing.assert_allclose(accessor_array(gltf, p.attributes.WEIGHTS_0).sum(axis=1), 1, atol=1e-6)
+        np.testing.assert_allclose(np.linalg.norm(accessor_array(gltf, p.attributes.NORMAL), axis=1), 1, atol=1e-6)
+    assert [gltf.materials[p.material].name for p in primitives] == ["texture 0", "texture 1"]
+    again = load_skeleton(out, warn=None)
+    assert again.names == model.skeleton.names and np.allclose(again.rest, model.skeleton.rest)
+
+
+def test_export_model_refuses_another_skeleton(tmp_path):
+    game = ASSETS / "game"
+    proc = run_main("export", f"{game}/creature.dat:MOT_1", "--model", game / "creature.md", "--skeleton",
+                    ASSETS / "skeletons" / "wolf.json", "-o", tmp_path / "x.glb")
+    assert_one_line_error(proc, "--model", "own skeleton")
+    assert not (tmp_path / "x.glb").exists()

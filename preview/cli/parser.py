@@ -210,9 +210,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", action="store_true", help="one row per frame, one column per channel")
     p.add_argument("--compact", action="store_true", help="JSON without spaces")
 
-    p = command("export", "cmd_export", "write the skeleton, a stick-figure mesh and the motion as glTF 2.0 (.glb)")
+    p = command("export", "cmd_export", "write the skeleton, a stick-figure mesh (or a game model's meshes) and "
+                                      "the motion as glTF 2.0 (.glb)")
     motion_args(p)
     skeleton_args(p)
+    p.add_argument("--model", metavar="FILE",
+                   help="write this game model (.md, .mdb, .scr, or ARCHIVE.dat:MEMBER) with its skeleton, its "
+                        "meshes skinned, instead of a stick figure")
     p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 

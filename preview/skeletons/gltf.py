@@ -213,7 +213,11 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
         # only (a face); the skin with the most joints is the likeliest whole rig.
         chosen = skin if skin is not None else max(range(len(skins)),
                                                    key=lambda k: (len(set(skin_joints(k, False))), -k))
-        joints = skin_joints(chosen)
+        # A node our export adds for vertices that stay at rest is no bone: it sits above the rig.
+        joints = [j for j in skin_joints(chosen)
+                  if not (isinstance(nodes[j].extras, dict) and nodes[j].extras.get("rest_joint") is True)]
+        if not joints:
+            fail("the skin's only joint is a rest node; expected bones", f"$.skins[{chosen}].joints")
         members = set(joints)
         others = [k for k in range(len(skins)) if k != chosen and not set(skin_joints(k, False)) <= members]
         if others and skin is None:
