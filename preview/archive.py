@@ -92,8 +92,9 @@ class Archive:
 
     def find(self, key: str) -> Member:
         """The member listed as ``key`` (``0003.mot``), with index ``key`` (``3``), or named ``key`` by the
-        archive tool (``MOT_3``, ``MOT_3.mot``, ``MOT/MOT_3.mot``); names are compared case-insensitively."""
-        wanted = key.replace("\\", "/").lower()
+        archive tool (``MOT_3``, ``MOT_3.mot``, ``MOT/MOT_3.mot``, also under the folders it extracts to:
+        ``pl00_extracted/MOT/MOT_3.mot``); names are compared case-insensitively."""
+        wanted = "/".join(key.replace("\\", "/").lower().split("/")[-2:])   # the tool's folder/file, any path above
         for member in self.members:
             if wanted in (n.lower() for n in member.spellings()) or (key.isdigit() and int(key) == member.index):
                 return member

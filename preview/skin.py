@@ -41,7 +41,8 @@ def normalized_weights(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndar
     can be indexed by it). A vertex's counted weights are divided by their
     sum (Blender's armature deform divides the blend by the total weight,
     ``armature_deform.c``); ``rest`` marks the vertices with none, which that
-    deform leaves where they are.
+    deform leaves where they are. ``export --model`` writes these same weights
+    (:func:`preview.gltf.model_primitives`).
     """
     joints = np.asarray(joints, dtype=np.int64)
     weights = np.asarray(weights, dtype=np.float64)

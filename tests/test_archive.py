@@ -69,7 +69,7 @@ def test_the_archive_tools_names_find_members_by_type_and_rank_by_offset():
     archive = read_archive(swapped_slots(hand_dat(MEMBERS), 0, 2), file="pl00.dat")
     assert [(m.index, m.type, m.name, m.tool_name) for m in archive.members] == [
         (0, "DDP", "0000.ddp", "DDP_2"), (1, "MOT", "0001.mot", "MOT_1"), (2, "MD", "0002.md", "MD_0")]
-    for key in ("MD_0", "md_0", "MD_0.md", "MD/MD_0.md", "MD\\MD_0.md", "0002.md", "2"):
+    for key in ("MD_0", "md_0", "MD_0.md", "MD/MD_0.md", "MD\\MD_0.md", "pl00_extracted/MD/MD_0.md", "0002.md", "2"):
         assert archive.find(key).index == 2, key
     assert archive.member_bytes(archive.find("DDP/DDP_2.ddp")) == b"texture!"
     with pytest.raises(ArchiveError, match=r"no member 'MOT_0'; the archive tool's member 0 is MD_0 \(ours 0002.md\)"):
