@@ -168,7 +168,7 @@ class Skin:
         ``joint_count``: joints of the skeleton they are bound to; a joint
         index outside 0..joint_count-1 raises ValueError (the reader should
         never let one through). Slots with joint -1 or weight 0 count for
-        nothing; a mesh without weights follows the root as a whole.
+        nothing; a mesh without weights stays at rest as a whole.
         """
         positions, triangles, colors, joints, weights = [], [], [], [], []
         offset = 0
