@@ -202,17 +202,41 @@ def test_gltf_node_tree_without_a_skin(tmp_path):
     check_bones(skeleton, RIG_BONES)  # the mesh node sits outside the scene's root
 
 
+def test_gltf_without_a_skin_takes_the_largest_root_tree_or_the_one_given(tmp_path):
+    gltf = rig_gltf(skin=False)
+    gltf.scenes[0].nodes = [5, 0]                            # the mesh node first, then the armature's tree
+    path = save(gltf, tmp_path / "tree.glb")
+    said = []
+    check_bones(load_skeleton(path, warn=said.append), RIG_BONES)
+    assert len(said) == 2 and "have no name" in said[1], said
+    assert "node 0 ('Armature') (5 nodes), the largest of 2 root nodes (also 5 ('body'): 1)" in said[0]
+    assert "--root NODE picks another" in said[0]
+    for key in ("5", "body"):
+        assert load_skeleton(path, root=key, warn=None).names == ["body"]
+    out = tmp_path / "body.json"
+    proc = run_main("skeleton", "convert", path, "--root", "body", "-o", out, "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert [b["name"] for b in json.loads(out.read_text())["bones"]] == ["body"]
+    assert_one_line_error(run_main("skeleton", "convert", path, "--root", "knee", "-o", out), str(path),
+                          "--root knee: no node with that index (0..5) or name")
+    skinned = save(rig_gltf(), tmp_path / "rig.glb")
+    assert_one_line_error(run_main("skeleton", "convert", skinned, "--root", "0", "-o", out), "--skin N picks one")
+    assert_one_line_error(run_main("skeleton", "convert", tmp_path / "x.bvh", "--root", "0", "-o", out),
+                          "only a glTF file")
+
+
 def test_gltf_extras_carry_the_mot_index(tmp_path):
     skeleton = load_skeleton(save(rig_gltf(extras=True), tmp_path / "rig.glb"))
     assert [None if i == NO_INDEX else int(i) for i in skeleton.indices] == [None, 7, None, 8, None]
 
 
 @pytest.mark.parametrize("change, needles", [
-    (lambda g: setattr(g.scenes[0], "nodes", [0, 5]) or setattr(g, "skins", []), ["2 root nodes", "skin"]),
+    (lambda g: setattr(g.scenes[0], "nodes", []) or setattr(g, "skins", []), ["no root nodes", "skin"]),
     (lambda g: g.nodes[1].children.append(4), ["node 4 is a child of both"]),
     (lambda g: setattr(g.nodes[4], "matrix", [1, 0, 0, 0, 1, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]),
      ["$.nodes[4].matrix", "shears"]),
     (lambda g: setattr(g.nodes[1], "extras", {"mot_index": 300}), ["$.nodes[1].extras.mot_index"]),
+    (lambda g: setattr(g.nodes[3], "extras", {"draw": "no"}), ["$.nodes[3].extras.draw", "true or false"]),
     (lambda g: setattr(g.skins[0], "joints", [1, 99]), ["$.skins[0].joints"]),
     (lambda g: setattr(g, "nodes", []), ["no nodes"]),
 ])
@@ -299,3 +323,30 @@ def test_errors_from_a_library_call_name_the_file(bvh_file):
     with pytest.raises(SkeletonError) as info:
         load_skeleton(bvh_file)
     assert info.value.file == str(bvh_file) and info.value.where == "line 3"
+
+
+def test_a_rig_likely_in_the_wrong_units_or_axis_gets_a_hint(tmp_path):
+    path = tmp_path / "cm.bvh"
+    path.write_text(BVH)           # centimetres: 90 to the hips, 40 down the leg, 12 to the head's tip
+    said = []
+    load_skeleton(path, warn=said.append)
+    # Rest extent by hand: Y from the foot (90 - 3 - 40 = 47) to the head's tip (90 + 10.5 + 20 + 12 = 132.5).
+    assert len(said) == 1 and "the rest pose is 85.5 m across, taller than a building" in said[0], said
+    assert "--scale 0.01 makes it 0.855 m" in said[0] and str(path) in said[0]
+    said.clear()
+    load_skeleton(path, scale=0.01, warn=said.append)
+    assert said == []
+    load_skeleton(path, scale=1e-5, warn=said.append)
+    assert len(said) == 1 and "smaller than a coin" in said[0] and "--scale 0.01 makes it" not in said[0]
+    # The same rig modelled Z up: its Y becomes Z, so read as Y up it lies on its back.
+    lying = tmp_path / "zup.bvh"
+    lying.write_text("HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xposition Yposition Zposition\n"
+                     "JOINT b\n{\nOFFSET 0.1 0.05 0.9\nEnd Site\n{\nOFFSET 0 0 0.8\n}\n}\n}\n")
+    said.clear()
+    load_skeleton(lying, warn=said.append)
+    assert len(said) == 1 and "lies along the ground (0.05 high, 1.7 along Z)" in said[0] and "--up z" in said[0]
+    said.clear()
+    from preview.pose import Pose
+
+    upright = Pose.rest(load_skeleton(lying, up="z", warn=said.append)).joints()[0]
+    assert said == [] and math.isclose(np.ptp(upright[:, 1]), 1.7)

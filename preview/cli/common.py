@@ -75,14 +75,16 @@ def warn(message: str) -> None:
 def load_motion(path: str, args) -> Motion:
     """Read a .mot for a command, turning read failures into one-line errors.
 
-    A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it;
+    A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it, but not limited to
+    the 254 curves a file holds;
     ``ARCHIVE.dat:MEMBER`` is read out of the archive."""
     from ..archive import is_archive_path, is_member_spec, read_member
 
     if path.lower().endswith(".bvh"):
         from ..encode import encode_bvh_file
 
-        return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn).motion
+        return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
+                               positions=getattr(args, "bvh_positions", None), written=False).motion
     if is_archive_path(path) and getattr(args, "command", None) not in ("render", "check"):
         raise UsageError(f"{path} is a .dat archive; name one motion in it, ARCHIVE.dat:MEMBER "
                          f"(see {PROG} list {path})")
@@ -103,7 +105,8 @@ _FROM_ARGS = object()
 def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, entry=_FROM_ARGS,
                       drawn: bool = False):
     """The skeleton a command was given (.json, .bvh, .glb, .gltf, .vrm, a game model or an archive member),
-    with --index-map, --entry (the entry of an MD or SCR; ``entry`` overrides it), --skin, --up and --scale.
+    with --index-map, --entry (the entry of an MD or SCR; ``entry`` overrides it), --skin, --root, --up and
+    --scale.
 
     ``drawn``: for a picture, so at least one bone must be drawn.
     """
@@ -115,7 +118,8 @@ def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, ent
     if entry is not None and not is_game_model_name(path):
         warn(f"--entry {entry}: {path} is not a game model (.md, .mdb, .scr); --entry is ignored")
     skeleton = load_skeleton(path, index_map=index_map, entry=entry, skin=getattr(args, "skin", None),
-                             up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn)
+                             up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn,
+                             root=getattr(args, "root", None))
     if drawn and not skeleton.drawn.any():
         raise SkeletonError('every bone has "draw": false; there is nothing to draw', path="$.bones", file=path)
     return skeleton

@@ -53,7 +53,11 @@ def build_parser() -> argparse.ArgumentParser:
     def view_args(p):
         p.add_argument("--entry", type=int, metavar="N",
                        help="with a game model (.md, .scr): the entry whose skeleton to take (default 0)")
-        p.add_argument("--skin", type=int, metavar="N", help="a glTF file's skin N (default the first)")
+        p.add_argument("--skin", type=int, metavar="N",
+                       help="a glTF file's skin N (default: the one with the most joints)")
+        p.add_argument("--root", metavar="NODE",
+                       help="a glTF file without skins: the node (index or name) whose tree is the skeleton "
+                            "(default: the scene root with the most nodes)")
         p.add_argument("--up", choices=["y", "z"], help="the rig's up axis (default: the skeleton's, else y); "
                                                         "z turns a Z-up rig upright")
         p.add_argument("--scale", type=float, metavar="F",
@@ -141,6 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--game", choices=list(GAMES),
                        help="the game whose .mot layout to read (default: told from the bytes; "
                             "Okami's 8-byte or God Hand's 12-byte records)")
+        bvh_positions_arg(p)
+
+    def bvh_positions_arg(p):
+        from ..encode import POSITION_MODES
+
+        p.add_argument("--bvh-positions", choices=POSITION_MODES,
+                       help="a .bvh motion's position channels: added to the joint's OFFSET (as three.js reads "
+                            "them) or replacing it (as Blender does); default: replace where they restate the "
+                            "OFFSET, else add, with a warning saying which")
 
     p = command("render", "cmd_render", "render a motion to a GIF, APNG, WebP, MP4, PNG frames or a contact sheet "
                                       "(the default command)")
@@ -197,9 +210,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--csv", action="store_true", help="one row per frame, one column per channel")
     p.add_argument("--compact", action="store_true", help="JSON without spaces")
 
-    p = command("export", "cmd_export", "write the skeleton, a stick-figure mesh and the motion as glTF 2.0 (.glb)")
+    p = command("export", "cmd_export", "write the skeleton, a stick-figure mesh (or a game model's meshes) and "
+                                      "the motion as glTF 2.0 (.glb)")
     motion_args(p)
     skeleton_args(p)
+    p.add_argument("--model", metavar="FILE",
+                   help="write this game model (.md, .mdb, .scr, or ARCHIVE.dat:MEMBER) with its skeleton, its "
+                        "meshes skinned, instead of a stick figure")
     p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 
@@ -217,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
                         f"(radians; model units for positions; default {DEFAULT_MAX_ERROR:g})")
     p.add_argument("--index-map", metavar="JSON",
                    help='{"joint name": index, ...}: which joints get a .mot index, and so curves')
+    bvh_positions_arg(p)
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 
     p = command("skeleton", "cmd_skeleton", "work with skeleton files ('skeleton convert in.bvh -o bones.json')")
