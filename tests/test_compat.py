@@ -74,6 +74,6 @@ def test_gl_errors_are_checked_with_glgeterror_not_a_callback_the_driver_calls()
     with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(16, 16))) as r:
         r._gl.platform.make_current()
         assert getattr(OpenGL, "ERROR_DEBUG_OUTPUT", False) is False
-        if hasattr(OpenGL, "ERROR_DEBUG_OUTPUT"):           # PyOpenGL 4: ask it how it checks
+        if int(OpenGL.__version__.split(".")[0]) >= 4:      # 3.1 has only glGetError; ask 4 how it checks
             from OpenGL import dispatch
             assert dispatch.error_checking_mode() == "get-error"
