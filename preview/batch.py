@@ -144,7 +144,7 @@ def job_arguments(args: argparse.Namespace) -> list[argparse.Namespace]:
         return jobs
     for motion, stem in zip(args.motions, _stems(args.motions)):
         job = argparse.Namespace(**vars(args))
-        job.motion = motion
+        job.motion, job.quiet = motion, True              # no progress bar per motion in a batch
         job.golden = os.path.join(args.golden, stem)
         job.report = os.path.join(args.report, stem)
         jobs.append(job)

@@ -251,19 +251,36 @@ def screen_box(points, pose, *, yfov: float, size: tuple[int, int], pad: float =
     ``yfov``: vertical field of view, radians; ``size``: (width, height) pixels.
     Rows count down from the top, as in the picture; right and bottom are exclusive.
     """
-    width, height = size
     pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    pose = np.asarray(pose, dtype=np.float64)
-    local = (pts - pose[:3, 3]) @ pose[:3, :3]         # camera axes: right, up, back
-    depth = -local[:, 2]
+    xy, depth = _screen(pts, pose, yfov=yfov, size=size)
     if pts.size == 0 or not (depth > 1e-9).all():
         return None
-    focal = (height / 2.0) / math.tan(yfov / 2.0)     # pixels per unit of (offset / depth)
-    x = width / 2.0 + focal * local[:, 0] / depth
-    y = height / 2.0 - focal * local[:, 1] / depth
-    r = focal * pad / depth + margin
+    x, y = xy.T
+    r = (size[1] / 2.0) / math.tan(yfov / 2.0) * pad / depth + margin
     return (int(math.floor((x - r).min())), int(math.floor((y - r).min())),
             int(math.ceil((x + r).max())) + 1, int(math.ceil((y + r).max())) + 1)
+
+
+def _screen(points: np.ndarray, pose, *, yfov: float, size) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel coordinates (n, 2) (x right, y down from the top-left corner) and depths (n,) of
+    ``points`` (n, 3) seen from ``pose``; a point not in front of the camera gets a meaningless x, y."""
+    width, height = size
+    pose = np.asarray(pose, dtype=np.float64)
+    local = (points - pose[:3, 3]) @ pose[:3, :3]         # camera axes: right, up, back
+    depth = -local[:, 2]
+    focal = (height / 2.0) / math.tan(yfov / 2.0)     # pixels per unit of (offset / depth)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        xy = np.column_stack([width / 2.0 + focal * local[:, 0] / depth, height / 2.0 - focal * local[:, 1] / depth])
+    return xy, depth
+
+
+def screen_points(points, pose, *, yfov: float, size: tuple[int, int]) -> np.ndarray:
+    """Where ``points`` (n, 3), world metres, fall in a picture of ``size`` (width, height) seen from
+    ``pose`` with vertical field ``yfov`` (radians): (n, 2) pixels, x right and y down from the
+    top-left corner, NaN for a point that is not in front of the camera."""
+    xy, depth = _screen(np.asarray(points, dtype=np.float64).reshape(-1, 3), pose, yfov=yfov, size=size)
+    xy[~(depth > 1e-9)] = np.nan
+    return xy
 
 
 def nearest_floor_depth(poses, floor_y: float, *, yfov: float, aspect: float) -> float:

@@ -40,6 +40,7 @@ class FrameResult:
     passed: bool
     changed_pixels: int = 0
     files: dict = field(default_factory=dict)
+    box: list | None = None      # [left, top, right, bottom) of the pixels beyond tolerance, None if none
 
 
 @dataclass
@@ -52,6 +53,12 @@ class Comparison:
     tolerance: int = DEFAULT_TOLERANCE
     max_share: float = DEFAULT_MAX_SHARE
     min_ssim: float = DEFAULT_MIN_SSIM
+    #: What else a check found, one sentence each (the view it fits now is not the recorded one); any fails it.
+    findings: list[str] = field(default_factory=list)
+    #: ``[bone, pixels]`` of the bones that moved between golden and actual, most first.
+    moved: list = field(default_factory=list)
+    #: "head, neck: up to 14 px": the first of :attr:`moved`, in words ("" for none).
+    moved_text: str = ""
 
     @property
     def failed(self) -> list[FrameResult]:
@@ -78,7 +85,16 @@ def compare_images(expected, actual, *, index: int = 0, tolerance: int = DEFAULT
     ssim = (float(structural_similarity(e, a, channel_axis=2, data_range=255))
             if min(e.shape[:2]) >= 7 else float(changed == 0))
     passed = share <= max_share and ssim >= min_ssim
-    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed)
+    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed, box=changed_box(diff > tolerance))
+
+
+def changed_box(mask: np.ndarray) -> list[int] | None:
+    """``[left, top, right, bottom]`` (right and bottom exclusive) of the True pixels of ``mask`` (H, W),
+    None when there are none."""
+    rows, columns = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not rows.size:
+        return None
+    return [int(columns[0]), int(rows[0]), int(columns[-1]) + 1, int(rows[-1]) + 1]
 
 
 def compare_sequences(expected: list, actual: list, **options) -> Comparison:
@@ -110,7 +126,19 @@ def diff_image(expected, actual, tolerance: int = DEFAULT_TOLERANCE) -> np.ndarr
     faint = (diff > 0) & (diff <= tolerance)
     out[faint] = out[faint] * 0.6 + magenta * 0.4
     out[diff > tolerance] = magenta
+    box = changed_box(diff > tolerance)
+    if box is not None:      # a frame one pixel outside what changed, so a small change is found at a glance
+        height, width = diff.shape
+        left, top, right, bottom = max(box[0] - 1, 0), max(box[1] - 1, 0), min(box[2], width - 1), min(box[3], height - 1)
+        frame = np.zeros(diff.shape, dtype=bool)
+        frame[top:bottom + 1, [left, right]] = True
+        frame[[top, bottom], left:right + 1] = True
+        out[frame & ~(diff > tolerance)] = BOX_COLOR
     return out.astype(np.uint8)
+
+
+#: The rectangle around the changed pixels on a diff picture: a blue that neither grey nor magenta is.
+BOX_COLOR = (0, 120, 255)
 
 
 def write_report(comparison: Comparison, expected: list, actual: list, report_dir: str,
@@ -153,7 +181,9 @@ def summary_dict(comparison: Comparison, labels: list | None = None) -> dict:
         frames.append(d)
     return {"passed": comparison.passed, "problem": comparison.problem,
             "tolerance": comparison.tolerance, "max_share": comparison.max_share, "min_ssim": comparison.min_ssim,
-            "frames_compared": len(comparison.frames), "frames_failed": len(comparison.failed), "frames": frames}
+            "frames_compared": len(comparison.frames), "frames_failed": len(comparison.failed),
+            "findings": list(comparison.findings), "moved": [list(m) for m in comparison.moved],
+            "moved_text": comparison.moved_text, "frames": frames}
 
 
 def verdict_lines(comparison: Comparison, labels: list | None = None) -> list[str]:
@@ -161,12 +191,24 @@ def verdict_lines(comparison: Comparison, labels: list | None = None) -> list[st
     lines = []
     if comparison.problem:
         lines.append(f"FAIL {comparison.problem}")
+    if comparison.moved_text and not comparison.passed:
+        lines.append(f"FAIL moved most: {comparison.moved_text}")
     for r in comparison.failed:
         label = labels[r.index] if labels else r.index
         where = f" — diff {r.files['diff']}" if "diff" in r.files else ""
-        lines.append(f"FAIL frame {label}: {r.share:.3%} of pixels differ by more than {comparison.tolerance} "
-                     f"(max {r.max_diff}), SSIM {r.ssim:.4f}{where}")
+        lines.append(f"FAIL frame {label}: {frame_words(asdict(r), comparison.tolerance)}{where}")
+    lines.extend(f"FAIL view: {finding}" for finding in comparison.findings)
     verdict = "match" if comparison.passed else "MISMATCH"
     lines.append(f"{verdict}: {len(comparison.frames) - len(comparison.failed)}/{len(comparison.frames)} frames "
                  f"within tolerance")
     return lines
+
+
+def frame_words(frame: dict, tolerance: int) -> str:
+    """A failing frame of a summary (:func:`summary_dict`) in words: how much changed, and where."""
+    words = (f"{frame['share']:.3%} of pixels differ by more than {tolerance} (max {frame['max_diff']}), "
+             f"SSIM {frame['ssim']:.4f}")
+    box = frame.get("box")
+    if box:
+        words += f", within x {box[0]}..{box[2] - 1}, y {box[1]}..{box[3] - 1}"
+    return words

@@ -17,14 +17,14 @@ from collections.abc import Callable
 from .camera import travel_and_extent
 
 
-def decide_follow(positions, options, *, warn: Callable[[str], None] | None = None):
+def decide_follow(positions, options, *, say: Callable[[str], None] | None = None):
     """``options`` with ``follow`` decided: as given if True or False, else by the motion.
 
     ``positions``: (F, B, 3), the drawn joints (``options.root`` indexes them),
     or their :class:`~preview.summary.FigureSummary` made for ``options``
     (whose proxy stands in for them, the root first). When the camera is made
-    to follow by this decision, ``warn`` gets one line saying so and how to
-    turn it off.
+    to follow by this decision, ``say`` gets one line saying so and how to
+    turn it off (a notice, not a warning: nothing is wrong).
     """
     summary = hasattr(positions, "proxy")
     joints, frames = (positions.joint_count, positions.frame_count) if summary else positions.shape[:2]
@@ -33,7 +33,7 @@ def decide_follow(positions, options, *, warn: Callable[[str], None] | None = No
     travel, extent = travel_and_extent(positions.proxy(), 0) if summary else travel_and_extent(positions,
                                                                                                 options.root)
     follow = travel > extent
-    if follow and warn:
-        warn(f"the figure travels {travel:.3g} units, farther than its own extent ({extent:.3g}): "
+    if follow and say:
+        say(f"the figure travels {travel:.3g} units, farther than its own extent ({extent:.3g}): "
              f"the camera follows it (--no-follow for a fixed camera)")
     return dataclasses.replace(options, follow=follow)

@@ -65,7 +65,7 @@ def options_from_settings(settings: dict):
 
 def save_golden(directory: str, frames: list[np.ndarray], times, options, *, motion: str = "",
                 skeleton: str = "", view: dict | None = None, renderer: dict | None = None,
-                extra: dict | None = None) -> list[str]:
+                extra: dict | None = None, frame_details: list[dict] | None = None) -> list[str]:
     """Write a golden set: PNGs and golden.json in a new directory beside ``directory``, which then
     replaces it in one rename (:func:`preview.swap.atomic_output`).
 
@@ -77,6 +77,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     picture), kept as ``"skeleton_view"``. ``renderer``: the GL strings of what
     drew them (:func:`preview.glinfo.gl_info`), kept as ``"renderer"``.
     ``extra``: more top-level keys (``"model"``: what ``--model`` drew).
+    ``frame_details``: more keys for each frame's entry (``"joints"``: the drawn bones there).
     """
     from PIL import Image
 
@@ -90,7 +91,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
             for i, (frame, time) in enumerate(zip(frames, times)):
                 name = f"frame_{i:04d}.png"
                 Image.fromarray(np.asarray(frame, np.uint8)).save(os.path.join(staging, name), format="PNG")
-                entries.append({"time": float(time), "file": name})
+                entries.append({"time": float(time), "file": name, **(frame_details[i] if frame_details else {})})
                 names.append(name)
             meta = {"format": FORMAT, "motion": os.path.basename(motion), "skeleton": os.path.basename(skeleton),
                     "render": render_settings(options), "frames": entries, **(extra or {})}

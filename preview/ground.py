@@ -1,6 +1,7 @@
 """The floor under a figure: a checkerboard quad at the lowest joint, and the plain floor out to the horizon.
 
     world positions (F, B, 3) + radii ──ground_y──▶ height ──ground_grid──▶ Ground (quad, checker texture)
+    corners, tile, height ──ground_quad──▶ the same Ground again (a floor placed before)
     Ground + reach ──horizon_ring (haze_color)──▶ vertices (V,) VERTEX, faces (T, 3)
 
 Pure numpy, no GL; meshes are :data:`preview.figure.VERTEX` records like the
@@ -79,6 +80,13 @@ def ground_grid(positions: np.ndarray, height: float, *, tile: float | None = No
     while np.any((hi - lo) / tile > MAX_TILES_PER_SIDE):
         tile *= 2.0
     lo, hi = np.floor(lo / tile) * tile, np.ceil(hi / tile) * tile
+    return ground_quad(lo, hi, tile, height, colors)
+
+
+def ground_quad(lo, hi, tile: float, height: float, colors=GROUND_COLORS) -> Ground:
+    """The checkerboard floor from (x, z) corner ``lo`` to ``hi`` (metres) at ``y = height``, tiles of
+    ``tile`` metres: what :func:`ground_grid` places, or a floor placed before (a golden set's)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
     corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], hi[1]], [hi[0], lo[1]]])  # ccw from +Y
     vertices = np.zeros(4, dtype=VERTEX)
     vertices["position"] = np.column_stack([corners[:, 0], np.full(4, height), corners[:, 1]])

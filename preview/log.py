@@ -25,3 +25,9 @@ logger = logging.getLogger("preview")
 def warn(message: str) -> None:
     """Report one warning line through the ``preview`` logger."""
     logger.warning(message)
+
+
+def info(message: str) -> None:
+    """Report one notice (a choice made for the user that is no problem: the camera follows the
+    figure) through the ``preview`` logger, at level INFO."""
+    logger.info(message)

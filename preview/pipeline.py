@@ -103,7 +103,7 @@ def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | 
 
 
 def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
-                    source: str | None = None):
+                    source: str | None = None, pin: dict | None = None, info: Callable[[str], None] | None = None):
     """A :class:`~preview.render.FigureRenderer` for a posed skeleton (a context manager).
 
     ``positions``: the world joints (F, B, 3) of :func:`pose_motion`, or a
@@ -114,7 +114,10 @@ def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], 
 
     With ``options.follow`` None (the default) the camera follows a motion
     whose root travels farther than the figure's extent; ``warn`` is told so
-    once (:func:`preview.follow.decide_follow`), as it is of radii too large to draw.
+    once (:func:`preview.follow.decide_follow`) through ``info`` (default: the library's
+    :func:`preview.log.info`), and ``warn`` of radii too large to draw. ``pin``: a view recorded
+    before (:func:`preview.render.view.view_record`, a golden set's) to draw under instead of the
+    fitted one, which stays the renderer's ``fitted_view``.
     """
     from .figure import Figure, figure_size
     from .follow import decide_follow
@@ -133,7 +136,8 @@ def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], 
     summary = view_summary(figure, options, chunks)                  # the one pass over the whole motion
     figure = figure._replace(radii=_capped_radii(radii, figure_size(summary.proxy()),
                                                  [skeleton.names[k] for k in keep], warn))
-    return FigureRenderer(figure, options=decide_follow(summary, options, warn=warn), summary=summary)
+    return FigureRenderer(figure, options=decide_follow(summary, options, say=_info(info, warn)), summary=summary,
+                          pin=pin)
 
 
 def render_positions(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
@@ -215,12 +219,13 @@ def pose_model(motion: Motion, model, times=None, *, skeleton=None, channels: Ch
 
 def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=None, bones: bool = False,
                    warn: Callable[[str], None] | None = _stderr, source: str | None = None,
-                   model_source: str | None = None):
+                   model_source: str | None = None, pin: dict | None = None,
+                   info: Callable[[str], None] | None = None):
     """A :class:`~preview.mesh_render.MeshRenderer` of ``model`` posed by ``motion`` (a context manager).
 
     ``skeleton`` as for :func:`pose_model`; ``bones``: draw the stick figure
     of that skeleton over the mesh. ``source`` names the motion in errors,
-    ``model_source`` the model.
+    ``model_source`` the model; ``pin`` and ``info`` as for :func:`figure_renderer`.
     """
     from .follow import decide_follow
     from .mesh_render import MeshRenderer
@@ -232,10 +237,20 @@ def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=
     drawn = drawn_figure(positions, skeleton, warn)
     # A game model's root stays on the origin and its first drawn bone carries the motion: the camera
     # decides whether to follow, and follows, that bone, as it does for the stick figure.
-    options = decide_follow(drawn.positions, options or RenderOptions(), warn=warn)
+    options = decide_follow(drawn.positions, options or RenderOptions(), say=_info(info, warn))
     shown = drawn.positions
     root = shown[:, options.root] if 0 <= options.root < shown.shape[1] else positions[:, 0]
-    return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None)
+    return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None, pin=pin)
+
+
+def _info(info, warn):
+    """Where a notice goes: ``info``, else the library's log (nowhere when ``warn`` is None: a caller
+    that silences warnings hears no notices either)."""
+    if info is not None or warn is None:
+        return info
+    from .log import info as log_info
+
+    return log_info
 
 
 def render_model_motion(motion: Motion, model, times=None, options=None, *, skeleton=None, bones: bool = False,

@@ -205,11 +205,16 @@ def junit_xml(run: dict, report_dir: str) -> bytes:
 
 def failure_lines(summary: dict) -> list[str]:
     """The failing frames of a motion's summary, one line each (as ``check`` prints them)."""
+    from .compare import frame_words
+
     lines = [f"FAIL {summary['problem']}"] if summary.get("problem") else []
+    if summary.get("moved_text"):
+        lines.append(f"FAIL moved most: {summary['moved_text']}")
     for frame in summary.get("frames", []):
         if not frame["passed"]:
-            lines.append(f"FAIL frame {frame.get('label', frame['index'])}: {frame['share']:.3%} of pixels differ "
-                         f"by more than {summary['tolerance']} (max {frame['max_diff']}), SSIM {frame['ssim']:.4f}")
+            lines.append(f"FAIL frame {frame.get('label', frame['index'])}: {frame_words(frame, summary['tolerance'])}")
+    lines.extend(f"FAIL view: {finding}" for finding in summary.get("findings", []))
+    lines.extend(f"note: {note}" for note in summary.get("notes", []))
     return lines
 
 

@@ -54,16 +54,16 @@ def test_a_travelling_figure_stays_large_in_every_frame(azimuth, turn):
 def test_the_decision_is_said_once_and_options_force_either_way():
     positions, _, _ = long_walk(frames=120)
     said = []
-    options = decide_follow(positions, RenderOptions(), warn=said.append)
+    options = decide_follow(positions, RenderOptions(), say=said.append)
     assert options.follow is True and len(said) == 1
     assert "camera follows" in said[0] and "--no-follow" in said[0]
     for forced in (True, False):
         said.clear()
-        assert decide_follow(positions, RenderOptions(follow=forced), warn=said.append).follow is forced
+        assert decide_follow(positions, RenderOptions(follow=forced), say=said.append).follow is forced
         assert said == []
     in_place = positions.copy()
     in_place[..., [0, 2]] -= positions[:, :1, [0, 2]]
-    assert decide_follow(in_place, RenderOptions(), warn=said.append).follow is False and said == []
+    assert decide_follow(in_place, RenderOptions(), say=said.append).follow is False and said == []
 
 
 def test_in_place_motions_get_the_fixed_fit():

@@ -25,18 +25,20 @@ PROG = "mot-preview"
 
 
 class StderrWarnings(logging.Handler):
-    """Prints each record of the ``preview`` logger as ``mot-preview: warning: <message>`` on stderr;
-    ``motion`` set (a batch job), a message that does not start with it is prefixed with it."""
+    """Prints each record of the ``preview`` logger as ``mot-preview: warning: <message>`` on stderr,
+    a notice (level INFO) as ``mot-preview: note: <message>`` unless ``quiet``; ``motion`` set (a
+    batch job), a message that does not start with it is prefixed with it."""
 
-    def __init__(self, motion: str | None = None):
-        super().__init__(logging.WARNING)
+    def __init__(self, motion: str | None = None, quiet: bool = False):
+        super().__init__(logging.WARNING if quiet else logging.INFO)
         self.motion = motion
 
     def emit(self, record: logging.LogRecord) -> None:
         message = record.getMessage()
         if self.motion and not message.startswith(self.motion):
             message = f"{self.motion}: {message}"
-        print(f"{PROG}: warning: {one_line(message)}", file=sys.stderr)
+        kind = "warning" if record.levelno >= logging.WARNING else "note"
+        print(f"{PROG}: {kind}: {one_line(message)}", file=sys.stderr)
 
 
 def _installed() -> StderrWarnings | None:
@@ -44,9 +46,10 @@ def _installed() -> StderrWarnings | None:
 
 
 @contextlib.contextmanager
-def printing_warnings(motion: str | None = None):
+def printing_warnings(motion: str | None = None, *, quiet: bool = False):
     """Within it, the library's warnings (and :func:`warn`'s) are printed on stderr, naming ``motion``
-    if given. Installs one handler, or names the motion on the one already installed; undone on exit."""
+    if given, and its notices unless ``quiet`` (-q). Installs one handler, or names the motion on the
+    one already installed; undone on exit."""
     handler = _installed()
     if handler is not None:
         previous, handler.motion = handler.motion, motion or handler.motion
@@ -55,12 +58,16 @@ def printing_warnings(motion: str | None = None):
         finally:
             handler.motion = previous
         return
-    handler = StderrWarnings(motion)
+    handler = StderrWarnings(motion, quiet)
+    previous_level = logger.level
+    if logger.getEffectiveLevel() > logging.INFO:
+        logger.setLevel(logging.INFO)          # the logger passes notices on; the handler decides
     logger.addHandler(handler)
     try:
         yield handler
     finally:
         logger.removeHandler(handler)
+        logger.setLevel(previous_level)
 
 
 def warn(message: str) -> None:
@@ -153,9 +160,14 @@ def render_options(args):
 
 
 def selected_times(motion: Motion, args):
-    """The motion frames the output shows, from --start/--end/--fps/--speed."""
+    """The motion frames the output shows, from --start/--end/--fps/--speed; a --start or --end
+    outside the motion's frames 0..N-1 is refused (a single pose is held: any frame shows it)."""
     from ..sample import frame_times
 
+    last = motion.frame_count - 1
+    for flag, value in (("--start", args.start), ("--end", args.end)):
+        if last > 0 and value is not None and math.isfinite(value) and not 0 <= value <= last:
+            raise UsageError(f"{flag} {value:g}: outside the motion, whose frames are 0..{last}")
     try:
         return frame_times(motion.frame_count, start=args.start, end=args.end, fps=args.fps, speed=args.speed)
     except ValueError as exc:

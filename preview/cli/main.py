@@ -39,7 +39,8 @@ def main(argv=None) -> int:
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
             return EXIT_USAGE
-        with printing_warnings():      # the library's warnings, as this command's, while it runs
+        # the library's warnings (and notices, without -q), as this command's, while it runs
+        with printing_warnings(quiet=bool(getattr(args, "quiet", False))):
             return COMMANDS[args.func](args)
     except PreviewError as exc:
         print(f"{PROG}: {one_line(str(exc))}", file=sys.stderr)   # a newline in a path stays on the line

@@ -163,6 +163,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--golden-per-renderer", action="store_true",
                    help="keep one golden set per GL renderer: DIR/<renderer>/ (e.g. DIR/llvmpipe/)")
     p.add_argument("--junit", metavar="FILE", help="also write the verdict as JUnit XML: one testcase per motion")
+    p.add_argument("--refit", action="store_true",
+                   help="draw under the view fitted to the motion now, not the one the golden set recorded "
+                        "(the camera, light, joint sizes and floor)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no notices")
     p.add_argument("--accept-failing", action="store_true",
                    help="after reviewing the last report: copy its failing frames' actual pictures into the "
                         "golden sets, without rendering anything")

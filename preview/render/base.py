@@ -39,7 +39,7 @@ from ..errors import RenderError
 from ..figure import as_figure, frames_of
 from .options import RenderOptions
 from .platform import load_pyrender, program_count, unmipped_texture
-from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes
+from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes, pinned_view
 
 
 def _material(pyrender):
@@ -77,11 +77,13 @@ class _Renderer:
     """What both renderers share: input checks, view, scene, frame loop, context manager."""
 
     def __init__(self, positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
-                 summary=None):
+                 summary=None, pin: dict | None = None):
         self.options = options = options if options is not None else RenderOptions()
         figure = as_figure(positions, parents, colors, radii)
         # Refuses bad input before any GL; ``summary``: the figure's reductions if made already.
-        self.view = _plan(figure, options=options, summary=summary)
+        self.fitted_view = _plan(figure, options=options, summary=summary)
+        # ``pin``: a view recorded before (view.view_record), drawn under instead of the fitted one.
+        self.view = self.fitted_view if pin is None else pinned_view(self.fitted_view, pin, options)
         self.positions = frames_of(figure.positions)         # positions[frame] -> (B, 3)
         self.parents = np.asarray(figure.parents, dtype=np.int64)
         self.colors = np.clip(np.asarray(figure.colors, dtype=np.float64).reshape(len(self.parents), 3), 0.0, 1.0)

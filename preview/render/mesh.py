@@ -66,14 +66,15 @@ class MeshRenderer(FigureRenderer):
     parents, colours, radii) to draw over the mesh (as
     :func:`preview.pipeline.drawn_figure` gives it), or None.
     ``two_sided``: draw the triangles' back faces too; default: only for
-    a mesh that is not closed.
+    a mesh that is not closed. ``pin``: a view recorded before
+    (:func:`preview.render.view.view_record`) to draw under instead of the fitted one.
 
     Raises RenderError before any GL work for bad input; use as a context
     manager, or call :meth:`close`.
     """
 
     def __init__(self, skin: Skin, matrices, options: RenderOptions | None = None, *, root=None, figure=None,
-                 two_sided: bool | None = None):
+                 two_sided: bool | None = None, pin: dict | None = None):
         options = options if options is not None else RenderOptions()
         matrices = np.asarray(matrices, dtype=np.float64)
         if matrices.ndim != 4 or matrices.shape[1:] != (skin.joint_count, 4, 4) or len(matrices) == 0:
@@ -97,7 +98,8 @@ class MeshRenderer(FigureRenderer):
             points.append(joints)
         points = np.concatenate(points, axis=1)           # what the camera, floor and clip planes must see
         n = points.shape[1]
-        super().__init__(points, np.full(n, -1), np.zeros((n, 3)), np.zeros(n), dataclasses.replace(options, root=0))
+        super().__init__(points, np.full(n, -1), np.zeros((n, 3)), np.zeros(n), dataclasses.replace(options, root=0),
+                         pin=pin)
 
     def _build(self):
         pyrender, view, options, skin = self._pyrender, self.view, self.options, self.skin

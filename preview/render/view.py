@@ -2,6 +2,7 @@
 
     Figure + RenderOptions ──view_summary──▶ FigureSummary (one pass over the joints' chunks)
           ──_plan──▶ View (cameras, clip planes, joint sizes, floor, light)
+    View ──view_record──▶ JSON (a golden set's "view") ──pinned_view──▶ the same View again
 
 Camera placement itself is :mod:`preview.camera`; this module turns the
 options and the motion into one :class:`_View` per renderer, and holds the
@@ -20,7 +21,7 @@ from .. import camera as cam
 from .. import follow_camera
 from ..errors import RenderError
 from ..figure import as_figure, default_radii, figure_size, radii_from
-from ..ground import Ground, ground_grid, haze_color, horizon_ring
+from ..ground import Ground, ground_grid, ground_quad, haze_color, horizon_ring
 from ..summary import FigureSummary, summarise
 from .options import RenderOptions, antialias_mode, check_size
 
@@ -71,6 +72,8 @@ class _View:
     sphere_subdivisions: int
     light: np.ndarray            # (3,) towards the key light
     horizon: tuple[np.ndarray, np.ndarray] | None = None   # floor beyond the checker: (V,) VERTEX, (T, 3)
+    horizon_reach: float | None = None   # metres from the checker's centre the plain floor reaches
+    distance: float = 0.0                # metres from the first camera to frame 0's figure
 
 
 def summary_key(options: RenderOptions, joints: int) -> tuple:
@@ -166,10 +169,10 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
     else:
         farthest_seen = farthest
     znear, zfar = cam.planes_from_depths(farthest_seen, nearest, pad=pad)
-    horizon = None
+    horizon = reach = None
     if ground is not None and options.horizon:
-        horizon = horizon_ring(ground, _horizon_reach(poses, ground, yfov, height),
-                               haze=haze_color(options.background))
+        reach = _horizon_reach(poses, ground, yfov, height)
+        horizon = horizon_ring(ground, reach, haze=haze_color(options.background))
         # The near plane comes in to where the picture's edge meets the floor (the floor passes
         # under the camera now), but no closer than 1/1000 of the figure's far plane; the far
         # plane goes out to the horizon ring, which costs no precision near the figure.
@@ -182,7 +185,8 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
     level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
     light = key_light_axes(options.azimuth, options.elevation)[:, 2]
-    return _View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light, horizon)
+    return _View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light, horizon,
+                 reach, dist)
 
 
 def _joint_depths(poses: np.ndarray, summary: FigureSummary, figure, follow: bool) -> tuple[float, float]:
@@ -251,3 +255,52 @@ def _shadow_lift(view: _View) -> float:
     """
     step = view.figure_depth ** 2 / (view.znear * 2.0 ** 24)
     return max(8.0 * step, 1e-4)
+
+
+# --------------------------------------------------------------------------- a view kept
+
+
+def view_record(view: _View) -> dict:
+    """What :func:`pinned_view` needs to draw under ``view`` again, as JSON: the camera (its
+    orientation, and one position for a fixed camera or one per frame for a following one; field of
+    view and clip planes in radians and metres), the key light's direction, the joints' radii,
+    the floor's placement. Floats are kept as they are, so the same view comes back exactly."""
+    ground = None
+    if view.ground is not None:
+        corners = view.ground.vertices["position"][:, [0, 2]]
+        ground = {"height": float(view.ground.height), "tile": float(view.ground.tile),
+                  "from": [float(x) for x in corners.min(axis=0)], "to": [float(x) for x in corners.max(axis=0)],
+                  "horizon": None if view.horizon_reach is None else float(view.horizon_reach)}
+    return {"camera": {"follow": len(view.poses) > 1, "yfov": float(view.yfov), "znear": float(view.znear),
+                       "zfar": float(view.zfar), "distance": float(view.distance),
+                       "orientation": view.poses[0, :3, :3].tolist(), "positions": view.poses[:, :3, 3].tolist()},
+            "light": [float(x) for x in view.light],
+            "joints": {"radii": [float(r) for r in view.radii], "depth": float(view.figure_depth),
+                       "subdivisions": int(view.sphere_subdivisions)},
+            "ground": ground}
+
+
+def pinned_view(fitted: _View, record: dict, options: RenderOptions) -> _View:
+    """``fitted`` (the view :func:`_plan` chose for this figure) with the camera, light, joint sizes
+    and floor of ``record`` (:func:`view_record`), so a figure is drawn exactly where one was before.
+    Radii recorded for another number of joints are not used (the figure's own are)."""
+    camera = record["camera"]
+    positions = np.asarray(camera["positions"], dtype=np.float64).reshape(-1, 3)
+    poses = np.broadcast_to(np.eye(4), (len(positions), 4, 4)).copy()
+    poses[:, :3, :3] = np.asarray(camera["orientation"], dtype=np.float64)
+    poses[:, :3, 3] = positions
+    joints = record["joints"]
+    radii = np.asarray(joints["radii"], dtype=np.float64)
+    if radii.shape != fitted.radii.shape:
+        radii = fitted.radii
+    ground = horizon = reach = None
+    placed = record.get("ground")
+    if placed is not None and options.ground:
+        ground = ground_quad(placed["from"], placed["to"], placed["tile"], placed["height"])
+        reach = placed.get("horizon")
+        if reach is not None and options.horizon:
+            horizon = horizon_ring(ground, reach, haze=haze_color(options.background))
+    return _View(fitted.width, fitted.height, poses, float(camera["yfov"]), float(camera["znear"]),
+                 float(camera["zfar"]), float(joints["depth"]), radii, ground,
+                 None if ground is None else ground.height, int(joints["subdivisions"]),
+                 np.asarray(record["light"], dtype=np.float64), horizon, reach, float(camera["distance"]))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -18,6 +19,7 @@ from ..common import (
     load_motion,
     parse_frames,
     printing_warnings,
+    progress,
     render_options,
     report_place,
     selected_times,
@@ -32,11 +34,18 @@ def check_file(args) -> tuple[bool, list[str], str]:
     Returns ``(passed, lines, summary)``: the verdict lines a check prints
     (or the one line saying what --update wrote), and the same in a few
     words for a batch's summary line (``5/5 frames within tolerance``).
+
+    A check draws under the view the golden set recorded (camera, light,
+    joint sizes, floor), so a changed bone changes only the pixels around
+    it; a view the motion would be fitted with now that differs is a
+    finding of its own. ``--refit`` draws under the view fitted now.
     """
     from ...accept import check_details
     from ...compare import compare_sequences, verdict_lines, write_report
+    from ...findings import moved_bones, moved_words, skeleton_digest, view_changes
     from ...glinfo import gl_info, renderer_golden_dir, renderer_note
     from ...golden import load_frames, load_meta, options_from_settings, save_golden
+    from ...render.view import view_record
     from ...report import clear_motion_report
 
     if not args.update:
@@ -45,14 +54,17 @@ def check_file(args) -> tuple[bool, list[str], str]:
     if args.update:
         skeleton, model = load_drawn(args)
         options = render_options(args)
-        times = parse_frames(args.frames) if args.frames else selected_times(motion, args)
+        times = frames_in_motion(parse_frames(args.frames), motion) if args.frames else selected_times(motion, args)
         if args.golden_per_renderer:
             args.golden = renderer_golden_dir(args.golden, options.backend)
-        frames = check_frames(args, motion, skeleton, model, times, options)
+        drawn = check_frames(args, motion, skeleton, model, times, options)
         view = {k: getattr(args, k) for k in ("up", "scale") if getattr(args, k) is not None}
-        save_golden(args.golden, frames, times, options, motion=args.motion, skeleton=args.skeleton or "", view=view,
-                    renderer=gl_info(options.backend), extra=model_settings(args))
-        said = f"updated golden set {args.golden}: {len(frames)} frames"
+        extra = {**model_settings(args), "view": view_record(drawn.view), "bones": drawn.names,
+                 "skeleton_sha256": skeleton_digest(drawn.skeleton)}
+        save_golden(args.golden, drawn.frames, times, options, motion=args.motion, skeleton=args.skeleton or "",
+                    view=view, renderer=gl_info(options.backend), extra=extra,
+                    frame_details=[{"joints": np.round(joints, 6).tolist()} for joints in drawn.joints])
+        said = f"updated golden set {args.golden}: {len(drawn.frames)} frames"
         return True, [said], said
     refuse_picture_options(args)
     if args.golden_per_renderer:
@@ -65,20 +77,46 @@ def check_file(args) -> tuple[bool, list[str], str]:
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
     expected = load_frames(args.golden, meta)
-    actual = check_frames(args, motion, skeleton, model, times, options)
+    recorded = meta.get("view")
+    drawn = check_frames(args, motion, skeleton, model, times, options, pin=None if args.refit else recorded)
+    actual = drawn.frames
     comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
                                    min_ssim=args.min_ssim)
+    notes = []
+    if recorded is None:
+        notes.append("the golden set records no view (an older set): the camera was fitted again, so a change of "
+                     "the figure's extent moves the whole picture; refresh the set with --update")
+    elif args.refit:
+        notes.append("drawn under the view fitted now (--refit), not the one the golden set recorded")
+    else:
+        comparison.findings = view_changes(recorded, view_record(drawn.fitted), options.size[1])
+    note = skeleton_note(meta, drawn.skeleton, args.skeleton or args.model)
+    if note:
+        notes.append(note)
+    golden_joints = [entry.get("joints") for entry in meta["frames"]]
+    if meta.get("bones") and None not in golden_joints:
+        comparison.moved = moved_bones(np.array(golden_joints, dtype=np.float64), meta["bones"], drawn.joints,
+                                       drawn.names, drawn.parents, drawn.view.poses, yfov=drawn.view.yfov,
+                                       size=options.size)
+        comparison.moved_text = moved_words(comparison.moved)
+    comparison.passed = comparison.passed and not comparison.findings
     labels = [f"{t:g}" for t in times]
     renderer = gl_info(options.backend)
     note = renderer_note(meta.get("renderer"), renderer)
+    if note:
+        notes.append(note)
     if not comparison.passed:
         write_report(comparison, expected, actual, args.report, labels,
                      extra={**check_details(args.motion, args.skeleton, args.golden, meta), "renderer": renderer,
-                            "golden_renderer": meta.get("renderer"), "notes": [note] if note else []})
+                            "golden_renderer": meta.get("renderer"), "notes": notes})
     verdicts = verdict_lines(comparison, labels)
     lines = [f"{args.motion}: {line}" for line in verdicts]
     summary = verdicts[-1].split(": ", 1)[1]
-    if note:
+    if comparison.moved_text and not comparison.passed:
+        summary = f"{comparison.moved_text}; {summary}"
+    for finding in comparison.findings:
+        summary += f"; {finding}"
+    for note in notes:
         lines.insert(-1, f"{args.motion}: note: {note}")
         summary += f"; note: {note}"
     if comparison.problem:
@@ -89,14 +127,66 @@ def check_file(args) -> tuple[bool, list[str], str]:
     return comparison.passed, lines, summary
 
 
-def check_frames(args, motion, skeleton, model, times, options) -> list[np.ndarray]:
-    """The pictures a check compares: the stick figure, or with --model the skinned mesh."""
-    from ...pipeline import render_model_motion, render_motion
+def skeleton_note(meta: dict, skeleton, given: str | None) -> str | None:
+    """A note when the skeleton drawn now is not, by content, the one the golden set was made with."""
+    from ...findings import skeleton_digest
 
+    made = meta.get("skeleton_sha256")
+    if not isinstance(made, str) or made == skeleton_digest(skeleton):
+        return None
+    was = meta.get("skeleton") or "its skeleton"
+    return (f"the skeleton differs from the one the golden set was made with ({was}, sha256 {made[:12]}…; "
+            f"now {os.path.basename(given or '')}, sha256 {skeleton_digest(skeleton)[:12]}…)")
+
+
+def frames_in_motion(times: list[float], motion) -> list[float]:
+    """``--frames`` checked against the motion: every one within its frames 0..N-1, or UsageError.
+    A single pose (one frame) is held: every frame shows it."""
+    if motion.frame_count <= 1:
+        return times
+    last = motion.frame_count - 1
+    outside = [t for t in times if not 0 <= t <= last]
+    if outside:
+        listed = ", ".join(f"{t:g}" for t in outside)
+        raise UsageError(f"--frames {listed}: outside the motion, whose frames are 0..{last}")
+    return times
+
+
+@dataclass
+class Drawn:
+    """What a check drew: the pictures, the view they were drawn under and the one fitted to the
+    motion now (the same unless pinned), and the drawn bones' joints at each frame."""
+
+    frames: list[np.ndarray]
+    view: object                 # preview.render.view._View drawn under
+    fitted: object               # the _View fitted to the motion now
+    skeleton: object             # the Skeleton that was posed
+    names: list[str]             # (D,) the drawn bones
+    parents: np.ndarray          # (D,) their parents among them, -1 for roots
+    joints: np.ndarray           # (F, D, 3) world metres
+
+
+def check_frames(args, motion, skeleton, model, times, options, *, pin: dict | None = None) -> Drawn:
+    """The pictures a check compares (the stick figure, or with --model the skinned mesh), drawn
+    under the recorded view ``pin`` when given; with a progress bar on a terminal unless -q."""
+    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
+
+    quiet = getattr(args, "quiet", False)
+    # A notice that the camera follows is for a view that is fitted; a recorded one is not.
+    info = (lambda message: None) if pin is not None else None
     if model is None:
-        return list(render_motion(motion, skeleton, times, options, warn=warn, source=args.motion))
-    return list(render_model_motion(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
-                                    source=args.motion, model_source=args.model))
+        renderer = figure_renderer(PosedMotion(motion, skeleton, times), skeleton, options, warn=warn,
+                                   source=args.motion, pin=pin, info=info)
+    else:
+        renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
+                                  source=args.motion, model_source=args.model, pin=pin, info=info)
+    with renderer:
+        frames = list(progress(renderer.frames(), len(times), quiet, args.motion))
+    posed = skeleton if skeleton is not None else model.skeleton
+    figure = drawn_figure(pose_motion(motion, posed, times, warn=None, source=args.motion), posed)
+    names = [posed.names[k] for k in np.flatnonzero(posed.drawn)]
+    return Drawn(frames, renderer.view, renderer.fitted_view, posed, names, np.asarray(figure.parents),
+                 np.asarray(figure.positions))
 
 
 def model_settings(args) -> dict:
