@@ -7,12 +7,20 @@ A golden directory holds ``golden.json`` and one PNG per frame::
      "render": {"size": [160, 160], "azimuth": 0.0, "elevation": 15.0, "distance": null,
                 "zoom": 1.0, "follow": false, "ground": true, "backend": "osmesa",
                 "horizon": true, "antialias": "fxaa"},
-     "frames": [{"time": 0.0, "file": "frame_0000.png"}, ...],
+     "frames": [{"time": 0.0, "file": "frame_0000.png", "joints": [[x, y, z], ...]}, ...],
+     "bones": ["pelvis", ...], "skeleton_sha256": "…",
+     "view": {"camera": {"follow": false, "positions": [[x, y, z]], ...}, "light": [...],
+              "joints": {"radii": [...], ...}, "ground": {"height": ..., ...}},
      "renderer": {"vendor": "Mesa/X.org", "renderer": "llvmpipe (LLVM 15.0.6, 256 bits)",
                   "version": "4.5 (Core Profile) Mesa 22.3.6", "mesa": "22.3.6"}}
 
 ``render`` and each frame's ``time`` (motion frame, fractions allowed) are
 what a check renders with, so a check cannot silently use other settings.
+``view`` is the view the frames were drawn under (camera, light, joint
+radii, floor: :func:`preview.render.view.view_record`); a check draws under
+it, so a changed bone changes only the pixels around it. ``bones`` and each
+frame's ``joints`` let a check name the bones that moved; sets without them
+(older ones) are still read.
 """
 
 from __future__ import annotations
@@ -211,6 +219,26 @@ def check_meta(meta, path: str) -> None:
     for where, value in _numbers(meta, "$"):
         if not math.isfinite(value):
             raise GoldenError(f"expected a finite number, found {json.dumps(value)}", file=path, where=where)
+    _check_view(meta, path)
+
+
+def _check_view(meta: dict, path: str) -> None:
+    """What the schema cannot say of a recorded view and the bones' joints: that the counts agree."""
+    frames = len(meta["frames"])
+    camera = meta.get("view", {}).get("camera")
+    if camera is not None:
+        count = len(camera["positions"])
+        wanted = frames if camera["follow"] else 1
+        if count != wanted:
+            how = f"one per frame ({frames})" if camera["follow"] else "one (the camera stood still)"
+            raise GoldenError(f"expected {how} camera position, found {count}", file=path,
+                              where="$.view.camera.positions")
+    bones = meta.get("bones")
+    joints = [entry.get("joints") for entry in meta["frames"]]
+    for i, entry in enumerate(joints):
+        if entry is not None and (bones is None or len(entry) != len(bones)):
+            expected = "no joints without \"bones\"" if bones is None else f"{len(bones)} joints, one per bone"
+            raise GoldenError(f"expected {expected}, found {len(entry)}", file=path, where=f"$.frames[{i}].joints")
 
 
 def _numbers(node, where: str):

@@ -31,6 +31,20 @@ import pytest
 
 _RUN = pytest.StashKey[dict]()
 PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "backend")
+#: Every keyword ``mot_golden`` takes besides the motion and ``skeleton``.
+KEYWORDS = ("name", "frames", *PICTURE_KEYS, "tolerance", "max_share", "min_ssim", "index_map")
+
+
+def _check_keywords(options: dict) -> None:
+    """TypeError, with the keyword meant, for one ``mot_golden`` does not take: a misspelt picture
+    option would otherwise be recorded as its default."""
+    import difflib
+
+    for key in options:
+        if key not in KEYWORDS:
+            close = difflib.get_close_matches(key, KEYWORDS, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else "it takes " + ", ".join(KEYWORDS)
+            raise TypeError(f"mot_golden() got an unexpected keyword argument {key!r}; {hint}")
 
 
 def pytest_addoption(parser):
@@ -104,9 +118,11 @@ def mot_golden(request):
     ``frames`` (motion frames, default every frame), the picture options
     ``size`` ("WxH"), ``azimuth``, ``elevation``, ``distance``, ``zoom``,
     ``follow``, ``no_ground``, ``backend``, and the limits ``tolerance``,
-    ``max_share``, ``min_ssim``, ``index_map``. The picture options and frames
-    are what ``--mot-update`` writes; a check fails when they no longer match
-    the golden set's. Returns the verdict (``3/3 frames within tolerance``).
+    ``max_share``, ``min_ssim``, ``index_map``; any other is a TypeError that
+    names the keyword meant. The picture options and frames are what
+    ``--mot-update`` writes; a check fails when they no longer match the
+    golden set's. Returns the verdict (``3/3 frames within tolerance``); a
+    failure's first line is the motion as given and the verdict.
     """
     from .cli import build_parser, check_file
     from .errors import PreviewError
@@ -119,7 +135,9 @@ def mot_golden(request):
     def check(motion, *, skeleton, name=None, **options):
         from pathlib import Path
 
-        motion = os.path.join(here, os.fspath(motion))
+        _check_keywords(options)
+        given = os.fspath(motion)
+        motion = os.path.join(here, given)
         skeleton = os.path.join(here, os.fspath(skeleton))
         if options.get("index_map"):
             options["index_map"] = os.path.join(here, os.fspath(options["index_map"]))
@@ -159,7 +177,10 @@ def mot_golden(request):
         run["entries"].append({**entry, "dir": os.path.relpath(report, run["results"]),
                                "motion": f"{request.node.nodeid}: {os.path.relpath(motion)}"})
         if not passed:
-            pytest.fail("\n".join(lines + [f"report: {os.path.join(report, 'index.html')}"]), pytrace=False)
+            # The first line is what `pytest -ra` shows: the motion as the test names it, then the verdict.
+            lines = [line.replace(motion, given, 1) for line in lines]
+            verdict = f"{given}: MISMATCH: {summary.split('; report in ')[0]}"
+            pytest.fail("\n".join([verdict, *lines, f"report: {os.path.join(report, 'index.html')}"]), pytrace=False)
         return summary
 
     return check

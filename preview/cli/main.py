@@ -7,6 +7,8 @@ that goes away is not an error.
 
 from __future__ import annotations
 
+import argparse
+import difflib
 import os
 import sys
 
@@ -23,6 +25,36 @@ COMMANDS = {f.__name__: f for f in (
     skeleton.cmd_skeleton_show, skeleton.cmd_skeleton_convert, archive.cmd_list, archive.cmd_unpack)}
 
 
+def command_typo(parser: argparse.ArgumentParser, word: str) -> None:
+    """A first word that is no file and spelt nearly as a command is refused, naming the command
+    (``chek`` would otherwise be read as the motion of a render)."""
+    close = difflib.get_close_matches(word, list(SUBCOMMANDS), n=1, cutoff=0.75)
+    if close and not os.path.exists(word) and not os.path.splitext(word)[1] and ":" not in word:
+        parser.error(f"unknown command {word!r}; did you mean {close[0]!r}?")
+
+
+def command_parser(parser: argparse.ArgumentParser, args) -> argparse.ArgumentParser:
+    """The parser of the (sub-)command ``args`` were parsed for: ``check``'s, ``report merge``'s …"""
+    while True:
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        chosen = getattr(args, subs[0].dest, None) if subs else None
+        if chosen not in (subs[0].choices if subs else {}):
+            return parser
+        parser = subs[0].choices[chosen]
+
+
+def unrecognized(parser: argparse.ArgumentParser, extras: list[str]) -> None:
+    """Refuse arguments the command does not take with its own usage line, and the option meant."""
+    flags = [flag for action in parser._actions for flag in action.option_strings]
+    hints = []
+    for extra in extras:
+        if extra.startswith("-"):
+            close = difflib.get_close_matches(extra.split("=", 1)[0], flags, n=1)
+            if close:
+                hints.append(f"{extra.split('=', 1)[0]}: did you mean {close[0]}?")
+    parser.error(f"unrecognized arguments: {' '.join(extras)}" + (f" ({'; '.join(hints)})" if hints else ""))
+
+
 def main(argv=None) -> int:
     from .. import interrupt
 
@@ -33,8 +65,11 @@ def main(argv=None) -> int:
         interrupt.deliver()
         parser = build_parser()
         if argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
+            command_typo(parser, argv[0])
             argv.insert(0, "render")
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:
+            unrecognized(command_parser(parser, args), extras)
         args.argv = argv
         if not getattr(args, "func", None):
             parser.print_help(sys.stderr)
