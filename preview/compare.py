@@ -129,7 +129,8 @@ def diff_image(expected, actual, tolerance: int = DEFAULT_TOLERANCE) -> np.ndarr
     box = changed_box(diff > tolerance)
     if box is not None:      # a frame one pixel outside what changed, so a small change is found at a glance
         height, width = diff.shape
-        left, top, right, bottom = max(box[0] - 1, 0), max(box[1] - 1, 0), min(box[2], width - 1), min(box[3], height - 1)
+        left, top = max(box[0] - 1, 0), max(box[1] - 1, 0)
+        right, bottom = min(box[2], width - 1), min(box[3], height - 1)
         frame = np.zeros(diff.shape, dtype=bool)
         frame[top:bottom + 1, [left, right]] = True
         frame[[top, bottom], left:right + 1] = True

@@ -1,7 +1,8 @@
 """What changed between a golden set and a check, in words a person can act on.
 
     recorded view, view fitted now ──view_changes──▶ ["the fitted camera moved 0.12 units …"]
-    golden joints, actual joints (F, D, 3) + camera ──moved_bones──▶ [(bone, pixels)], most first ──moved_words──▶ "head, neck: up to 14 px"
+    golden joints, actual joints (F, D, 3) + camera ──moved_bones──▶ [(bone, pixels)], most first
+          ──moved_words──▶ "head, neck: up to 14 px"
     Skeleton ──skeleton_digest──▶ SHA-256 of what it is (not of its file's name or layout)
 
 Pure numpy: a check draws under the view its golden set recorded
@@ -65,14 +66,15 @@ def view_changes(recorded: dict, fitted: dict, height: int) -> list[str]:
         if abs(lowered) * scale >= VIEW_PIXELS:
             changes.append(f"the floor moved {abs(lowered):.3g} units {'up' if lowered > 0 else 'down'}: "
                            f"the motion's lowest point changed")
-        edges = np.abs(np.asarray(floor_now["from"] + floor_now["to"]) - np.asarray(floor_was["from"] + floor_was["to"]))
+        edges = np.abs(np.subtract(floor_now["from"] + floor_now["to"], floor_was["from"] + floor_was["to"]))
         if float(floor_now["tile"]) != float(floor_was["tile"]) or float(edges.max()) * scale >= VIEW_PIXELS:
             changes.append("the floor's checker would be laid out again: the ground the figure covers changed")
     return changes
 
 
 def moved_bones(expected: np.ndarray, expected_names: list[str], actual: np.ndarray, actual_names: list[str],
-                parents: np.ndarray, poses: np.ndarray, *, yfov: float, size: tuple[int, int]) -> list[tuple[str, float]]:
+                parents: np.ndarray, poses: np.ndarray, *, yfov: float,
+                size: tuple[int, int]) -> list[tuple[str, float]]:
     """The bones that moved in the picture between golden and actual, most moved first: ``(name, pixels)``.
 
     ``expected``: (F, D, 3) the golden set's joints, world metres, named by

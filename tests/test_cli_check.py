@@ -83,3 +83,19 @@ def test_a_frame_count_mismatch_is_a_failure_not_a_crash(tmp_path, make_golden):
     meta["frames"][0]["file"] = "frame_0001.png"
     (golden / "golden.json").write_text("{broken")
     assert_one_line_error(run_main("check", MOTION, "--skeleton", WOLF, "--golden", golden), "golden.json")
+
+
+@pytest.mark.parametrize("argv, usage, said", [
+    (["check", MOTION, "--skeletn", WOLF, "--golden", "g"], "usage: mot-preview check ",
+     "unrecognized arguments: --skeletn"),
+    (["report", "merge", "a", "-o", "b", "--junt", "x"], "usage: mot-preview report merge ",
+     "(--junt: did you mean --junit?)"),
+    (["chek", MOTION, "--golden", "g"], "usage: mot-preview ", "unknown command 'chek'; did you mean 'check'?"),
+])
+def test_a_typo_gets_the_commands_usage_and_what_was_meant(tmp_path, argv, usage, said):
+    proc = run_main(*argv, cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith(usage) and said in proc.stderr, proc.stderr
+    if "--skeletn" in argv:
+        assert "did you mean --skeleton?" in proc.stderr
+    assert not list(tmp_path.iterdir())

@@ -74,3 +74,32 @@ def test_a_batch_job_names_its_motion_in_its_warnings(capsys):
         "mot-preview: warning: b.mot: already named",
         "mot-preview: warning: after the job"]
     assert _ours() == []
+
+
+def test_a_notice_is_a_note_and_quiet_hides_it(capsys):
+    from preview.cli.common import printing_warnings
+    from preview.log import info, warn
+
+    with printing_warnings():
+        info("the camera follows it")
+        warn("a real problem")
+    with printing_warnings(quiet=True):
+        info("not shown")
+        warn("still shown")
+    assert capsys.readouterr().err.splitlines() == [
+        "mot-preview: note: the camera follows it", "mot-preview: warning: a real problem",
+        "mot-preview: warning: still shown"]
+    assert _ours() == []
+
+
+def test_the_follow_camera_is_a_note_on_update_and_silent_under_q(tmp_path):
+    from conftest import ROOT, run_main
+
+    motion, wolf = ROOT / "assets/motions/wolf_pounce.mot", ROOT / "assets/skeletons/wolf.json"
+    common = ["check", motion, "--skeleton", wolf, "--update", "--size", "32x32", "--end", "60", "--speed", "6"]
+    travelling = run_main(*common, "--golden", tmp_path / "b")
+    quiet = run_main(*common, "--golden", tmp_path / "c", "-q")
+    assert travelling.returncode == quiet.returncode == 0, travelling.stderr
+    assert travelling.stderr.startswith("mot-preview: note: the figure travels 1.78 units") and \
+        "the camera follows it" in travelling.stderr
+    assert quiet.stderr == ""

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from preview.compare import compare_images, compare_sequences, diff_image, write_report
+from preview.compare import BOX_COLOR, compare_images, compare_sequences, diff_image, verdict_lines, write_report
 
 
 def picture(shift=0, colour=(213, 94, 0)):
@@ -58,6 +58,19 @@ def test_diff_image_marks_changed_pixels_magenta():
     d = diff_image(picture(), picture(shift=2))
     assert tuple(d[30, 11]) == (255, 0, 255)  # the square's left edge moved away
     assert tuple(d[5, 5]) != (255, 0, 255)  # unchanged background
+
+
+def test_the_changed_pixels_are_boxed_on_the_diff_and_in_the_result():
+    expected = np.full((40, 60, 3), 200, np.uint8)
+    actual = expected.copy()
+    actual[10:14, 30:35] = 0                                   # a small change in one place
+    result = compare_images(expected, actual)
+    assert result.box == [30, 10, 35, 14]
+    d = diff_image(expected, actual)
+    assert tuple(d[9, 29]) == tuple(d[14, 35]) == BOX_COLOR     # the box's corners, one pixel outside
+    assert tuple(d[12, 32]) == (255, 0, 255) and tuple(d[5, 5]) != BOX_COLOR
+    assert compare_images(expected, expected).box is None
+    assert "within x 30..34, y 10..13" in verdict_lines(compare_sequences([expected], [actual]))[0]
 
 
 def test_report_writes_expected_actual_diff_and_summaries(tmp_path):

@@ -98,3 +98,16 @@ def test_a_test_asking_for_other_settings_than_its_golden_set_fails(pytester, mo
     result = pytester.runpytest("--mot-golden-dir", "g")
     result.assert_outcomes(failed=1)
     result.stdout.fnmatch_lines(["*made with other settings (size)*--mot-update*"])
+
+
+def test_a_misspelt_keyword_fails_naming_the_one_meant(pytester):
+    shutil.copy(ROOT / "assets/motions/wolf_alert.mot", pytester.path / "alert.mot")
+    shutil.copy(ROOT / "assets/skeletons/wolf.json", pytester.path / "wolf.json")
+    pytester.makepyfile(test_alert="""
+        def test_alert(mot_golden):
+            mot_golden("alert.mot", skeleton="wolf.json", azimut=30, size="32x32")
+    """)
+    result = pytester.runpytest("--mot-update", "--mot-golden-dir", "g")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*unexpected keyword argument 'azimut'; did you mean 'azimuth'?*"])
+    assert not (pytester.path / "g").exists()
