@@ -39,6 +39,8 @@ class JobResult:
     motion: str
     status: str
     text: str
+    seconds: float = 0.0         # how long the job took
+    golden: str | None = None    # the golden set a check used (its renderer's folder with --golden-per-renderer)
 
     def line(self) -> str:
         from .oserror import one_line
@@ -113,8 +115,12 @@ def run_job(args: argparse.Namespace) -> JobResult:
 
     ``args.work`` does the job and returns its :class:`JobResult` (the command line sets it: a
     module-level function, so a worker process finds it by name)."""
+    import dataclasses
+    import time
+
+    start = time.perf_counter()
     try:
-        return args.work(args)
+        return dataclasses.replace(args.work(args), seconds=time.perf_counter() - start)
     except PreviewError as exc:
         parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
         return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))

@@ -67,14 +67,18 @@ def read_summary(directory: str) -> dict | None:
 
 
 def motion_entry(motion: str, status: str, text: str, report_dir: str, motion_dir: str = ".",
-                 golden: str | None = None) -> dict:
+                 golden: str | None = None, seconds: float | None = None) -> dict:
     """One motion of a run: ``status`` ok / FAIL / error, the one-line ``text`` and its summary (not for errors).
 
-    ``motion_dir``: where the motion's files are, relative to ``report_dir``.
+    ``motion_dir``: where the motion's files are, relative to ``report_dir``; ``seconds``: how long
+    its check took.
     """
     summary = read_summary(os.path.join(report_dir, motion_dir)) if status != ERROR else None
-    return {"motion": motion, "status": status, "text": text, "dir": motion_dir, "golden": golden,
-            "summary": summary}
+    entry = {"motion": motion, "status": status, "text": text, "dir": motion_dir, "golden": golden,
+             "summary": summary}
+    if seconds is not None:
+        entry["seconds"] = round(float(seconds), 3)
+    return entry
 
 
 # --------------------------------------------------------------------------
@@ -134,7 +138,8 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
 
     Every motion's files are copied to ``output/<stem>/`` (two motions with
     one stem are refused); ``report.json`` and ``index.html`` are written for
-    all of them, in the order of ``inputs``, and ``junit`` if given.
+    all of them, sorted by motion, and ``junit`` if given. Where a motion's
+    line and summary name its files, they name the merged copies.
     """
     from pathlib import Path
 
@@ -152,10 +157,11 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
             seen[stem] = directory
             entries.append((directory, stem, entry))
     from .swap import atomic_output
+    from .write import write_bytes_atomically
 
     os.makedirs(output, exist_ok=True)
     merged = []
-    for directory, stem, entry in entries:
+    for directory, stem, entry in sorted(entries, key=lambda e: (e[2]["motion"], e[1])):
         source = os.path.normpath(os.path.join(directory, entry["dir"]))
         target = os.path.join(output, stem)
         clear_motion_report(target)
@@ -167,11 +173,29 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
                     with atomic_output(os.path.join(target, name), suffix=os.path.splitext(name)[1],
                                        fsync=False) as copy:
                         shutil.copy2(path, copy)
-        # The line names where the shard's report was; say where the merged one is.
-        text = entry["text"].replace(f"report in {source}", f"report in {target}")
-        merged.append({**entry, "dir": stem, "text": text})
-    details = {k: v for k, v in runs[0][1].items() if k in ("golden", "renderer")} if runs else {}
+        summary = _moved_summary(entry.get("summary"), target)
+        if summary is not None and os.path.isfile(os.path.join(target, "summary.json")):
+            write_bytes_atomically(os.path.join(target, "summary.json"), json.dumps(summary, indent=2).encode())
+        # The line ends in where the shard's report was (on the machine that ran it); say where the merged one is.
+        head, said, _ = entry["text"].rpartition("report in ")
+        text = head + said + target if said else entry["text"]
+        merged.append({**entry, "dir": stem, "text": text, "summary": summary})
+    details = {k: v for k, v in runs[0][1].items() if k in ("golden", "renderer", "renderer_folder")} if runs else {}
     return write_run_report(output, merged, junit=junit, merged_from=list(inputs), shards=shards, **details)
+
+
+def _moved_summary(summary: dict | None, target: str) -> dict | None:
+    """A motion's summary with its frame pictures named where they were copied to, ``target``."""
+    if not isinstance(summary, dict):
+        return summary
+    frames = []
+    for frame in summary.get("frames", []):
+        files = frame.get("files") if isinstance(frame, dict) else None
+        if isinstance(files, dict):
+            frame = {**frame, "files": {kind: os.path.join(target, os.path.basename(str(path)))
+                                        for kind, path in files.items()}}
+        frames.append(frame)
+    return {**summary, "frames": frames}
 
 
 # --------------------------------------------------------------------------
@@ -185,12 +209,14 @@ def junit_xml(run: dict, report_dir: str) -> bytes:
     which is what a CI server shows next to the test.
     """
     counts = run["counts"]
+    seconds = [float(e.get("seconds") or 0.0) for e in run["motions"]]
     suite = ET.Element("testsuite", name="mot-preview check", tests=str(len(run["motions"])),
                        failures=str(counts[FAIL]), errors=str(counts[ERROR]), skipped="0",
-                       timestamp=run.get("created", ""))
+                       timestamp=run.get("created", ""), time=f"{sum(seconds):.3f}")
     index = os.path.join(report_dir, INDEX_FILE)
-    for entry in run["motions"]:
-        case = ET.SubElement(suite, "testcase", classname="mot-preview.check", name=entry["motion"])
+    for entry, time in zip(run["motions"], seconds):
+        case = ET.SubElement(suite, "testcase", classname="mot-preview.check", name=entry["motion"],
+                             time=f"{time:.3f}")
         if entry["status"] == FAIL:
             lines = failure_lines(entry["summary"] or {})
             lines.append(f"report: {os.path.join(report_dir, entry['dir'])} (page: {index})")
@@ -307,8 +333,13 @@ def _motion_section(entry: dict, report_dir: str) -> str:
     title = (f'<summary><span class="{status}">{html.escape(status)}</span> {html.escape(entry["motion"])} — '
              f'{html.escape(entry["text"])}</summary>')
     body = []
-    if entry.get("golden"):
-        body.append(f'<p>golden set: <code>{html.escape(str(entry["golden"]))}</code></p>')
+    golden = summary.get("golden") or entry.get("golden")       # the summary's names the renderer's folder
+    if golden:
+        body.append(f'<p>golden set: <code>{html.escape(str(golden))}</code></p>')
+    if summary.get("moved_text"):
+        body.append(f'<p class="FAIL">moved most: {html.escape(summary["moved_text"])}</p>')
+    for finding in summary.get("findings", []):
+        body.append(f'<p class="FAIL">view: {html.escape(finding)}</p>')
     for note in summary.get("notes", []):
         body.append(f'<p class="error">{html.escape(note)}</p>')
     if status == ERROR:
@@ -331,7 +362,8 @@ def html_page(run: dict, report_dir: str) -> str:
     meta = [f"{len(run['motions'])} motions: {counts[OK]} ok, {counts[FAIL]} failed, {counts[ERROR]} errors"
             + limits, f"written {run.get('created', '')}"]
     if run.get("golden"):
-        meta.append(f"golden: {run['golden']}")
+        folder = run.get("renderer_folder")
+        meta.append(f"golden: {run['golden']}" + (f" (each motion's set in <motion>/{folder}/)" if folder else ""))
     if run.get("shard"):
         meta.append(f"shard {run['shard']}")
     if run.get("merged_from"):
@@ -358,12 +390,13 @@ def _details(golden: str, shard) -> dict:
 
 
 def write_single_report(motion: str, passed: bool, text: str, *, report_dir: str, golden: str,
-                        junit: str | None = None, shard=None) -> dict:
+                        junit: str | None = None, shard=None, seconds: float | None = None) -> dict:
     """The run report of a check of one motion, whose files lie in the report directory itself.
 
     ``golden``: the set it was checked against; ``junit``: a JUnit XML file to write too; ``shard``:
-    the share of a batch this run was (``"K/N"``), recorded in report.json."""
-    entry = motion_entry(motion, OK if passed else FAIL, text, report_dir, ".", golden)
+    the share of a batch this run was (``"K/N"``), recorded in report.json; ``seconds``: how long
+    the check took."""
+    entry = motion_entry(motion, OK if passed else FAIL, text, report_dir, ".", golden, seconds)
     return write_run_report(report_dir, [entry], junit=junit, **_details(golden, shard))
 
 
@@ -373,5 +406,11 @@ def write_batch_report(jobs: list, results: list, *, report_dir: str, golden: st
     (:class:`preview.batch.JobResult`), in the same order; the keywords as for :func:`write_single_report`,
     ``golden`` being the directory that holds the motions' sets."""
     entries = [motion_entry(r.motion, r.status, r.text, report_dir, os.path.relpath(job.report, report_dir),
-                            job.golden) for job, r in zip(jobs, results)]
-    return write_run_report(report_dir, entries, junit=junit, **_details(golden, shard))
+                            r.golden or job.golden, r.seconds) for job, r in zip(jobs, results)]
+    details = _details(golden, shard)
+    # --golden-per-renderer: each motion's set is a renderer's folder inside DIR/<stem>/; say which.
+    folders = {os.path.basename(r.golden) for job, r in zip(jobs, results)
+               if r.golden and os.path.dirname(r.golden) == job.golden}
+    if len(folders) == 1:
+        details["renderer_folder"] = folders.pop()
+    return write_run_report(report_dir, entries, junit=junit, **details)

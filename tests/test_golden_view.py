@@ -16,22 +16,12 @@ import pytest
 from conftest import ROOT, assert_one_line_error, run_main
 from preview.camera import screen_box
 from preview.findings import moved_bones, moved_words, skeleton_digest, view_changes
-from preview.mot import read_mot, write_mot
 from preview.skeleton import load_skeleton
+from support.motions import turned
 
 TROT = ROOT / "assets/motions/wolf_trot.mot"
 WOLF = ROOT / "assets/skeletons/wolf.json"
 HEAD_AND_BELOW = ("head", "jaw", "jaw_tip", "snout")
-
-
-def turned(source, target, bone: int, degrees: float, channel: str = "rotation.z"):
-    """``source`` with one bone's ``channel`` curve turned by ``degrees`` at every key, written to ``target``."""
-    motion = read_mot(source)
-    (curve,) = [c for c in motion.curves if c.bone == bone and c.channel_name == channel]
-    curve.values = (np.asarray(curve.values, dtype=np.float64) + np.radians(degrees)).astype(
-        np.asarray(curve.values).dtype)
-    target.write_bytes(write_mot(motion))
-    return target
 
 
 @pytest.fixture(scope="module")

@@ -285,6 +285,18 @@ def parse_frames(text: str) -> list[float]:
     return times
 
 
+def check_file_beside(path: str, made: str, kind: str, inputs=()) -> None:
+    """:func:`preview.write.check_output_path` for a file (``--junit``) that may lie directly in ``made``,
+    a directory the command makes before it writes the file (``--report``, ``report merge -o``)."""
+    from ..write import check_output_path
+
+    inside = os.path.abspath(os.path.dirname(os.path.abspath(path))) == os.path.abspath(made)
+    if inside and not os.path.isdir(made):
+        check_output_path(made, "png-dir")           # the directory can be made where it is
+        return
+    check_output_path(path, kind, inputs=inputs)
+
+
 def report_place(args) -> dict:
     """Where a check's run report goes and what it records, from the command line: the keywords of
     preview.report's write_single_report and write_batch_report."""

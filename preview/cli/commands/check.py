@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -221,7 +222,7 @@ def apply_model_settings(args, meta: dict) -> None:
 
 def check_report_options(args) -> None:
     """Refuse, before anything is rendered, report options that do not go together or cannot be written."""
-    from ...write import check_output_path
+    from ..common import check_file_beside
 
     if args.update and args.accept_failing:
         raise UsageError("--update rewrites whole golden sets and --accept-failing only failing frames; give one")
@@ -229,7 +230,7 @@ def check_report_options(args) -> None:
     if junit:
         if args.update or args.accept_failing:
             raise UsageError("--junit records a check's verdict; --update and --accept-failing check nothing")
-        check_output_path(junit, "junit", inputs=list(args.motions) + [args.skeleton, args.index_map])
+        check_file_beside(junit, args.report, "junit", inputs=list(args.motions) + [args.skeleton, args.index_map])
 
 
 def cmd_check(args) -> int:
@@ -250,13 +251,14 @@ def cmd_check(args) -> int:
 
         return run_batch(args, check_job)
     args.motion = args.motions[0]
+    start = time.perf_counter()
     passed, lines, summary = check_file(args)
     for line in lines:
         print(line)
     if not args.update:
         from ...report import write_single_report
 
-        write_single_report(args.motion, passed, summary, **report_place(args))
+        write_single_report(args.motion, passed, summary, **report_place(args), seconds=time.perf_counter() - start)
     return EXIT_OK if passed else EXIT_MISMATCH
 
 
@@ -265,4 +267,4 @@ def check_job(args) -> JobResult:
     the motion."""
     with printing_warnings(args.motion):
         passed, _, summary = check_file(args)
-    return JobResult(args.motion, OK if passed else FAIL, summary)
+    return JobResult(args.motion, OK if passed else FAIL, summary, golden=args.golden)

@@ -6,7 +6,7 @@ import os
 import sys
 
 from ...errors import OutputError, UsageError
-from ..common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG
+from ..common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, check_file_beside
 
 
 def cmd_report(args) -> int:
@@ -21,7 +21,7 @@ def cmd_report_merge(args) -> int:
         raise OutputError("exists and is not a directory; expected the merged report's directory", file=args.output)
     check_output_path(os.path.join(args.output, "index.html") if os.path.isdir(args.output) else args.output, "html")
     if args.junit:
-        check_output_path(args.junit, "junit")
+        check_file_beside(args.junit, args.output, "junit")
     run = merge_reports(args.inputs, args.output, junit=args.junit)
     counts = run["counts"]
     if not args.quiet:
