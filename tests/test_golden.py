@@ -1,24 +1,29 @@
 """Golden images: the bundled motions rendered and compared with tests/golden/.
 
 Run ``pytest --update-golden`` to rewrite the set after a deliberate change
-of the picture (look at old and new first). A failure writes expected,
-actual and diff PNGs under test-results/golden/<case>/ and names it.
+of the picture (look at old and new first): it writes each case as
+``mot-preview check --update`` does, the view included, and a check draws
+under that view. A failure writes expected, actual and diff PNGs under
+test-results/golden/<case>/ and names it. The pictures depend on the
+installed versions (Mesa, numpy, Pillow): use the lock's .venv.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from conftest import ROOT, run_cli, run_main
 from preview.compare import compare_sequences, verdict_lines, write_report
-from preview.golden import load_frames, load_meta, options_from_settings, save_golden
+from preview.golden import load_frames, load_meta, options_from_settings
 from preview.mot import read_mot
-from preview.pipeline import render_motion
+from preview.pipeline import PosedMotion, figure_renderer
 from preview.render import RenderOptions
 from preview.skeleton import load_skeleton
 
@@ -45,8 +50,20 @@ OPTIONS = {
 }
 
 
-def render(motion, skeleton, times, options):
-    return list(render_motion(motion, skeleton, times, options, warn=None))
+def render(motion, skeleton, times, options, pin=None):
+    with figure_renderer(PosedMotion(motion, skeleton, times), skeleton, options, warn=None, pin=pin) as renderer:
+        return list(renderer.frames())
+
+
+def write_case(case: str, directory: Path) -> None:
+    """The case's golden set in ``directory``, as ``--update-golden`` writes it: ``mot-preview check --update``."""
+    skeleton_name, times = CASES[case]
+    options = OPTIONS[skeleton_name]
+    proc = run_main("check", ASSETS / "motions" / f"{case}.mot", "--skeleton",
+                    ASSETS / "skeletons" / f"{skeleton_name}.json", "--golden", directory, "--update", "-q",
+                    "--frames", ",".join(f"{t:g}" for t in times), "--size", "x".join(map(str, options.size)),
+                    "--azimuth", options.azimuth, "--elevation", options.elevation)
+    assert proc.returncode == 0, proc.stderr
 
 
 def check_against_golden(case: str, motion, skeleton, report: Path | None = None) -> tuple[bool, str]:
@@ -55,7 +72,7 @@ def check_against_golden(case: str, motion, skeleton, report: Path | None = None
     options = options_from_settings(meta["render"])
     times = [e["time"] for e in meta["frames"]]
     expected = load_frames(str(directory), meta)
-    actual = render(motion, skeleton, times, options)
+    actual = render(motion, skeleton, times, options, pin=meta.get("view"))
     comparison = compare_sequences(expected, actual)
     report = report or RESULTS / case
     if not comparison.passed:
@@ -71,15 +88,32 @@ def load_case(case):
 @pytest.mark.parametrize("case", CASES)
 def test_bundled_motion_matches_golden(case, update_golden):
     motion, skeleton = load_case(case)
-    skeleton_name, times = CASES[case]
     if update_golden:
-        options = OPTIONS[skeleton_name]
         shutil.rmtree(GOLDEN / case, ignore_errors=True)
-        save_golden(str(GOLDEN / case), render(motion, skeleton, times, options), times, options,
-                    motion=f"{case}.mot", skeleton=f"{skeleton_name}.json")
+        write_case(case, GOLDEN / case)
         return
     passed, message = check_against_golden(case, motion, skeleton)
     assert passed, message
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_update_golden_would_write_exactly_what_is_recorded(case, tmp_path, update_golden):
+    """Not within tolerance: the same settings, view and joints, and every PNG pixel for pixel. What
+    made the set (``renderer``, GL strings) is left out: the same pictures may come from another one."""
+    if update_golden:
+        pytest.skip("--update-golden rewrites the sets instead")
+    write_case(case, tmp_path / case)
+    recorded, fresh = GOLDEN / case, tmp_path / case
+    assert sorted(p.name for p in fresh.iterdir()) == sorted(p.name for p in recorded.iterdir())
+    old, new = (json.loads((d / "golden.json").read_text()) for d in (recorded, fresh))
+    new.pop("renderer", None)
+    old.pop("renderer", None)
+    assert old.keys() == new.keys() and all(old[k] == new[k] for k in old), \
+        f"{case}: golden.json would change in {[k for k in old.keys() | new.keys() if old.get(k) != new.get(k)]}"
+    for entry in new["frames"]:
+        a, b = (np.asarray(Image.open(d / entry["file"]).convert("RGB")) for d in (recorded, fresh))
+        changed = int(np.count_nonzero((a != b).any(axis=2))) if a.shape == b.shape else -1
+        assert changed == 0, f"{case}/{entry['file']}: {changed} pixels would change (-1: the size)"
 
 
 def test_a_bone_rotated_a_few_degrees_fails(tmp_path):
@@ -122,7 +156,6 @@ def test_renders_are_identical_in_one_process_and_across_processes(tmp_path):
         assert proc.returncode == 0, proc.stderr
         out.append([(directory / f"frame_{i:04d}.png").read_bytes() for i in (0, 1)])
     assert out[0] == out[1]
-    from PIL import Image
     assert np.array_equal(np.asarray(Image.open(tmp_path / "p0" / "frame_0001.png")), first[1])
 
 
