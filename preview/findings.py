@@ -82,9 +82,11 @@ def moved_bones(expected: np.ndarray, expected_names: list[str], actual: np.ndar
     ``actual_names``, with ``parents`` (D',) (-1 for roots). ``poses``:
     the cameras drawn from, (1, 4, 4) or (F, 4, 4); ``yfov`` radians,
     ``size`` (width, height) pixels. A bone is its joint and the segments
-    to its children (a bone that turns moves its children's joints), so
-    turning the head names the head, then what hangs from it. Ties go
-    to the bone nearer the root. Bones only one side has are left out.
+    to its children: a bone that turns moves its children's joints, not its
+    own. A bone that moved so is ranked by the most any joint at or below
+    it moved, ties going to the bone nearer the root, so turning the neck
+    names the neck, then what hangs from it. Bones only one side has are
+    left out.
     """
     where = {name: i for i, name in enumerate(expected_names)}
     shared = [(j, where[name]) for j, name in enumerate(actual_names) if name in where]
@@ -99,17 +101,18 @@ def moved_bones(expected: np.ndarray, expected_names: list[str], actual: np.ndar
         e = screen_points(np.asarray(expected[frame], dtype=np.float64)[was], pose, yfov=yfov, size=size)
         distance = np.nan_to_num(np.linalg.norm(a - e, axis=1), nan=0.0)
         moved[now] = np.maximum(moved[now], distance)
-    bone = moved.copy()
+    own, below = moved.copy(), moved.copy()
     parents = np.asarray(parents)
-    for child in range(len(actual_names)):
+    for child in range(len(actual_names) - 1, -1, -1):                   # parents come first: children last
         if parents[child] >= 0:
-            bone[parents[child]] = max(bone[parents[child]], moved[child])
+            own[parents[child]] = max(own[parents[child]], moved[child])
+            below[parents[child]] = max(below[parents[child]], below[child])
     depth = np.zeros(len(actual_names), dtype=np.int64)
-    for child in range(len(actual_names)):                                      # parents come first
+    for child in range(len(actual_names)):
         depth[child] = depth[parents[child]] + 1 if parents[child] >= 0 else 0
-    order = sorted(range(len(actual_names)), key=lambda b: (-round(float(bone[b]), 6), depth[b], b))
+    order = sorted(range(len(actual_names)), key=lambda b: (-round(float(below[b]), 6), depth[b], b))
     named = {j for j, _ in shared}
-    return [(actual_names[b], float(bone[b])) for b in order if b in named and bone[b] >= MOVED_PIXELS]
+    return [(actual_names[b], float(below[b])) for b in order if b in named and own[b] >= MOVED_PIXELS]
 
 
 def moved_words(moved: list[tuple[str, float]]) -> str:

@@ -179,7 +179,7 @@ def mot_golden(request):
         if not passed:
             # The first line is what `pytest -ra` shows: the motion as the test names it, then the verdict.
             lines = [line.replace(motion, given, 1) for line in lines]
-            verdict = f"{given}: MISMATCH: {summary.split('; report in ')[0]}"
+            verdict = f"MISMATCH {given}: {summary.split('; report in ')[0]}"
             pytest.fail("\n".join([verdict, *lines, f"report: {os.path.join(report, 'index.html')}"]), pytrace=False)
         return summary
 

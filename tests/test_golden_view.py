@@ -166,7 +166,8 @@ def test_view_changes_say_how_far_in_units_and_pixels():
 
 
 def test_a_turned_bone_is_named_before_what_hangs_from_it():
-    # A chain root → arm → hand → finger, seen from 2 m along -Z; the arm turns, so hand and finger move.
+    # A chain root → arm → hand → finger, seen from 2 m along -Z; the arm turns, so hand and finger move,
+    # the finger most.
     names = ["root", "arm", "hand", "finger"]
     parents = np.array([-1, 0, 1, 2])
     before = np.array([[[0, 0, 0], [0, 0.5, 0], [0.3, 0.5, 0], [0.4, 0.5, 0]]], dtype=np.float64)
@@ -175,9 +176,9 @@ def test_a_turned_bone_is_named_before_what_hangs_from_it():
     pose = np.eye(4)
     pose[2, 3] = 2.0
     moved = moved_bones(before, names, after, names, parents, pose[None], yfov=np.radians(35.0), size=(128, 128))
-    assert [name for name, _ in moved] == ["hand", "finger", "arm"]
-    assert moved[0][1] == pytest.approx(moved[1][1]) and moved[2][1] < moved[0][1]
-    assert moved_words(moved) == f"hand, finger, arm: up to {moved[0][1]:.1f} px"
+    assert [name for name, _ in moved] == ["arm", "hand", "finger"]          # the root stayed: not named
+    assert moved[0][1] == pytest.approx(moved[2][1]) and moved[0][1] > 1.0
+    assert moved_words(moved) == f"arm, hand, finger: up to {moved[0][1]:.1f} px"
     # Bones one side lacks are left out; nothing moved, nothing named.
     assert moved_bones(before, names, before[:, :3], names[:3], parents[:3], pose[None], yfov=0.6,
                        size=(128, 128)) == []

@@ -30,13 +30,14 @@ def loaded_once():
     load_pyrender("osmesa")
 
 
-def readme_example() -> tuple[str, str]:
-    """The README's example test and its ini lines, exactly as printed there."""
+def readme_example() -> tuple[str, str, list[str]]:
+    """The README's example test, its ini lines and the project's files, exactly as printed there."""
     text = (ROOT / "README.md").read_text()
     section = text[text.index("### Golden checks in your own pytest suite"):]
     python = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     toml = re.search(r"```toml\n(.*?)```", section, re.S).group(1)
-    return python, toml
+    tree = re.search(r"\n\n((?:    \S.*\n)+)\n```python", section).group(1)
+    return python, toml, [line.split()[0] for line in tree.splitlines()]
 
 
 def test_the_plugin_is_registered_for_pytest():
@@ -44,16 +45,19 @@ def test_the_plugin_is_registered_for_pytest():
 
 
 def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pytester):
-    python, toml = readme_example()
-    pytester.makefile(".toml", pyproject=toml)
-    pytester.mkdir("tests")
-    (pytester.path / "tests" / "test_motions.py").write_text(python)
-    for folder in ("motions", "skeletons"):
-        (pytester.path / "tests" / folder).mkdir()
-    motion = pytester.path / "tests" / "motions" / "trot.mot"
-    shutil.copy(ROOT / "assets/motions/wolf_trot.mot", motion)
-    shutil.copy(ROOT / "assets/skeletons/wolf.json", pytester.path / "tests" / "skeletons" / "wolf.json")
-    golden = pytester.path / "tests" / "golden-motions" / "trot"
+    python, toml, files = readme_example()
+    assert files == ["pyproject.toml", "motions/trot.mot", "skeletons/wolf.json", "tests/test_motions.py",
+                     "tests/golden-motions/"]
+    contents = {"pyproject.toml": toml, "tests/test_motions.py": python}
+    sources = {"motions/trot.mot": "assets/motions/wolf_trot.mot", "skeletons/wolf.json": "assets/skeletons/wolf.json"}
+    for name in files[:-1]:                        # the layout as the README draws it
+        (pytester.path / name).parent.mkdir(parents=True, exist_ok=True)
+        if name in contents:
+            (pytester.path / name).write_text(contents[name])
+        else:
+            shutil.copy(ROOT / sources[name], pytester.path / name)
+    motion = pytester.path / "motions" / "trot.mot"
+    golden = pytester.path / files[-1] / "trot"
 
     missing = pytester.runpytest()
     missing.assert_outcomes(failed=1)
@@ -65,8 +69,10 @@ def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pyte
     pytester.runpytest().assert_outcomes(passed=1)
 
     turned_neck(motion, motion, bone=7)
-    failed = pytester.runpytest()
+    failed = pytester.runpytest("-ra")
     failed.assert_outcomes(failed=1)
+    failed.stdout.fnmatch_lines(["FAILED tests/test_motions.py::test_trot - Failed: MISMATCH *"])   # cut at 80 columns
+    assert "MISMATCH ../motions/trot.mot: tail1, tail2, " in failed.stdout.str()   # the whole line, further up
     failed.stdout.fnmatch_lines(["*FAIL frame *", "*report: *mot-results*index.html*",
                                  "mot-preview: 1 motion checks failed; report: *index.html"])
     results = pytester.path / "mot-results"
