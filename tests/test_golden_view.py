@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import shutil
 import xml.etree.ElementTree as ET
@@ -183,3 +185,27 @@ def test_a_turned_bone_is_named_before_what_hangs_from_it():
     assert moved_bones(before, names, before[:, :3], names[:3], parents[:3], pose[None], yfov=0.6,
                        size=(128, 128)) == []
     assert moved_words([]) == ""
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_check_shows_a_progress_bar_on_a_terminal_and_none_under_q(tmp_path, quiet):
+    from preview.cli import main
+
+    golden = tmp_path / "golden"
+    assert run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "32x32",
+                    "--frames", "0,4").returncode == 0
+    terminal = Terminal()
+    with contextlib.redirect_stderr(terminal), contextlib.redirect_stdout(io.StringIO()):
+        code = main(["check", str(TROT), "--skeleton", str(WOLF), "--golden", str(golden), "--report",
+                     str(tmp_path / "r"), *(["-q"] if quiet else [])])
+    assert code == 0
+    shown = terminal.getvalue()
+    if quiet:
+        assert shown == ""
+    else:
+        assert "0/2 [" in shown and "frame/s" in shown, shown          # tqdm, cleared when done
