@@ -216,7 +216,9 @@ def check_meta(meta, path: str) -> None:
             close = difflib.get_close_matches(key, known, n=1)
             hint = f"did you mean {close[0]!r}?" if close else "expected one of " + ", ".join(known)
             raise GoldenError(f"unknown render setting {key!r}; {hint}", file=path, where=f"$.render.{key}")
-    for where, value in _numbers(meta, "$"):
+    # Each frame's joints are many (a long motion's thousands): _check_view checks them with numpy.
+    walked = {**meta, "frames": [{k: v for k, v in e.items() if k != "joints"} for e in meta["frames"]]}
+    for where, value in _numbers(walked, "$"):
         if not math.isfinite(value):
             raise GoldenError(f"expected a finite number, found {json.dumps(value)}", file=path, where=where)
     _check_view(meta, path)
@@ -236,9 +238,18 @@ def _check_view(meta: dict, path: str) -> None:
     bones = meta.get("bones")
     joints = [entry.get("joints") for entry in meta["frames"]]
     for i, entry in enumerate(joints):
-        if entry is not None and (bones is None or len(entry) != len(bones)):
+        if entry is None:
+            continue
+        if bones is None or len(entry) != len(bones):
             expected = "no joints without \"bones\"" if bones is None else f"{len(bones)} joints, one per bone"
             raise GoldenError(f"expected {expected}, found {len(entry)}", file=path, where=f"$.frames[{i}].joints")
+        try:
+            points = np.array(entry, dtype=np.float64)
+        except (TypeError, ValueError):
+            points = None
+        if points is None or points.shape != (len(bones), 3) or not np.isfinite(points).all():
+            raise GoldenError("expected [x, y, z] of finite numbers for each bone", file=path,
+                              where=f"$.frames[{i}].joints")
 
 
 def _numbers(node, where: str):

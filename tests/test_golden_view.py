@@ -209,3 +209,16 @@ def test_check_shows_a_progress_bar_on_a_terminal_and_none_under_q(tmp_path, qui
         assert shown == ""
     else:
         assert "0/2 [" in shown and "frame/s" in shown, shown          # tqdm, cleared when done
+
+
+def test_more_joints_than_golden_json_keeps_are_left_out_with_a_warning(tmp_path, monkeypatch):
+    import preview.cli.commands.check as check
+
+    monkeypatch.setattr(check, "MAX_RECORDED_JOINTS", 50)              # 2 frames of 29 bones are 58
+    golden = tmp_path / "golden"
+    proc = run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "32x32",
+                    "--frames", "0,4")
+    assert proc.returncode == 0 and "more joints than golden.json keeps (50)" in proc.stderr
+    meta = json.loads((golden / "golden.json").read_text())
+    assert "view" in meta and not any("joints" in f for f in meta["frames"])
+    assert run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "r").returncode == 0

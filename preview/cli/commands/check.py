@@ -62,9 +62,15 @@ def check_file(args) -> tuple[bool, list[str], str]:
         view = {k: getattr(args, k) for k in ("up", "scale") if getattr(args, k) is not None}
         extra = {**model_settings(args), "view": view_record(drawn.view), "bones": drawn.names,
                  "skeleton_sha256": skeleton_digest(drawn.skeleton)}
+        details = None
+        if drawn.joints.shape[0] * drawn.joints.shape[1] <= MAX_RECORDED_JOINTS:
+            details = [{"joints": np.round(joints, 6).tolist()} for joints in drawn.joints]
+        else:
+            warn(f"{args.motion}: {drawn.joints.shape[0]} frames of {drawn.joints.shape[1]} bones are more joints "
+                 f"than golden.json keeps ({MAX_RECORDED_JOINTS}); a check of this set cannot name the bones "
+                 f"that moved (fewer --frames can)")
         save_golden(args.golden, drawn.frames, times, options, motion=args.motion, skeleton=args.skeleton or "",
-                    view=view, renderer=gl_info(options.backend), extra=extra,
-                    frame_details=[{"joints": np.round(joints, 6).tolist()} for joints in drawn.joints])
+                    view=view, renderer=gl_info(options.backend), extra=extra, frame_details=details)
         said = f"updated golden set {args.golden}: {len(drawn.frames)} frames"
         return True, [said], said
     refuse_picture_options(args)
@@ -126,6 +132,11 @@ def check_file(args) -> tuple[bool, list[str], str]:
         lines.append(f"{args.motion}: report in {args.report}")
         summary += f"; report in {args.report}"
     return comparison.passed, lines, summary
+
+
+#: Joint positions (frames × bones) golden.json keeps for naming the bones that moved: about 8 MB of it,
+#: half of what a golden.json may be (preview.golden.MAX_META_BYTES).
+MAX_RECORDED_JOINTS = 100_000
 
 
 def skeleton_note(meta: dict, skeleton, given: str | None) -> str | None:
