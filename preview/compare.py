@@ -41,6 +41,7 @@ class FrameResult:
     changed_pixels: int = 0
     files: dict = field(default_factory=dict)
     box: list | None = None      # [left, top, right, bottom) of the pixels beyond tolerance, None if none
+    boxes: list = field(default_factory=list)   # the same for each place they cluster in, largest first
 
 
 @dataclass
@@ -85,7 +86,32 @@ def compare_images(expected, actual, *, index: int = 0, tolerance: int = DEFAULT
     ssim = (float(structural_similarity(e, a, channel_axis=2, data_range=255))
             if min(e.shape[:2]) >= 7 else float(changed == 0))
     passed = share <= max_share and ssim >= min_ssim
-    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed, box=changed_box(diff > tolerance))
+    mask = diff > tolerance
+    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed, box=changed_box(mask),
+                       boxes=changed_places(mask))
+
+
+#: Changed pixels closer than this many pixels are one place; a report names at most PLACES of them.
+PLACE_GAP, PLACES = 3, 4
+
+
+def changed_places(mask: np.ndarray) -> list[list[int]]:
+    """:func:`changed_box` of each place the True pixels of ``mask`` cluster in (pixels within
+    :data:`PLACE_GAP` of each other), the largest first, at most :data:`PLACES` (the rest in the last):
+    a turned head and its shadow on the floor are two places."""
+    from scipy import ndimage
+
+    if not mask.any():
+        return []
+    labels, count = ndimage.label(ndimage.binary_dilation(mask, iterations=PLACE_GAP))
+    labels = np.where(mask, labels, 0)
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
+    order = [int(i) + 1 for i in np.argsort(-sizes, kind="stable") if sizes[i]]
+    kept, rest = order[:PLACES - 1], order[PLACES - 1:]
+    places = [changed_box(labels == label) for label in kept]
+    if rest:
+        places.append(changed_box(np.isin(labels, rest)))
+    return places
 
 
 def changed_box(mask: np.ndarray) -> list[int] | None:
@@ -126,15 +152,15 @@ def diff_image(expected, actual, tolerance: int = DEFAULT_TOLERANCE) -> np.ndarr
     faint = (diff > 0) & (diff <= tolerance)
     out[faint] = out[faint] * 0.6 + magenta * 0.4
     out[diff > tolerance] = magenta
-    box = changed_box(diff > tolerance)
-    if box is not None:      # a frame one pixel outside what changed, so a small change is found at a glance
-        height, width = diff.shape
+    # A frame one pixel outside each place that changed, so a small change is found at a glance.
+    height, width = diff.shape
+    frame = np.zeros(diff.shape, dtype=bool)
+    for box in changed_places(diff > tolerance):
         left, top = max(box[0] - 1, 0), max(box[1] - 1, 0)
         right, bottom = min(box[2], width - 1), min(box[3], height - 1)
-        frame = np.zeros(diff.shape, dtype=bool)
         frame[top:bottom + 1, [left, right]] = True
         frame[[top, bottom], left:right + 1] = True
-        out[frame & ~(diff > tolerance)] = BOX_COLOR
+    out[frame & ~(diff > tolerance)] = BOX_COLOR
     return out.astype(np.uint8)
 
 
@@ -209,7 +235,10 @@ def frame_words(frame: dict, tolerance: int) -> str:
     """A failing frame of a summary (:func:`summary_dict`) in words: how much changed, and where."""
     words = (f"{frame['share']:.3%} of pixels differ by more than {tolerance} (max {frame['max_diff']}), "
              f"SSIM {frame['ssim']:.4f}")
-    box = frame.get("box")
-    if box:
-        words += f", within x {box[0]}..{box[2] - 1}, y {box[1]}..{box[3] - 1}"
+    places = frame.get("boxes") or ([frame["box"]] if frame.get("box") else [])
+    said = [f"x {b[0]}..{b[2] - 1}, y {b[1]}..{b[3] - 1}" for b in places]
+    if len(said) == 1:
+        words += f", within {said[0]}"
+    elif said:
+        words += f", in {len(said)} places: {'; '.join(said)}"
     return words

@@ -71,6 +71,12 @@ def test_the_changed_pixels_are_boxed_on_the_diff_and_in_the_result():
     assert tuple(d[12, 32]) == (255, 0, 255) and tuple(d[5, 5]) != BOX_COLOR
     assert compare_images(expected, expected).box is None
     assert "within x 30..34, y 10..13" in verdict_lines(compare_sequences([expected], [actual]))[0]
+    actual[30:32, 5:9] = 0                                     # and a second place, far from the first (a shadow)
+    result = compare_images(expected, actual)
+    assert result.box == [5, 10, 35, 32] and result.boxes == [[30, 10, 35, 14], [5, 30, 9, 32]]
+    assert tuple(diff_image(expected, actual)[29, 4]) == BOX_COLOR
+    assert "in 2 places: x 30..34, y 10..13; x 5..8, y 30..31" in \
+        verdict_lines(compare_sequences([expected], [actual]))[0]
 
 
 def test_report_writes_expected_actual_diff_and_summaries(tmp_path):
