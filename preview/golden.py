@@ -224,17 +224,38 @@ def check_meta(meta, path: str) -> None:
     _check_view(meta, path)
 
 
+def _check_recorded_view(view: dict, frames: int, path: str) -> None:
+    """A recorded view a renderer can draw under: a camera position per frame or one, a rotation,
+    clip planes in order, a floor that is not inside out."""
+    camera = view["camera"]
+    count = len(camera["positions"])
+    wanted = frames if camera["follow"] else 1
+    if count != wanted:
+        how = f"one per frame ({frames})" if camera["follow"] else "one (the camera stood still)"
+        raise GoldenError(f"expected {how} camera position, found {count}", file=path, where="$.view.camera.positions")
+    axes = np.asarray(camera["orientation"], dtype=np.float64)
+    if not np.allclose(axes @ axes.T, np.eye(3), atol=1e-6) or np.linalg.det(axes) < 0:
+        raise GoldenError("expected a rotation (orthonormal rows, determinant 1)", file=path,
+                          where="$.view.camera.orientation")
+    if not camera["zfar"] > camera["znear"]:
+        raise GoldenError(f"expected a far plane beyond the near one ({camera['znear']:g}), found "
+                          f"{camera['zfar']:g}", file=path, where="$.view.camera.zfar")
+    ground = view.get("ground")
+    if ground is not None:
+        if not all(a < b for a, b in zip(ground["from"], ground["to"])):
+            raise GoldenError("expected each of the floor's far corner's x, z beyond its near one's", file=path,
+                              where="$.view.ground.to")
+        if ground.get("horizon") is not None and not ground["horizon"] >= 0:
+            raise GoldenError(f"expected a distance at least 0, found {ground['horizon']:g}", file=path,
+                              where="$.view.ground.horizon")
+
+
 def _check_view(meta: dict, path: str) -> None:
     """What the schema cannot say of a recorded view and the bones' joints: that the counts agree."""
     frames = len(meta["frames"])
-    camera = meta.get("view", {}).get("camera")
-    if camera is not None:
-        count = len(camera["positions"])
-        wanted = frames if camera["follow"] else 1
-        if count != wanted:
-            how = f"one per frame ({frames})" if camera["follow"] else "one (the camera stood still)"
-            raise GoldenError(f"expected {how} camera position, found {count}", file=path,
-                              where="$.view.camera.positions")
+    view = meta.get("view")
+    if view is not None:
+        _check_recorded_view(view, frames, path)
     bones = meta.get("bones")
     joints = [entry.get("joints") for entry in meta["frames"]]
     for i, entry in enumerate(joints):

@@ -128,13 +128,26 @@ def test_another_skeleton_by_content_gets_a_note_and_the_same_one_renamed_does_n
     assert "the skeleton differs" in ET.parse(junit).getroot().find("testcase/failure").get("message")
 
 
-def test_a_recorded_view_that_does_not_fit_its_frames_is_one_line(trot_set, tmp_path):
+@pytest.mark.parametrize("where, value, said", [
+    (("camera", "positions"), [[0.0, 0.5, 3.0]] * 2, "expected one (the camera stood still) camera position"),
+    (("camera", "orientation"), [[0, 0, 0]] * 3, "expected a rotation"),
+    (("camera", "zfar"), 0.001, "expected a far plane beyond the near one"),
+    (("ground", "to"), [-1e12, -1e12], "far corner"),
+    (("ground", "horizon"), -5, "expected a distance at least 0"),
+    (("joints", "subdivisions"), 9, "at most 4"),
+    (("light",), [1, 2], "3 numbers"),
+])
+def test_a_recorded_view_no_renderer_can_draw_under_is_one_line(trot_set, tmp_path, where, value, said):
     golden = copied(trot_set, tmp_path)
     meta = json.loads((golden / "golden.json").read_text())
-    meta["view"]["camera"]["positions"].append([0.0, 0.0, 3.0])
+    node = meta["view"]
+    for key in where[:-1]:
+        node = node[key]
+    node[where[-1]] = value
     (golden / "golden.json").write_text(json.dumps(meta))
-    proc = run_main("check", TROT, "--skeleton", WOLF, "--golden", golden)
-    assert_one_line_error(proc, "golden.json", "$.view.camera.positions", "camera position")
+    proc = run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "r")
+    assert_one_line_error(proc, "golden.json", "$.view." + ".".join(where), said)
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.mark.parametrize("argv, said", [
