@@ -309,8 +309,9 @@ def _frame_section(frame: dict, summary: dict, directory: str) -> str:
     for kind in FRAME_KINDS:
         name = os.path.basename(str(frame.get("files", {}).get(kind, "")))
         pictures[kind] = _data_uri(os.path.join(directory, name)) if name else None
-    head = (f'<h4>frame {label}: {frame["share"]:.3%} of pixels differ by more than {summary["tolerance"]} '
-            f'levels (max {frame["max_diff"]}), SSIM {frame["ssim"]:.4f}</h4>')
+    from .compare import frame_words
+
+    head = f'<h4>frame {label}: {html.escape(frame_words(frame, summary["tolerance"]))}</h4>'
     if not all(pictures.values()):
         missing = ", ".join(k for k, v in pictures.items() if not v)
         return f'<div class="frame">{head}<p class="error">missing pictures: {missing}</p></div>'
