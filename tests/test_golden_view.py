@@ -235,3 +235,25 @@ def test_more_joints_than_golden_json_keeps_are_left_out_with_a_warning(tmp_path
     meta = json.loads((golden / "golden.json").read_text())
     assert "view" in meta and not any("joints" in f for f in meta["frames"])
     assert run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--report", tmp_path / "r").returncode == 0
+
+
+@pytest.mark.parametrize("follow", [False, True])
+def test_a_view_comes_back_exactly_from_its_json(follow):
+    from preview.render import RenderOptions, _plan
+    from preview.render.view import pinned_view, view_record
+    from support.synthetic import walker
+
+    positions, parents, colors = walker(40, 21)
+    options = RenderOptions(size=(96, 64), azimuth=30.0, follow=follow)
+    view = _plan(positions, parents, colors, None, options)
+    back = pinned_view(view, json.loads(json.dumps(view_record(view))), options)
+    assert len(back.poses) == (40 if follow else 1)
+    for name in ("poses", "radii", "light"):
+        assert np.array_equal(getattr(back, name), getattr(view, name)), name
+    for name in ("yfov", "znear", "zfar", "figure_depth", "ground_y", "sphere_subdivisions", "horizon_reach"):
+        assert getattr(back, name) == getattr(view, name), name
+    assert np.array_equal(back.ground.vertices, view.ground.vertices) and np.array_equal(back.ground.uv, view.ground.uv)
+    assert all(np.array_equal(a, b) for a, b in zip(back.horizon, view.horizon))
+    # Recorded for another figure, the camera and floor still come back; the radii are the figure's own.
+    other = dict(view_record(view), joints={**view_record(view)["joints"], "radii": [0.1, 0.2]})
+    assert np.array_equal(pinned_view(view, other, options).radii, view.radii)
