@@ -7,8 +7,9 @@ frames and a ``summary.json`` naming the motion (with its SHA-256), the
 golden set and each golden frame's file (:func:`check_details`). After a
 person has looked at the report and agrees with the new pictures,
 ``check … --accept-failing`` copies exactly those pictures over the golden
-frames they were compared with; passing frames and passing motions are left
-alone, and nothing is rendered. It refuses when the motion or the golden set
+frames they were compared with, and those frames' joints in golden.json
+(what a later check names the moved bones from) with them; passing frames
+and passing motions are left alone, and nothing is rendered. It refuses when the motion or the golden set
 changed since the report was written (the pictures would no longer be what
 was reviewed), and when the failure was not frame by frame (a different
 frame count or size: that needs ``--update``).
@@ -17,6 +18,7 @@ frame count or size: that needs ``--update``).
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 
 from .report import ReportError
@@ -41,6 +43,20 @@ def check_details(motion: str, skeleton: str | None, golden: str, meta: dict) ->
     """What a failing check's ``summary.json`` records so that its frames can be accepted later."""
     return {"motion": motion, "motion_sha256": file_digest(motion), "skeleton": skeleton, "golden": golden,
             "golden_frames": [{"time": e["time"], "file": e["file"]} for e in meta["frames"]]}
+
+
+def _with_accepted_joints(meta: dict, summary: dict, indices: list[int]) -> dict | None:
+    """``meta`` with the accepted frames' joints (the report's ``actual_joints``) in place of the old
+    ones, so that a later check names the bones that moved from the accepted pose; None when there is
+    nothing to replace (a set without joints, a report of other bones)."""
+    joints = summary.get("actual_joints")
+    if (not isinstance(joints, dict) or summary.get("bones") != meta.get("bones") or not meta.get("bones")
+            or any(str(i) not in joints or "joints" not in meta["frames"][i] for i in indices)):
+        return None
+    frames = [dict(entry) for entry in meta["frames"]]
+    for i in indices:
+        frames[i]["joints"] = joints[str(i)]
+    return {**meta, "frames": frames}
 
 
 def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
@@ -96,8 +112,10 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
         plan.append((source, target, str(frame.get("label", frame["index"]))))
     if not plan:
         return f"nothing to accept: no failing frame in {directory}"
+    from .golden import GOLDEN_FILE
     from .swap import atomic_output
 
+    recorded = _with_accepted_joints(meta, summary, [int(f["index"]) for f in summary["frames"] if not f["passed"]])
     outputs = []
     try:
         for source, target, _ in plan:   # every frame written beside its target before the first is replaced
@@ -106,6 +124,11 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
             outputs.append(atomic_output(target, suffix=".png"))
             with open(outputs[-1].path, "wb") as fh:
                 fh.write(data)
+        if recorded is not None:         # golden.json with the accepted frames' joints, likewise
+            outputs.append(atomic_output(os.path.join(golden, GOLDEN_FILE), suffix=".json"))
+            with open(outputs[-1].path, "w") as fh:
+                json.dump(recorded, fh, indent=2)
+                fh.write("\n")
         for output in outputs:
             output.commit()
     except BaseException:

@@ -39,7 +39,7 @@ def pictures(directory):
 def test_only_the_failing_frames_are_replaced_and_nothing_is_rendered(failed_check, monkeypatch):
     common, golden, report = failed_check
     before = {name: pictures(golden / name) for name in ("idle", "alert")}
-    meta = (golden / "idle" / "golden.json").read_bytes()
+    meta = json.loads((golden / "idle" / "golden.json").read_text())
 
     def no_rendering(*args, **kwargs):
         raise AssertionError("--accept-failing rendered a frame")
@@ -56,7 +56,12 @@ def test_only_the_failing_frames_are_replaced_and_nothing_is_rendered(failed_che
     assert after["frame_0000.png"] == before["idle"]["frame_0000.png"]
     assert after["frame_0001.png"] == before["idle"]["frame_0001.png"]
     assert pictures(golden / "alert") == before["alert"]
-    assert (golden / "idle" / "golden.json").read_bytes() == meta
+    # golden.json: the same but for the accepted frame's joints, now the pose that was accepted.
+    accepted = json.loads((golden / "idle" / "golden.json").read_text())
+    summary = json.loads((report / "idle" / "summary.json").read_text())
+    assert accepted["frames"][2]["joints"] == summary["actual_joints"]["2"] != meta["frames"][2]["joints"]
+    accepted["frames"][2]["joints"] = meta["frames"][2]["joints"]
+    assert accepted == meta
     assert not list(golden.rglob("*.part"))
     monkeypatch.undo()
     again = run_main("check", *common, "--report", report)

@@ -113,9 +113,12 @@ def check_file(args) -> tuple[bool, list[str], str]:
     if note:
         notes.append(note)
     if not comparison.passed:
+        # The failing frames' joints, for --accept-failing to record with their pictures.
+        joints = {str(f.index): np.round(drawn.joints[f.index], 6).tolist() for f in comparison.failed}
         write_report(comparison, expected, actual, args.report, labels,
                      extra={**check_details(args.motion, args.skeleton, args.golden, meta), "renderer": renderer,
-                            "golden_renderer": meta.get("renderer"), "notes": notes})
+                            "golden_renderer": meta.get("renderer"), "notes": notes, "bones": drawn.names,
+                            "actual_joints": joints})
     verdicts = verdict_lines(comparison, labels)
     lines = [f"{args.motion}: {line}" for line in verdicts]
     summary = verdicts[-1].split(": ", 1)[1]
