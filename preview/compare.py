@@ -40,6 +40,8 @@ class FrameResult:
     passed: bool
     changed_pixels: int = 0
     files: dict = field(default_factory=dict)
+    box: list | None = None      # [left, top, right, bottom) of the pixels beyond tolerance, None if none
+    boxes: list = field(default_factory=list)   # the same for each place they cluster in, largest first
 
 
 @dataclass
@@ -52,6 +54,12 @@ class Comparison:
     tolerance: int = DEFAULT_TOLERANCE
     max_share: float = DEFAULT_MAX_SHARE
     min_ssim: float = DEFAULT_MIN_SSIM
+    #: What else a check found, one sentence each (the view it fits now is not the recorded one); any fails it.
+    findings: list[str] = field(default_factory=list)
+    #: ``[bone, pixels]`` of the bones that moved between golden and actual, most first.
+    moved: list = field(default_factory=list)
+    #: "head, neck: up to 14 px": the first of :attr:`moved`, in words ("" for none).
+    moved_text: str = ""
 
     @property
     def failed(self) -> list[FrameResult]:
@@ -78,7 +86,41 @@ def compare_images(expected, actual, *, index: int = 0, tolerance: int = DEFAULT
     ssim = (float(structural_similarity(e, a, channel_axis=2, data_range=255))
             if min(e.shape[:2]) >= 7 else float(changed == 0))
     passed = share <= max_share and ssim >= min_ssim
-    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed)
+    mask = diff > tolerance
+    return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed, box=changed_box(mask),
+                       boxes=changed_places(mask))
+
+
+#: Changed pixels closer than this many pixels are one place; a report names at most PLACES of them.
+PLACE_GAP, PLACES = 3, 4
+
+
+def changed_places(mask: np.ndarray) -> list[list[int]]:
+    """:func:`changed_box` of each place the True pixels of ``mask`` cluster in (pixels within
+    :data:`PLACE_GAP` of each other), the largest first, at most :data:`PLACES` (the rest in the last):
+    a turned head and its shadow on the floor are two places."""
+    from scipy import ndimage
+
+    if not mask.any():
+        return []
+    labels, count = ndimage.label(ndimage.binary_dilation(mask, iterations=PLACE_GAP))
+    labels = np.where(mask, labels, 0)
+    sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
+    order = [int(i) + 1 for i in np.argsort(-sizes, kind="stable") if sizes[i]]
+    kept, rest = order[:PLACES - 1], order[PLACES - 1:]
+    places = [changed_box(labels == label) for label in kept]
+    if rest:
+        places.append(changed_box(np.isin(labels, rest)))
+    return places
+
+
+def changed_box(mask: np.ndarray) -> list[int] | None:
+    """``[left, top, right, bottom]`` (right and bottom exclusive) of the True pixels of ``mask`` (H, W),
+    None when there are none."""
+    rows, columns = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if not rows.size:
+        return None
+    return [int(columns[0]), int(rows[0]), int(columns[-1]) + 1, int(rows[-1]) + 1]
 
 
 def compare_sequences(expected: list, actual: list, **options) -> Comparison:
@@ -110,7 +152,20 @@ def diff_image(expected, actual, tolerance: int = DEFAULT_TOLERANCE) -> np.ndarr
     faint = (diff > 0) & (diff <= tolerance)
     out[faint] = out[faint] * 0.6 + magenta * 0.4
     out[diff > tolerance] = magenta
+    # A frame one pixel outside each place that changed, so a small change is found at a glance.
+    height, width = diff.shape
+    frame = np.zeros(diff.shape, dtype=bool)
+    for box in changed_places(diff > tolerance):
+        left, top = max(box[0] - 1, 0), max(box[1] - 1, 0)
+        right, bottom = min(box[2], width - 1), min(box[3], height - 1)
+        frame[top:bottom + 1, [left, right]] = True
+        frame[[top, bottom], left:right + 1] = True
+    out[frame & ~(diff > tolerance)] = BOX_COLOR
     return out.astype(np.uint8)
+
+
+#: The rectangle around the changed pixels on a diff picture: a blue that neither grey nor magenta is.
+BOX_COLOR = (0, 120, 255)
 
 
 def write_report(comparison: Comparison, expected: list, actual: list, report_dir: str,
@@ -153,7 +208,9 @@ def summary_dict(comparison: Comparison, labels: list | None = None) -> dict:
         frames.append(d)
     return {"passed": comparison.passed, "problem": comparison.problem,
             "tolerance": comparison.tolerance, "max_share": comparison.max_share, "min_ssim": comparison.min_ssim,
-            "frames_compared": len(comparison.frames), "frames_failed": len(comparison.failed), "frames": frames}
+            "frames_compared": len(comparison.frames), "frames_failed": len(comparison.failed),
+            "findings": list(comparison.findings), "moved": [list(m) for m in comparison.moved],
+            "moved_text": comparison.moved_text, "frames": frames}
 
 
 def verdict_lines(comparison: Comparison, labels: list | None = None) -> list[str]:
@@ -161,12 +218,27 @@ def verdict_lines(comparison: Comparison, labels: list | None = None) -> list[st
     lines = []
     if comparison.problem:
         lines.append(f"FAIL {comparison.problem}")
+    if comparison.moved_text and not comparison.passed:
+        lines.append(f"FAIL moved most: {comparison.moved_text}")
     for r in comparison.failed:
         label = labels[r.index] if labels else r.index
         where = f" — diff {r.files['diff']}" if "diff" in r.files else ""
-        lines.append(f"FAIL frame {label}: {r.share:.3%} of pixels differ by more than {comparison.tolerance} "
-                     f"(max {r.max_diff}), SSIM {r.ssim:.4f}{where}")
+        lines.append(f"FAIL frame {label}: {frame_words(asdict(r), comparison.tolerance)}{where}")
+    lines.extend(f"FAIL view: {finding}" for finding in comparison.findings)
     verdict = "match" if comparison.passed else "MISMATCH"
     lines.append(f"{verdict}: {len(comparison.frames) - len(comparison.failed)}/{len(comparison.frames)} frames "
                  f"within tolerance")
     return lines
+
+
+def frame_words(frame: dict, tolerance: int) -> str:
+    """A failing frame of a summary (:func:`summary_dict`) in words: how much changed, and where."""
+    words = (f"{frame['share']:.3%} of pixels differ by more than {tolerance} (max {frame['max_diff']}), "
+             f"SSIM {frame['ssim']:.4f}")
+    places = frame.get("boxes") or ([frame["box"]] if frame.get("box") else [])
+    said = [f"x {b[0]}..{b[2] - 1}, y {b[1]}..{b[3] - 1}" for b in places]
+    if len(said) == 1:
+        words += f", within {said[0]}"
+    elif said:
+        words += f", in {len(said)} places: {'; '.join(said)}"
+    return words

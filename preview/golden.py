@@ -7,12 +7,20 @@ A golden directory holds ``golden.json`` and one PNG per frame::
      "render": {"size": [160, 160], "azimuth": 0.0, "elevation": 15.0, "distance": null,
                 "zoom": 1.0, "follow": false, "ground": true, "backend": "osmesa",
                 "horizon": true, "antialias": "fxaa"},
-     "frames": [{"time": 0.0, "file": "frame_0000.png"}, ...],
+     "frames": [{"time": 0.0, "file": "frame_0000.png", "joints": [[x, y, z], ...]}, ...],
+     "bones": ["pelvis", ...], "skeleton_sha256": "…",
+     "view": {"camera": {"follow": false, "positions": [[x, y, z]], ...}, "light": [...],
+              "joints": {"radii": [...], ...}, "ground": {"height": ..., ...}},
      "renderer": {"vendor": "Mesa/X.org", "renderer": "llvmpipe (LLVM 15.0.6, 256 bits)",
                   "version": "4.5 (Core Profile) Mesa 22.3.6", "mesa": "22.3.6"}}
 
 ``render`` and each frame's ``time`` (motion frame, fractions allowed) are
 what a check renders with, so a check cannot silently use other settings.
+``view`` is the view the frames were drawn under (camera, light, joint
+radii, floor: :func:`preview.render.view.view_record`); a check draws under
+it, so a changed bone changes only the pixels around it. ``bones`` and each
+frame's ``joints`` let a check name the bones that moved; sets without them
+(older ones) are still read.
 """
 
 from __future__ import annotations
@@ -65,7 +73,7 @@ def options_from_settings(settings: dict):
 
 def save_golden(directory: str, frames: list[np.ndarray], times, options, *, motion: str = "",
                 skeleton: str = "", view: dict | None = None, renderer: dict | None = None,
-                extra: dict | None = None) -> list[str]:
+                extra: dict | None = None, frame_details: list[dict] | None = None) -> list[str]:
     """Write a golden set: PNGs and golden.json in a new directory beside ``directory``, which then
     replaces it in one rename (:func:`preview.swap.atomic_output`).
 
@@ -77,6 +85,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     picture), kept as ``"skeleton_view"``. ``renderer``: the GL strings of what
     drew them (:func:`preview.glinfo.gl_info`), kept as ``"renderer"``.
     ``extra``: more top-level keys (``"model"``: what ``--model`` drew).
+    ``frame_details``: more keys for each frame's entry (``"joints"``: the drawn bones there).
     """
     from PIL import Image
 
@@ -90,7 +99,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
             for i, (frame, time) in enumerate(zip(frames, times)):
                 name = f"frame_{i:04d}.png"
                 Image.fromarray(np.asarray(frame, np.uint8)).save(os.path.join(staging, name), format="PNG")
-                entries.append({"time": float(time), "file": name})
+                entries.append({"time": float(time), "file": name, **(frame_details[i] if frame_details else {})})
                 names.append(name)
             meta = {"format": FORMAT, "motion": os.path.basename(motion), "skeleton": os.path.basename(skeleton),
                     "render": render_settings(options), "frames": entries, **(extra or {})}
@@ -207,9 +216,61 @@ def check_meta(meta, path: str) -> None:
             close = difflib.get_close_matches(key, known, n=1)
             hint = f"did you mean {close[0]!r}?" if close else "expected one of " + ", ".join(known)
             raise GoldenError(f"unknown render setting {key!r}; {hint}", file=path, where=f"$.render.{key}")
-    for where, value in _numbers(meta, "$"):
+    # Each frame's joints are many (a long motion's thousands): _check_view checks them with numpy.
+    walked = {**meta, "frames": [{k: v for k, v in e.items() if k != "joints"} for e in meta["frames"]]}
+    for where, value in _numbers(walked, "$"):
         if not math.isfinite(value):
             raise GoldenError(f"expected a finite number, found {json.dumps(value)}", file=path, where=where)
+    _check_view(meta, path)
+
+
+def _check_recorded_view(view: dict, frames: int, path: str) -> None:
+    """A recorded view a renderer can draw under: a camera position per frame or one, a rotation,
+    clip planes in order, a floor that is not inside out."""
+    camera = view["camera"]
+    count = len(camera["positions"])
+    wanted = frames if camera["follow"] else 1
+    if count != wanted:
+        how = f"one per frame ({frames})" if camera["follow"] else "one (the camera stood still)"
+        raise GoldenError(f"expected {how} camera position, found {count}", file=path, where="$.view.camera.positions")
+    axes = np.asarray(camera["orientation"], dtype=np.float64)
+    if not np.allclose(axes @ axes.T, np.eye(3), atol=1e-6) or np.linalg.det(axes) < 0:
+        raise GoldenError("expected a rotation (orthonormal rows, determinant 1)", file=path,
+                          where="$.view.camera.orientation")
+    if not camera["zfar"] > camera["znear"]:
+        raise GoldenError(f"expected a far plane beyond the near one ({camera['znear']:g}), found "
+                          f"{camera['zfar']:g}", file=path, where="$.view.camera.zfar")
+    ground = view.get("ground")
+    if ground is not None:
+        if not all(a < b for a, b in zip(ground["from"], ground["to"])):
+            raise GoldenError("expected each of the floor's far corner's x, z beyond its near one's", file=path,
+                              where="$.view.ground.to")
+        if ground.get("horizon") is not None and not ground["horizon"] >= 0:
+            raise GoldenError(f"expected a distance at least 0, found {ground['horizon']:g}", file=path,
+                              where="$.view.ground.horizon")
+
+
+def _check_view(meta: dict, path: str) -> None:
+    """What the schema cannot say of a recorded view and the bones' joints: that the counts agree."""
+    frames = len(meta["frames"])
+    view = meta.get("view")
+    if view is not None:
+        _check_recorded_view(view, frames, path)
+    bones = meta.get("bones")
+    joints = [entry.get("joints") for entry in meta["frames"]]
+    for i, entry in enumerate(joints):
+        if entry is None:
+            continue
+        if bones is None or len(entry) != len(bones):
+            expected = "no joints without \"bones\"" if bones is None else f"{len(bones)} joints, one per bone"
+            raise GoldenError(f"expected {expected}, found {len(entry)}", file=path, where=f"$.frames[{i}].joints")
+        try:
+            points = np.array(entry, dtype=np.float64)
+        except (TypeError, ValueError):
+            points = None
+        if points is None or points.shape != (len(bones), 3) or not np.isfinite(points).all():
+            raise GoldenError("expected [x, y, z] of finite numbers for each bone", file=path,
+                              where=f"$.frames[{i}].joints")
 
 
 def _numbers(node, where: str):
