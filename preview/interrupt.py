@@ -58,6 +58,18 @@ def arm() -> None:
         signal.signal(signum, _handler)
 
 
+def catch(signum: int):
+    """Handle ``signum`` as SIGINT and SIGTERM are (e.g. SIGHUP, for a command that runs until stopped);
+    returns its handler before, for the caller to put back. A signal the process ignores (started
+    under ``nohup``) stays ignored. Main thread only; elsewhere nothing happens (returns None)."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signum)
+    if previous != signal.SIG_IGN:
+        signal.signal(signum, _handler)
+    return previous
+
+
 def deliver() -> None:
     """From here on a signal raises KeyboardInterrupt; one that came earlier is raised now."""
     global _live, _pending, _raised

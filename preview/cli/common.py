@@ -16,7 +16,7 @@ from ..errors import MotFormatError, PreviewError, UsageError
 from ..log import logger
 from ..log import warn as log_warn
 from ..mot import Motion, read_mot
-from ..oserror import one_line
+from ..oserror import describe, one_line
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -31,12 +31,17 @@ class StderrWarnings(logging.Handler):
     def __init__(self, motion: str | None = None):
         super().__init__(logging.WARNING)
         self.motion = motion
+        self.held: list[str] | None = None      # lines kept back instead of printed (holding_warnings)
 
     def emit(self, record: logging.LogRecord) -> None:
         message = record.getMessage()
         if self.motion and not message.startswith(self.motion):
             message = f"{self.motion}: {message}"
-        print(f"{PROG}: warning: {one_line(message)}", file=sys.stderr)
+        line = f"{PROG}: warning: {one_line(message)}"
+        if self.held is not None:
+            self.held.append(line)
+        else:
+            print(line, file=sys.stderr)
 
 
 def _installed() -> StderrWarnings | None:
@@ -61,6 +66,26 @@ def printing_warnings(motion: str | None = None):
         yield handler
     finally:
         logger.removeHandler(handler)
+
+
+@contextlib.contextmanager
+def holding_warnings():
+    """Within it, the warning lines :func:`printing_warnings` would print are kept in the list it
+    yields instead, for the caller to print or drop (``watch``: a failed render says one line)."""
+    with printing_warnings() as handler:
+        previous, handler.held = handler.held, []
+        try:
+            yield handler.held
+        finally:
+            handler.held = previous
+
+
+def failure_line(exc: BaseException) -> str:
+    """The one stderr line of a command's :class:`PreviewError` or ``OSError``."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{PROG}: {one_line(where + describe(exc))}"
+    return f"{PROG}: {one_line(str(exc))}"      # a newline in a path stays on the line
 
 
 def warn(message: str) -> None:

@@ -11,16 +11,16 @@ import os
 import sys
 
 from ..errors import PreviewError
-from ..oserror import describe, one_line
-from .commands import archive, check, encode, export, inspect, render, report, skeleton
-from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, printing_warnings
+from .commands import archive, check, encode, export, inspect, render, report, skeleton, watch
+from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, failure_line, printing_warnings
 from .parser import SUBCOMMANDS, build_parser
 
 #: The parser's ``func`` names → the functions that run them.
 COMMANDS = {f.__name__: f for f in (
     inspect.cmd_info, inspect.cmd_dump, render.cmd_render, check.cmd_check, report.cmd_report,
     report.cmd_report_merge, export.cmd_export, encode.cmd_encode, skeleton.cmd_skeleton,
-    skeleton.cmd_skeleton_show, skeleton.cmd_skeleton_convert, archive.cmd_list, archive.cmd_unpack)}
+    skeleton.cmd_skeleton_show, skeleton.cmd_skeleton_convert, archive.cmd_list, archive.cmd_unpack,
+    watch.cmd_watch)}
 
 
 def main(argv=None) -> int:
@@ -42,7 +42,7 @@ def main(argv=None) -> int:
         with printing_warnings():      # the library's warnings, as this command's, while it runs
             return COMMANDS[args.func](args)
     except PreviewError as exc:
-        print(f"{PROG}: {one_line(str(exc))}", file=sys.stderr)   # a newline in a path stays on the line
+        print(failure_line(exc), file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:
         # The reader of stdout went away (e.g. `| head`): not an error of ours.
@@ -51,8 +51,7 @@ def main(argv=None) -> int:
     except OSError as exc:
         # A write that failed midway (full disk, a vanished directory): the writer has
         # already removed its temporary file and left any earlier output alone.
-        where = f"{exc.filename}: " if exc.filename else ""
-        print(f"{PROG}: {one_line(where + describe(exc))}", file=sys.stderr)
+        print(failure_line(exc), file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

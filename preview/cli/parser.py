@@ -66,7 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                             "all entries of an MD are drawn, --entry N draws entry N alone")
         p.add_argument("--bones", action="store_true", help="with --model: draw the stick figure over the mesh")
 
-    def output_args(p):
+    def output_args(p, batch=True):
         skeleton_args(p)
         model_args(p)
         p.add_argument("-o", "--output", metavar="PATH",
@@ -78,7 +78,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--sheet", type=int, metavar="N",
                        help="write one PNG of N evenly spaced frames in a grid, captioned with frame numbers")
         p.add_argument("--labels", action="store_true", help="write each bone's name next to its joint")
-        jobs_arg(p)
+        if batch:
+            jobs_arg(p)
         camera_args(p)
         p.add_argument("--loop", dest="loop", action="store_true", default=None,
                        help="GIF, WebP and APNG loop forever (default: the motion's loop flag)")
@@ -146,6 +147,18 @@ def build_parser() -> argparse.ArgumentParser:
                                       "(the default command)")
     motion_args(p, several=True)
     output_args(p)
+
+    from ..serve import DEFAULT_PORT
+    from ..watch import SETTLE_S
+    p = command("watch", "cmd_watch", "render a motion, then again whenever the motion, the skeleton or the model "
+                                    "changes (a process that stays: no start-up after the first)")
+    motion_args(p)
+    output_args(p, batch=False)
+    p.add_argument("--settle", type=float, default=SETTLE_S, metavar="SECONDS",
+                   help=f"read a changed file once it has been still this long (default {SETTLE_S:g})")
+    p.add_argument("--serve", type=int, nargs="?", const=DEFAULT_PORT, metavar="PORT",
+                   help=f"also show the latest output on a page at http://127.0.0.1:PORT/ that reloads itself "
+                        f"(default port {DEFAULT_PORT}; 0: any free one)")
 
     p = command("check", "cmd_check", "render and compare against a golden frame set (exit 1 on mismatch)")
     motion_args(p, several=True)

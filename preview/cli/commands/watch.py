@@ -1,0 +1,117 @@
+"""``watch``: render, then render again whenever an input changes (preview.watch), one line each.
+
+    argv ──▶ the render's arguments ──preview.watch: watch_inputs──▶ render_file, again and again
+         ──▶ a line per render on stderr (and, with --serve, the page of preview.serve)
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+
+from ...errors import UsageError
+from ..common import EXIT_OK, PROG, archive_model_default, bvh_skeleton_default, failure_line, holding_warnings
+from .render import render_file
+
+
+def watched_inputs(args) -> dict[str, str]:
+    """What a render of ``args`` reads: the name shown for each input → the file read for it."""
+    from ...watch import watched_file
+
+    named = [args.motion, args.skeleton, args.model, args.index_map]
+    return {name: watched_file(name) for name in dict.fromkeys(n for n in named if n)}
+
+
+def check_watchable(inputs: dict[str, str]) -> None:
+    """Every input's directory must be there to be watched (a file itself may come later)."""
+    for name, path in inputs.items():
+        directory = os.path.dirname(os.path.abspath(path))
+        if not os.path.isdir(directory):
+            raise UsageError(f"{name}: cannot watch it: the directory {directory} does not exist")
+
+
+class Lines:
+    """Says each render of a watch in one line on stderr, and on the page when there is one.
+
+    A success: ``<what changed>: wrote out.gif: 25 frames, … in 0.21 s``, after the render's
+    warnings when they differ from the last render's (the same ones are not said again). A
+    failure: its one error line, and that the last good output stays.
+    """
+
+    def __init__(self, output: str, quiet: bool, page=None):
+        self.output, self.quiet, self.page = output, quiet, page
+        self.warnings: list[str] | None = None
+        self.landed = False                   # a render of this watch has written the output
+
+    def __call__(self, render) -> None:
+        what = "started" if not render.changed else f"{_names(render.changed)} changed"
+        if render.ok:
+            summary, warnings = render.result
+            if warnings != self.warnings:
+                for line in warnings:
+                    print(line, file=sys.stderr)
+                self.warnings = warnings
+            self.landed = True
+            line = f"{what}: {summary} in {render.seconds:.2f} s"
+            if not self.quiet:
+                print(f"{PROG}: {line}", file=sys.stderr)
+        else:
+            kept = f"{self.output} is kept as it was" if self.landed or os.path.exists(self.output) else \
+                "no output yet"
+            line = f"{failure_line(render.error)}; {kept}"
+            print(line, file=sys.stderr)
+            line = line[len(PROG) + 2:]
+        if self.page is not None:
+            self.page.publish(line, render.ok)
+
+
+def _names(names) -> str:
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
+
+
+def cmd_watch(args) -> int:
+    from ... import interrupt
+    from ...archive import is_archive_path
+    from ...watch import watch_inputs
+    from ...write import check_output_path, output_kind
+
+    bvh_skeleton_default(args)
+    hint = archive_model_default(args)
+    if is_archive_path(args.motion):
+        raise UsageError(f"{args.motion} is a .dat archive; watch shows one motion: name it, ARCHIVE.dat:MEMBER "
+                         f"(see {PROG} list {args.motion})")
+    if not args.skeleton and not args.model:
+        raise UsageError("watch needs --skeleton FILE (the bone hierarchy) or --model FILE (a game model)" + hint)
+    if not args.output:
+        raise UsageError("watch needs -o OUTPUT (.gif, .apng, .webp, .mp4, .png, a %04d.png pattern or a directory)")
+    if args.sheet is not None and args.sheet < 1:
+        raise UsageError(f"--sheet {args.sheet}: expected at least 1 frame")
+    if not args.settle >= 0:
+        raise UsageError(f"--settle {args.settle}: expected a number of seconds, 0 or more")
+    inputs = watched_inputs(args)
+    check_watchable(inputs)
+    kind = "sheet" if args.sheet is not None else output_kind(args.output, args.format)
+    check_output_path(args.output, kind, inputs=list(inputs.values()))      # refused now, not at each render
+
+    page = None
+    if args.serve is not None:
+        from ...serve import LatestPage
+
+        page = LatestPage(args.output, kind, args.serve)
+        print(f"{PROG}: showing {args.output} at {page.url}", file=sys.stderr)
+
+    def render():
+        with holding_warnings() as held:        # said with the render's line, or dropped with its error
+            summary = render_file(args)
+        return summary, list(held)
+
+    hangup = interrupt.catch(signal.SIGHUP)      # a closed terminal stops it as Ctrl-C does
+    try:
+        watch_inputs(inputs, render, Lines(args.output, args.quiet, page), settle_s=args.settle)
+    finally:
+        if hangup is not None:
+            signal.signal(signal.SIGHUP, hangup)
+        if page is not None:
+            page.close()
+    return EXIT_OK
