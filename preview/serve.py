@@ -96,7 +96,8 @@ class LatestPage:
             raise UsageError(f"--serve {port}: cannot listen on {HOST}:{port} ({exc.strerror or exc}); "
                              "give another port, or 0 for any free one") from None
         self._server.daemon_threads = True
-        self.port = self._server.server_address[1]
+        self.address = self._server.server_address        # (host, port) it listens on
+        self.port = self.address[1]
         self.url = f"http://{HOST}:{self.port}/"
         self._thread = threading.Thread(target=self._server.serve_forever, kwargs={"poll_interval": 0.1},
                                         name="mot-preview-serve", daemon=True)
