@@ -44,7 +44,6 @@ the child before it has cleaned up.
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 import signal
 import sys
@@ -76,12 +75,15 @@ def worthwhile(frames: int, width: int, height: int) -> bool:
     """Whether an output of ``frames`` frames of ``width`` × ``height`` is worth a second process:
     enough work (:data:`MIN_PIXELS`), a second core to run it on, and not inside a ``--jobs``
     worker (a daemon process, which may not start one; its siblings keep the cores busy anyway)."""
+    if frames * width * height < MIN_PIXELS:
+        return False               # before importing multiprocessing, which a short output never needs
+    import multiprocessing
+
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:                   # not Linux
         cores = os.cpu_count() or 1
-    return (frames * width * height >= MIN_PIXELS and cores >= 2
-            and not multiprocessing.current_process().daemon)
+    return cores >= 2 and not multiprocessing.current_process().daemon
 
 
 class EncodingProcess:

@@ -19,7 +19,6 @@ import html
 import json
 import os
 import threading
-from http import HTTPStatus
 
 from .errors import UsageError
 
@@ -129,6 +128,7 @@ class LatestPage:
 
 
 def _handler(page: LatestPage):
+    from http import HTTPStatus
     from http.server import BaseHTTPRequestHandler
     class Handler(BaseHTTPRequestHandler):
         def do_GET(self):                                                # noqa: N802  (http.server's name)

@@ -193,11 +193,13 @@ def spread(n: int, k: int) -> list[int]:
 
 
 def progress(iterable, total: int, quiet: bool, label: str):
-    """A progress bar on stderr, only when stderr is a terminal and not --quiet."""
+    """A progress bar on stderr, only when stderr is a terminal and not --quiet (else ``iterable``
+    itself: tqdm is imported only for a bar that shows)."""
+    if quiet or not sys.stderr.isatty():
+        return iterable
     from tqdm import tqdm
 
-    return tqdm(iterable, total=total, unit="frame", desc=label, file=sys.stderr, leave=False,
-                disable=quiet or not sys.stderr.isatty())
+    return tqdm(iterable, total=total, unit="frame", desc=label, file=sys.stderr, leave=False)
 
 
 def bvh_skeleton_default(args) -> None:
