@@ -23,6 +23,11 @@ from ..common import (
     warn,
 )
 
+#: A GIF whose frames take no more than this (bytes, as drawn) is drawn once, held whole: the
+#: frames its palette is chosen from are not drawn again, and the palette is chosen while the
+#: others are drawn (as many bytes as frames may wait for the encoding thread).
+HELD_BYTES = 64 * 2**20
+
 
 def render_file(args) -> str:
     """Render ``args.motion`` to ``args.output``; returns the summary (``wrote out.gif: …``).
@@ -97,9 +102,14 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
             from ...labels import drawn_names, labelled
             return labelled(renderer.frames(indices), renderer, drawn_names(skeleton), indices, label_joints)
 
-        palette_frames = None
+        palette_frames, held = None, None
         if writer_type.palette_samples:
-            palette_frames = [palette_sample(f) for f in frames(spread(len(times), writer_type.palette_samples))]
+            picks = spread(len(times), writer_type.palette_samples)
+            drawn = list(frames(picks))
+            if apart is None and shown is None and len(times) * w * h * 3 <= HELD_BYTES:
+                held = dict(zip(picks, drawn))             # a short output: no frame is drawn twice
+            palette_frames = [palette_sample(f) for f in drawn]
+            del drawn
         opening = dict(fps=args.fps, loop=loop, palette_frames=palette_frames,
                        labels=None if shown is None else [f"frame {times[i]:g}" for i in shown])
         writer = None
@@ -110,6 +120,17 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
                 warn(f"{args.output}: {exc}; encoding in this process")
         if writer is not None:
             encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
+        elif held is not None:
+            # The writer chooses its palette (Pillow's quantizer, which releases the GIL) in a
+            # thread while the frames the palette did not take are drawn; then all go out in order.
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(1, thread_name_prefix="mot-preview-palette") as pool:
+                opened = pool.submit(open_writer, args.output, kind, **opening)
+                rest = [i for i in range(len(times)) if i not in held]
+                held.update(zip(rest, progress(frames(rest), len(rest), args.quiet, args.output)))
+                writer = opened.result()
+            write_frames((held.pop(i) for i in range(len(times))), writer)
         else:
             writer = open_writer(args.output, kind, **opening)
             stream = frames(shown)
