@@ -122,15 +122,28 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
             encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
         elif held is not None:
             # The writer chooses its palette (Pillow's quantizer, which releases the GIL) in a
-            # thread while the frames the palette did not take are drawn; then all go out in order.
+            # thread while the frames the palette did not take are drawn; once it has, the frames
+            # go out in order, the rest drawn as the writer takes them.
             from concurrent.futures import ThreadPoolExecutor
 
+            rest = [i for i in range(len(times)) if i not in held]
+            drawing = zip(rest, progress(frames(rest), len(rest), args.quiet, args.output))
             with ThreadPoolExecutor(1, thread_name_prefix="mot-preview-palette") as pool:
                 opened = pool.submit(open_writer, args.output, kind, **opening)
-                rest = [i for i in range(len(times)) if i not in held]
-                held.update(zip(rest, progress(frames(rest), len(rest), args.quiet, args.output)))
+                for i, frame in drawing:
+                    held[i] = frame
+                    if opened.done():
+                        break
                 writer = opened.result()
-            write_frames((held.pop(i) for i in range(len(times))), writer)
+
+            def in_order():
+                for i in range(len(times)):
+                    while i not in held:
+                        j, frame = next(drawing)
+                        held[j] = frame
+                    yield held.pop(i)
+
+            write_frames(in_order(), writer)
         else:
             writer = open_writer(args.output, kind, **opening)
             stream = frames(shown)
