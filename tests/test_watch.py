@@ -271,6 +271,36 @@ def test_a_render_s_warnings_are_said_once_while_they_stay_the_same(tmp_path, mo
     assert len([line for line in proc.stderr.splitlines() if "wrote out.gif" in line]) == 3
 
 
+def test_a_large_output_finds_its_encoding_process_started_and_none_is_left(tmp_path, monkeypatch):
+    from preview import encoder
+
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 1)             # every output worth a second process
+    made = []
+
+    class Counted(encoder.EncodingProcess):
+        def __init__(self):
+            super().__init__()
+            made.append(self)
+
+    monkeypatch.setattr(encoder, "EncodingProcess", Counted)
+    motion = tmp_path / "a.mot"
+    motion.write_bytes(TROT.read_bytes())
+    used = []
+
+    def replace():
+        used.append(sum(p._process is None for p in made))     # the processes done with so far
+        motion.write_bytes(IDLE.read_bytes())
+
+    proc = watch_main(tmp_path, monkeypatch, "a.mot", "--skeleton", WOLF, "-o", "out.gif", "--size", "32x32",
+                      "--settle", "0", changes=[replace])
+    assert proc.returncode == 0, proc.stderr
+    assert len(made) == 3            # the first render's, the one ready for the second, the spare after it
+    assert used == [1]               # when the motion changed, the second was started and waiting
+    assert all(p._process is None for p in made)                # each committed or stopped: none left
+    assert len(iio.imread(tmp_path / "out.gif", index=None)) == 91
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mot", "out.gif"]
+
+
 @pytest.mark.parametrize("args, needle", [
     (["creature.dat", "-o", "out.gif"], "watch shows one motion"),
     (["a.mot", "--skeleton", WOLF, "-o", "missing/out.gif"], "does not exist"),

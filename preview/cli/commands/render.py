@@ -29,11 +29,14 @@ from ..common import (
 HELD_BYTES = 64 * 2**20
 
 
-def render_file(args) -> str:
+def render_file(args, *, encoding=None) -> str:
     """Render ``args.motion`` to ``args.output``; returns the summary (``wrote out.gif: …``).
 
     Everything is checked before any rendering: the output path and format,
-    the picture options, the motion and the skeleton.
+    the picture options, the motion and the skeleton. ``encoding``: what makes
+    the second process a large output is encoded in (default
+    :class:`preview.encoder.EncodingProcess`; ``watch`` hands over one started
+    before it was needed).
     """
     from ... import encoder
     from ...write import check_output_fits, check_output_path, output_kind, writer_class
@@ -61,7 +64,7 @@ def render_file(args) -> str:
     apart = None
     if shown is None and not args.labels and not writer_type.held_bytes_per_pixel \
             and encoder.worthwhile(len(times), w, h):
-        apart = encoder.EncodingProcess()
+        apart = (encoding or encoder.EncodingProcess)()
     try:
         return _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart)
     finally:

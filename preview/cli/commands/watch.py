@@ -66,6 +66,35 @@ class Lines:
             self.page.publish(line, render.ok)
 
 
+class SpareEncoder:
+    """Hands a render the encoding process a large output needs (:mod:`preview.encoder`), started
+    before it was asked for: once a render has wanted one, the next is started as soon as the
+    render is over, so its imports (about 0.3 s) are done while the watch waits for a change.
+    :meth:`close` stops the one left unused."""
+
+    def __init__(self):
+        self.wanted = False
+        self._spare = None
+
+    def __call__(self):
+        from ... import encoder
+
+        self.wanted = True
+        process, self._spare = self._spare or encoder.EncodingProcess(), None
+        return process
+
+    def refill(self) -> None:
+        if self.wanted and self._spare is None:
+            from ... import encoder
+
+            self._spare = encoder.EncodingProcess()
+
+    def close(self) -> None:
+        spare, self._spare = self._spare, None
+        if spare is not None:
+            spare.abort()
+
+
 def _names(names) -> str:
     return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
@@ -101,15 +130,23 @@ def cmd_watch(args) -> int:
         page = LatestPage(args.output, kind, args.serve)
         print(f"{PROG}: showing {args.output} at {page.url}", file=sys.stderr)
 
+    spare = SpareEncoder()
+
     def render():
-        with holding_warnings() as held:        # said with the render's line, or dropped with its error
-            summary = render_file(args)
+        try:
+            with holding_warnings() as held:    # said with the render's line, or dropped with its error
+                summary = render_file(args, encoding=spare)
+        except Exception:                       # bad input: the watch goes on (an interrupt does not)
+            spare.refill()
+            raise
+        spare.refill()
         return summary, list(held)
 
     hangup = interrupt.catch(signal.SIGHUP)      # a closed terminal stops it as Ctrl-C does
     try:
         watch_inputs(inputs, render, Lines(args.output, args.quiet, page), settle_s=args.settle)
     finally:
+        spare.close()
         if hangup is not None:
             signal.signal(signal.SIGHUP, hangup)
         if page is not None:
