@@ -13,7 +13,9 @@ frames, a GIF at 480 × 480 unless ``--size`` says otherwise), alternated:
   is replaced (what the user waits for: the file event, the settling and the
   render), and the render's own time as the watch's line says it.
 
-Printed: each median, and the ratios cold / warm. ``--imports N`` then runs
+Printed: each median, wall and CPU (the cold process's, the watch's
+own over the re-render: CPU moves less than wall time when other work
+competes for the cores), and the ratios cold / warm. ``--imports N`` then runs
 the cold command N times under ``python -X importtime`` and prints the
 median import time of each package the command loads, by owner (a module's
 own time, summed per top-level package), the figures of ``docs/speed.md``.
@@ -28,6 +30,7 @@ import argparse
 import os
 import queue
 import re
+import resource
 import shutil
 import signal
 import statistics
@@ -57,14 +60,27 @@ def command(python: str) -> list[str]:
     return [script] if os.path.exists(script) else [python, "-m", "preview"]
 
 
-def cold(size: str, out: str) -> float:
-    start = time.perf_counter()
+def children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def process_cpu(pid: int) -> float:
+    """CPU seconds process ``pid`` has used so far, all its threads (llvmpipe's too)."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def cold(size: str, out: str) -> tuple[float, float]:
+    """(wall seconds, CPU seconds) of one cold command."""
+    cpu, start = children_cpu(), time.perf_counter()
     proc = subprocess.run([*command(sys.executable), DEMO, "--skeleton", SKELETON, "-o", out, "--size", size, "-q"],
                           capture_output=True, text=True)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"cold command: exit {proc.returncode}\n{proc.stderr[-2000:]}")
-    return wall
+    return wall, children_cpu() - cpu
 
 
 class Watch:
@@ -92,17 +108,19 @@ class Watch:
             raise SystemExit(f"watch said: {line.strip()}")
         return float(found.group(1))
 
-    def again(self) -> tuple[float, float]:
-        """Save the motion again; (seconds until the output was replaced, the render's own seconds)."""
+    def again(self) -> tuple[float, float, float]:
+        """Save the motion again; (seconds until the output was replaced, the render's own seconds,
+        the watch's CPU seconds meanwhile)."""
         before = os.stat(self.out).st_ino
         part = self.motion + ".new"
         shutil.copy(DEMO, part)
-        start = time.perf_counter()
+        cpu, start = process_cpu(self.proc.pid), time.perf_counter()
         os.replace(part, self.motion)
         while os.stat(self.out).st_ino == before:         # outputs land by a rename: a new inode
             time.sleep(0.001)
         seen = time.perf_counter() - start
-        return seen, self._render_seconds(self._line())
+        render = self._render_seconds(self._line())
+        return seen, render, process_cpu(self.proc.pid) - cpu
 
     def stop(self) -> None:
         self.proc.send_signal(signal.SIGINT)
@@ -144,20 +162,25 @@ def main() -> None:
     try:
         watch = Watch(work, args.size)
         try:
-            colds, seen, renders = [], [], []
+            colds, cold_cpus, seen, renders, cpus = [], [], [], [], []
             for _ in range(args.repeats):             # alternated, so both meet the same load
-                colds.append(cold(args.size, os.path.join(work, "cold.gif")))
-                s, r = watch.again()
+                wall, cpu = cold(args.size, os.path.join(work, "cold.gif"))
+                colds.append(wall)
+                cold_cpus.append(cpu)
+                s, r, cpu = watch.again()
                 seen.append(s)
                 renders.append(r)
+                cpus.append(cpu)
         finally:
             watch.stop()
-        c, s, r = (statistics.median(v) for v in (colds, seen, renders))
+        c, cc, s, r, wc = (statistics.median(v) for v in (colds, cold_cpus, seen, renders, cpus))
         print(f"demo, 25 frames at {args.size}, GIF, medians of {args.repeats} alternated runs:")
-        print(f"  cold command (a new process)        {c:6.3f} s   (each: {' '.join(f'{v:.2f}' for v in colds)})")
-        print(f"  watch: saved -> output replaced     {s:6.3f} s   (each: {' '.join(f'{v:.2f}' for v in seen)})")
+        print(f"  cold command (a new process)        {c:6.3f} s   CPU {cc:6.3f} s"
+              f"   (each: {' '.join(f'{v:.2f}' for v in colds)})")
+        print(f"  watch: saved -> output replaced     {s:6.3f} s   CPU {wc:6.3f} s"
+              f"   (each: {' '.join(f'{v:.2f}' for v in seen)})")
         print(f"  watch: the render itself            {r:6.3f} s")
-        print(f"  cold / warm: {c / s:.1f}x as the user waits, {c / r:.1f}x the render alone")
+        print(f"  cold / warm: {c / s:.1f}x as the user waits, {c / r:.1f}x the render alone, {cc / wc:.1f}x in CPU")
         if args.imports:
             import_table(args.size, args.imports, os.path.join(work, "imports.gif"))
     finally:
