@@ -50,7 +50,9 @@ OWNERS = {
     "pyrender": "pyrender", "pyglet": "pyglet (pyrender's viewer)", "OpenGL": "PyOpenGL", "PIL": "Pillow",
     "jsonschema": "jsonschema", "referencing": "jsonschema", "rpds": "jsonschema", "attrs": "jsonschema",
     "attr": "jsonschema", "jsonschema_specifications": "jsonschema", "tqdm": "tqdm", "preview": "preview (ours)",
-    "isal": "isal", "imageio": "imageio", "imageio_ffmpeg": "imageio-ffmpeg", "PyOpenGL": "PyOpenGL",
+    "freetype": "freetype-py (pyrender's fonts)", "tkinter": "tkinter (pyrender's viewer)",
+    "_tkinter": "tkinter (pyrender's viewer)", "isal": "isal", "imageio": "imageio (pyrender's viewer)",
+    "imageio_ffmpeg": "imageio-ffmpeg",
 }
 
 

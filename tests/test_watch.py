@@ -254,6 +254,18 @@ def test_the_command_says_one_line_a_render_and_one_line_a_failure(tmp_path, mon
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mot", "out.gif"]
 
 
+def test_a_directory_removed_under_the_watch_is_said(tmp_path, monkeypatch):
+    import shutil
+
+    (tmp_path / "in").mkdir()
+    (tmp_path / "in" / "a.mot").write_bytes(TROT.read_bytes())
+    proc = watch_main(tmp_path, monkeypatch, "in/a.mot", "--skeleton", WOLF, "-o", "out.gif", "--size", "16x16",
+                      "--settle", "0", changes=[lambda: shutil.rmtree(tmp_path / "in")])
+    last = proc.stderr.splitlines()[-1]
+    assert last.startswith("mot-preview: in/a.mot: cannot read: No such file or directory; out.gif is kept"), last
+    assert last.endswith(f"{tmp_path / 'in'} was removed: start the watch again once it is back"), last
+
+
 def test_a_render_s_warnings_are_said_once_while_they_stay_the_same(tmp_path, monkeypatch):
     from preview.mot import Curve, Motion, write_mot
 

@@ -39,8 +39,8 @@ class Lines:
     failure: its one error line, and that the last good output stays.
     """
 
-    def __init__(self, output: str, quiet: bool, page=None):
-        self.output, self.quiet, self.page = output, quiet, page
+    def __init__(self, output: str, quiet: bool, page=None, inputs=()):
+        self.output, self.quiet, self.page, self.inputs = output, quiet, page, dict(inputs)
         self.warnings: list[str] | None = None
         self.landed = False                   # a render of this watch has written the output
 
@@ -60,6 +60,10 @@ class Lines:
             kept = f"{self.output} is kept as it was" if self.landed or os.path.exists(self.output) else \
                 "no output yet"
             line = f"{failure_line(render.error)}; {kept}"
+            gone = sorted({os.path.dirname(os.path.abspath(f)) for f in self.inputs.values()
+                           if not os.path.isdir(os.path.dirname(os.path.abspath(f)))})
+            if gone:        # its watch went with it: a directory made again is not seen
+                line += f"; {gone[0]} was removed: start the watch again once it is back"
             print(line, file=sys.stderr)
             line = line[len(PROG) + 2:]
         if self.page is not None:
@@ -144,7 +148,7 @@ def cmd_watch(args) -> int:
 
     hangup = interrupt.catch(signal.SIGHUP)      # a closed terminal stops it as Ctrl-C does
     try:
-        watch_inputs(inputs, render, Lines(args.output, args.quiet, page), settle_s=args.settle)
+        watch_inputs(inputs, render, Lines(args.output, args.quiet, page, inputs), settle_s=args.settle)
     finally:
         spare.close()
         if hangup is not None:
