@@ -128,6 +128,8 @@ def file_events(files: Iterable[str]) -> Iterator[set]:
         for path in {located(f), os.path.realpath(f)}:        # a link and what it points to
             wanted.add(path)
             directories.add(os.path.dirname(path))
+    # Handed over once no event came for STEP_MS (or, for a file written without a pause, after 10 s
+    # at most); whether the files are still is settle's to judge, not the events'.
     yield from watchfiles.watch(*sorted(directories), watch_filter=lambda change, path: path in wanted,
                                 step=STEP_MS, rust_timeout=WAKE_MS, yield_on_timeout=True, recursive=False,
                                 debounce=10_000)
@@ -155,17 +157,17 @@ def watch_inputs(inputs: Mapping[str, str], render: Callable[[], object], report
     files = sorted(set(inputs.values()))
     events = iter(file_events(files) if events is None else events)
     next(events, None)                                   # watching from here: no change is missed
-    shown = _render_settled(inputs, files, (), settle(files, settle_s), render, report, hold_s)
+    shown = _render_settled(files, (), settle(files, settle_s), render, report, hold_s)
     for changes in events:
         if not changes:
             continue
         current = settle(files, settle_s)
         changed = tuple(name for name, f in inputs.items() if current[f] != shown[f])
         if changed:
-            shown = _render_settled(inputs, files, changed, current, render, report, hold_s)
+            shown = _render_settled(files, changed, current, render, report, hold_s)
 
 
-def _render_settled(inputs, files, changed, found, render, report, hold_s) -> dict:
+def _render_settled(files, changed, found, render, report, hold_s) -> dict:
     """Render the inputs as ``found`` (their signatures); report it; the signatures it showed.
 
     A failure on a file changed less than ``hold_s`` ago waits for ``hold_s`` of stillness first:

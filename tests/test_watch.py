@@ -254,6 +254,18 @@ def test_the_command_says_one_line_a_render_and_one_line_a_failure(tmp_path, mon
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mot", "out.gif"]
 
 
+def test_quiet_says_only_what_failed_and_a_first_failure_says_there_is_no_output_yet(tmp_path, monkeypatch):
+    motion = tmp_path / "a.mot"
+    motion.write_bytes(TROT.read_bytes()[:50])
+    proc = watch_main(tmp_path, monkeypatch, "a.mot", "--skeleton", WOLF, "-o", "out.gif", "--size", "16x16",
+                      "--settle", "0", "-q", changes=[lambda: motion.write_bytes(TROT.read_bytes())])
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("mot-preview: a.mot: byte "), proc.stderr
+    assert lines[0].endswith("; no output yet")
+    assert len(iio.imread(tmp_path / "out.gif", index=None)) == 25          # the fixed file, rendered
+
+
 def test_a_directory_removed_under_the_watch_is_said(tmp_path, monkeypatch):
     import shutil
 

@@ -23,12 +23,15 @@ def watched_inputs(args) -> dict[str, str]:
     return {name: watched_file(name) for name in dict.fromkeys(n for n in named if n)}
 
 
+def _directory(path: str) -> str:
+    return os.path.dirname(os.path.abspath(path))
+
+
 def check_watchable(inputs: dict[str, str]) -> None:
     """Every input's directory must be there to be watched (a file itself may come later)."""
     for name, path in inputs.items():
-        directory = os.path.dirname(os.path.abspath(path))
-        if not os.path.isdir(directory):
-            raise UsageError(f"{name}: cannot watch it: the directory {directory} does not exist")
+        if not os.path.isdir(_directory(path)):
+            raise UsageError(f"{name}: cannot watch it: the directory {_directory(path)} does not exist")
 
 
 class Lines:
@@ -42,7 +45,6 @@ class Lines:
     def __init__(self, output: str, quiet: bool, page=None, inputs=()):
         self.output, self.quiet, self.page, self.inputs = output, quiet, page, dict(inputs)
         self.warnings: list[str] | None = None
-        self.landed = False                   # a render of this watch has written the output
 
     def __call__(self, render) -> None:
         what = "started" if not render.changed else f"{_names(render.changed)} changed"
@@ -52,16 +54,13 @@ class Lines:
                 for line in warnings:
                     print(line, file=sys.stderr)
                 self.warnings = warnings
-            self.landed = True
             line = f"{what}: {summary} in {render.seconds:.2f} s"
             if not self.quiet:
                 print(f"{PROG}: {line}", file=sys.stderr)
         else:
-            kept = f"{self.output} is kept as it was" if self.landed or os.path.exists(self.output) else \
-                "no output yet"
+            kept = f"{self.output} is kept as it was" if os.path.exists(self.output) else "no output yet"
             line = f"{failure_line(render.error)}; {kept}"
-            gone = sorted({os.path.dirname(os.path.abspath(f)) for f in self.inputs.values()
-                           if not os.path.isdir(os.path.dirname(os.path.abspath(f)))})
+            gone = sorted({_directory(f) for f in self.inputs.values() if not os.path.isdir(_directory(f))})
             if gone:        # its watch went with it: a directory made again is not seen
                 line += f"; {gone[0]} was removed: start the watch again once it is back"
             print(line, file=sys.stderr)
