@@ -87,10 +87,8 @@ class LatestPage:
         self.version, self.line, self.ok = 0, "waiting for the first render", True
         self.polls = 0                       # /state requests answered so far
         self._lock = threading.Lock()
-        from http.server import ThreadingHTTPServer
-
         try:
-            self._server = ThreadingHTTPServer((HOST, port), _handler(self))
+            self._server = _server_class()((HOST, port), _handler(self))
         except OSError as exc:
             raise UsageError(f"--serve {port}: cannot listen on {HOST}:{port} ({exc.strerror or exc}); "
                              "give another port, or 0 for any free one") from None
@@ -127,9 +125,26 @@ class LatestPage:
         self.close()
 
 
+def _server_class():
+    from http.server import ThreadingHTTPServer
+
+    class Server(ThreadingHTTPServer):
+        def handle_error(self, request, client_address):
+            # socketserver prints a traceback; a browser that went away mid-answer is no error of
+            # ours, anything else is one line.
+            import sys
+
+            exc = sys.exc_info()[1]
+            if not isinstance(exc, ConnectionError):
+                print(f"mot-preview: --serve: {type(exc).__name__}: {exc}", file=sys.stderr)
+
+    return Server
+
+
 def _handler(page: LatestPage):
     from http import HTTPStatus
     from http.server import BaseHTTPRequestHandler
+
     class Handler(BaseHTTPRequestHandler):
         def do_GET(self):                                                # noqa: N802  (http.server's name)
             host = self.headers.get("Host", "")

@@ -108,3 +108,12 @@ def test_the_page_loads_each_new_output_by_itself_in_chromium(page, tmp_path):
     assert found, dom.stdout[-2000:]
     assert found.group(1) == "output?v=2 32x24 failed"            # the second picture, the failure's line
     assert "a.mot: byte 8: cut short; out.png is kept as it was" in dom.stdout
+
+
+def test_a_browser_gone_mid_answer_is_no_error_and_anything_else_is_one_line(page, capsys):
+    for exc in (BrokenPipeError(32, "Broken pipe"), ConnectionResetError(104, "reset"), ValueError("odd")):
+        try:
+            raise exc
+        except Exception:                      # as socketserver calls it: inside the except block
+            page._server.handle_error(None, ("127.0.0.1", 1))
+    assert capsys.readouterr().err.splitlines() == ["mot-preview: --serve: ValueError: odd"]
