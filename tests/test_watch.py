@@ -180,13 +180,22 @@ def test_a_failure_on_a_file_the_writer_finishes_meanwhile_is_not_reported(tmp_p
     assert [(r.ok, r.result) for r in seen] == [(True, b"good"), (True, b"the whole new file")]
 
 
-def test_a_failure_on_a_file_that_stays_broken_is_reported_after_the_hold(tmp_path):
+def test_a_failure_on_a_file_that_stays_broken_is_reported_after_the_hold(tmp_path, monkeypatch):
+    import preview.watch
+
     inputs = inputs_of(tmp_path, a_mot=b"cut")
     motion = tmp_path / "a.mot"
-    seen, started = [], time.monotonic()
+    waits = []
+
+    def settle_recorded(files, quiet_s):
+        waits.append(quiet_s)
+        return settle(files, quiet_s)
+
+    monkeypatch.setattr(preview.watch, "settle", settle_recorded)
+    seen = []
     watch_inputs(inputs, lambda: broken(motion), seen.append, settle_s=0, hold_s=0.2, events=iter([set()]))
     assert [r.ok for r in seen] == [False]
-    assert time.monotonic() - started >= 0.2            # given the hold to finish first (not a speed check)
+    assert waits == [0, 0.2]                 # settled, failed, then given the hold before the error counts
 
 
 def test_anything_but_bad_input_ends_the_watch():
