@@ -16,7 +16,7 @@ from ..errors import MotFormatError, PreviewError, UsageError
 from ..log import logger
 from ..log import warn as log_warn
 from ..mot import Motion, read_mot
-from ..oserror import one_line
+from ..oserror import describe, one_line
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -32,13 +32,18 @@ class StderrWarnings(logging.Handler):
     def __init__(self, motion: str | None = None, quiet: bool = False):
         super().__init__(logging.WARNING if quiet else logging.INFO)
         self.motion = motion
+        self.held: list[str] | None = None      # lines kept back instead of printed (holding_warnings)
 
     def emit(self, record: logging.LogRecord) -> None:
         message = record.getMessage()
         if self.motion and not message.startswith(self.motion):
             message = f"{self.motion}: {message}"
         kind = "warning" if record.levelno >= logging.WARNING else "note"
-        print(f"{PROG}: {kind}: {one_line(message)}", file=sys.stderr)
+        line = f"{PROG}: {kind}: {one_line(message)}"
+        if self.held is not None:
+            self.held.append(line)
+        else:
+            print(line, file=sys.stderr)
 
 
 def _installed() -> StderrWarnings | None:
@@ -68,6 +73,26 @@ def printing_warnings(motion: str | None = None, *, quiet: bool = False):
     finally:
         logger.removeHandler(handler)
         logger.setLevel(previous_level)
+
+
+@contextlib.contextmanager
+def holding_warnings():
+    """Within it, the warning lines :func:`printing_warnings` would print are kept in the list it
+    yields instead, for the caller to print or drop (``watch``: a failed render says one line)."""
+    with printing_warnings() as handler:
+        previous, handler.held = handler.held, []
+        try:
+            yield handler.held
+        finally:
+            handler.held = previous
+
+
+def failure_line(exc: BaseException) -> str:
+    """The one stderr line of a command's :class:`PreviewError` or ``OSError``."""
+    if isinstance(exc, OSError):
+        where = f"{exc.filename}: " if exc.filename else ""
+        return f"{PROG}: {one_line(where + describe(exc))}"
+    return f"{PROG}: {one_line(str(exc))}"      # a newline in a path stays on the line
 
 
 def warn(message: str) -> None:
@@ -184,11 +209,13 @@ def spread(n: int, k: int) -> list[int]:
 
 
 def progress(iterable, total: int, quiet: bool, label: str):
-    """A progress bar on stderr, only when stderr is a terminal and not --quiet."""
+    """A progress bar on stderr, only when stderr is a terminal and not --quiet (else ``iterable``
+    itself: tqdm is imported only for a bar that shows)."""
+    if quiet or not sys.stderr.isatty():
+        return iterable
     from tqdm import tqdm
 
-    return tqdm(iterable, total=total, unit="frame", desc=label, file=sys.stderr, leave=False,
-                disable=quiet or not sys.stderr.isatty())
+    return tqdm(iterable, total=total, unit="frame", desc=label, file=sys.stderr, leave=False)
 
 
 def bvh_skeleton_default(args) -> None:
