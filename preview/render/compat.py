@@ -124,6 +124,23 @@ def broken_contract(renderer, primitive, texture, platform=None) -> list[str]:
     return problems
 
 
+# --------------------------------------------------------------------------- error checks
+
+
+def plain_error_checks() -> None:
+    """Keep PyOpenGL's ``glGetError`` checks (its public ``OpenGL.ERROR_DEBUG_OUTPUT`` flag, read
+    when its configuration is first imported; 3.1 has no such flag and always checks so).
+
+    PyOpenGL 4.0 reads errors from a ``GL_KHR_debug`` callback by default: a Python function that
+    the driver calls during a GL call. A Ctrl-C landing in it is printed and dropped by ctypes
+    ("Exception ignored on calling ctypes callback function"), where it should stop the run, and
+    the driver is put into synchronous debug output. Errors are raised the same either way.
+    """
+    import OpenGL
+    if "OpenGL._configflags" not in sys.modules:
+        OpenGL.ERROR_DEBUG_OUTPUT = False
+
+
 # --------------------------------------------------------------------------- the shader cache
 
 

@@ -167,7 +167,7 @@ def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
                           f"the {backend} backend needs a new process")
     if os.environ.get("PYOPENGL_PLATFORM") != backend:
         os.environ["PYOPENGL_PLATFORM"] = backend
-    _plain_error_checks()
+    compat.plain_error_checks()
     _probe_libraries(backend)
     _loaded = backend             # OpenGL.platform is loaded now, for this backend
     try:
@@ -177,20 +177,6 @@ def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
         raise _library_error(backend, exc) from None
     compat.check_classes(pyrender)
     return pyrender
-
-def _plain_error_checks() -> None:
-    """Keep PyOpenGL's ``glGetError`` checks (its public ``OpenGL.ERROR_DEBUG_OUTPUT`` flag, read
-    when its configuration is first imported; 3.1 has no such flag and always checks so).
-
-    PyOpenGL 4.0 reads errors from a ``GL_KHR_debug`` callback by default: a Python function that
-    the driver calls during a GL call. A Ctrl-C landing in it is printed and dropped by ctypes
-    ("Exception ignored on calling ctypes callback function"), where it should stop the run, and
-    the driver is put into synchronous debug output. Errors are raised the same either way.
-    """
-    import OpenGL
-    if "OpenGL._configflags" not in sys.modules:
-        OpenGL.ERROR_DEBUG_OUTPUT = False
-
 
 def _probe_libraries(backend: str) -> None:
     """Load ``backend``'s libraries the way PyOpenGL will, so a missing one is
