@@ -4,7 +4,7 @@ import sys
 
 # First, before the heavy imports: a signal during start-up is noted and raised once the
 # command runs, so an interrupt always means exit 130 (preview.interrupt).
-from .interrupt import arm
+from .interrupt import SIGNALS, arm
 
 arm()
 
@@ -33,7 +33,7 @@ def leave(code) -> None:
     import os
     import signal
 
-    for sig in (signal.SIGINT, signal.SIGTERM):      # nothing left to stop
+    for sig in SIGNALS:                              # nothing left to stop
         signal.signal(sig, signal.SIG_IGN)
     code = 0 if code is None else int(code)
     atexit._run_exitfuncs()

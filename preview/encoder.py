@@ -199,19 +199,24 @@ class EncodingProcess:
             raise reply[1]
 
     def commit(self) -> None:
-        """Finish the output in the child and wait for it; raises what the child raised."""
-        try:
-            self._conn.send(("commit",))
-            while True:
-                reply = self._receive()
-                if reply[0] == "done":
-                    _, self.count, self.size = reply
-                    break
-                self._take(reply)
-        except BaseException:
-            self.abort()
-            raise
-        self._close()
+        """Finish the output in the child and wait for it; raises what the child raised. A signal
+        meanwhile waits until the child is done (:func:`preview.interrupt.committing`): once it
+        has sent "commit", the child renames the output whatever this process does."""
+        from . import interrupt
+
+        with interrupt.committing(self.target):
+            try:
+                self._conn.send(("commit",))
+                while True:
+                    reply = self._receive()
+                    if reply[0] == "done":
+                        _, self.count, self.size = reply
+                        break
+                    self._take(reply)
+            except BaseException:
+                self.abort()
+                raise
+            self._close()
 
     def abort(self) -> None:
         """Drop the output: the child removes its temporary files and exits. Never raises."""

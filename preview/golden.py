@@ -80,13 +80,13 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     """
     from PIL import Image
 
-    from .swap import atomic_output
+    from .swap import atomic_output, carry_over
 
     old_frames = _frame_files(directory)
     entries, names = [], []
     try:
         with atomic_output(directory, directory=True) as staging:
-            _carry_over(directory, staging, old_frames)
+            carry_over(directory, staging, lambda entry: entry.name in old_frames)
             for i, (frame, time) in enumerate(zip(frames, times)):
                 name = f"frame_{i:04d}.png"
                 Image.fromarray(np.asarray(frame, np.uint8)).save(os.path.join(staging, name), format="PNG")
@@ -120,25 +120,6 @@ def _frame_files(directory: str) -> set[str]:
     except GoldenError:
         pass
     return names | {GOLDEN_FILE}
-
-
-def _carry_over(directory: str, staging: str, frames: set[str]) -> None:
-    """Hard-link (or copy) into ``staging`` what ``directory`` holds besides a set's own files."""
-    if not os.path.isdir(directory):
-        return
-    import shutil
-
-    for name in os.listdir(directory):
-        source, copy = os.path.join(directory, name), os.path.join(staging, name)
-        if name in frames or name.endswith(".part"):
-            continue
-        if os.path.isdir(source) and not os.path.islink(source):
-            shutil.copytree(source, copy, symlinks=True)
-            continue
-        try:
-            os.link(source, copy, follow_symlinks=False)
-        except OSError:
-            shutil.copy2(source, copy, follow_symlinks=False)
 
 
 def load_meta(directory: str) -> dict:

@@ -1,6 +1,9 @@
-"""Ctrl-C and SIGTERM win whenever they arrive, start-up included.
+"""Ctrl-C, SIGTERM and SIGHUP win whenever they arrive, start-up included, but never cut a commit in two.
 
-    SIGINT / SIGTERM ──handler──▶ KeyboardInterrupt in the main thread (exit 130, outputs cleaned up)
+    SIGINT / SIGTERM / SIGHUP ──handler──▶ KeyboardInterrupt in the main thread (exit 130, outputs cleaned up)
+    … inside committing() ──held──▶ the output goes in place whole; the command ends as a success and says so
+
+SIGHUP (a terminal closed, an SSH session gone) is handled as SIGTERM is.
 
 Python's own SIGINT handler raises KeyboardInterrupt wherever the main thread
 is. That goes wrong during an import: trimesh imports its optional modules
@@ -20,6 +23,15 @@ callback, a library's ``except BaseException``), the frame loops call
 (:func:`arm` runs first thing, :func:`deliver` inside the ``try``), it only
 notes it, and :func:`deliver` raises it. Only the standard library is used,
 so arming costs nothing.
+
+A commit (a file renamed over the earlier output, a directory swapped in and
+the old one removed, the encoding process finishing its file) runs inside
+:func:`committing`: a signal then is only noted, as during an import, so
+the output is never half put in place. Once the commit is done the output is
+the new one, and a signal noted since is not an interrupt of it: the command
+ends as a success and :func:`finish` says which signal came. The next
+piece of work (a new output, the next job of a batch: :func:`resume`, which
+:func:`check` and :func:`preview.swap.atomic_output` call) raises it.
 """
 
 from __future__ import annotations
@@ -29,7 +41,7 @@ import signal
 import threading
 import time
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SIGNALS = (signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ()))
 #: How often a signal noted during an import is delivered again (seconds).
 RETRY_S = 0.005
 #: A signal this soon after the last one raised is ignored, so the clean-up it started can finish;
@@ -43,6 +55,8 @@ _pending: int | None = None
 _live = False
 _raised = 0.0          # when KeyboardInterrupt was last raised (time.monotonic), 0: not yet
 _retrying = threading.Event()
+_held = 0              # how many committing() blocks the main thread is inside
+_settled: str | None = None   # the output just committed (signals are only noted until resume())
 
 
 def arm() -> None:
@@ -50,8 +64,8 @@ def arm() -> None:
 
     A signal noted before (during start-up) stays noted for :func:`deliver`.
     """
-    global _live, _raised
-    _live, _raised = False, 0.0
+    global _live, _raised, _held, _settled
+    _live, _raised, _held, _settled = False, 0.0, 0, None
     if threading.current_thread() is not threading.main_thread():
         return
     for signum in SIGNALS:
@@ -106,10 +120,72 @@ def check() -> None:
     """
     if _live and _raised:
         raise KeyboardInterrupt
+    if _settled is not None and not _held:
+        resume()
+
+
+def committing(target: str) -> _Committing:
+    """``with committing(target):`` a signal inside the block is noted, not raised, so the commit in
+    it (renames, an fsync, removing what it replaced) runs to the end.
+
+    Left normally, ``target`` counts as written: a signal noted in the block or
+    after it is not raised until :func:`resume` (the next piece of work starts),
+    and :func:`finish` names it. Left by an exception, the commit did not
+    happen and a signal noted is raised by the next :func:`check` or :func:`resume`.
+    Blocks nest; only the outermost one counts. An interrupt raised before the
+    block and swallowed since is raised on entering it, before anything is committed.
+    """
+    return _Committing(target)
+
+
+class _Committing:
+    def __init__(self, target: str):
+        self.target = target
+
+    def __enter__(self):
+        global _held
+        check()
+        _held += 1
+        return self
+
+    def __exit__(self, kind, value, traceback):
+        global _held, _settled
+        if _held == 1 and kind is None:
+            _settled = str(self.target)      # before the hold ends: a signal now finds it written
+        _held = max(0, _held - 1)
+
+
+def resume() -> None:
+    """Back to work after a commit: a signal noted since is raised now (KeyboardInterrupt), later
+    ones as usual. Nothing happens inside a :class:`committing` block."""
+    global _settled, _pending, _raised
+    if _held:
+        return
+    _settled = None
+    if _live and _pending is not None:
+        _pending, _raised = None, time.monotonic()
+        raise KeyboardInterrupt
+
+
+def finish() -> str | None:
+    """The command is over: from here on a signal is only noted (the process is about to exit), and
+    the state of this run is cleared (a library caller may run another command in this process).
+
+    Returns a line for the user when a signal came once the command's output
+    was committed (the command still succeeds: the output is whole and new), else None.
+    """
+    global _pending, _settled, _live, _raised
+    late = _pending if _settled is not None else None
+    line = f"{signal.Signals(late).name} came after {_settled} was written; it is complete" if late else None
+    _live, _raised, _settled, _pending = False, 0.0, None, None
+    return line
 
 
 def _handler(signum, frame):
     global _pending, _raised
+    if _held or _settled is not None:
+        _pending = signum      # a commit is under way or done: noted, raised by the next resume()
+        return
     if _raised and time.monotonic() - _raised < REPEAT_S:
         return  # already stopping: a second signal right after the first must not cut the clean-up short
     if _live and not in_import(frame) and not in_finalizer(frame) and not in_argument_conversion(frame):
@@ -126,9 +202,9 @@ def _handler(signum, frame):
 def _redeliver():
     # Sends the noted signal again until the handler has raised it (outside the import).
     try:
-        while _pending is not None:
+        while _pending is not None and not _held and _settled is None:
             time.sleep(RETRY_S)
-            if _pending is not None:
+            if _pending is not None and not _held and _settled is None:
                 os.kill(os.getpid(), _pending)
     finally:
         _retrying.clear()

@@ -32,6 +32,7 @@ import os
 import shutil
 import tempfile
 
+from . import interrupt
 from .oserror import TEMP_SUFFIX, remove_quietly
 
 #: From <linux/fs.h>: swap the two names.
@@ -99,11 +100,14 @@ class AtomicOutput:
     """
 
     def __init__(self, target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True):
+        interrupt.resume()           # new work: a signal that came after the last commit stops it now
         self.target = target
         self.directory = directory
         self.fsync = fsync
         self._file = None
-        parent, name = os.path.split(os.path.abspath(target.rstrip(os.sep) if directory else target))
+        # A directory reached through a symlink is replaced where it lives; the link stays a link.
+        self._place = os.path.realpath(target) if directory else os.path.abspath(target)
+        parent, name = os.path.split(self._place)
         if directory:
             os.makedirs(parent, exist_ok=True)
             self.path = tempfile.mkdtemp(prefix=f".{name}.", suffix=TEMP_SUFFIX, dir=parent)
@@ -125,22 +129,23 @@ class AtomicOutput:
         """Put the new output in place of the target; on any failure on the way, :meth:`abort` and re-raise."""
         if self.done:
             return
-        try:
-            file, self._file = self._file, None
-            if file is not None:
-                file.close()
-            if self.directory:
-                self._commit_directory()
-            else:
+        with interrupt.committing(self.target):     # a signal now waits until the output is whole
+            try:
+                file, self._file = self._file, None
+                if file is not None:
+                    file.close()
+                if self.directory:
+                    self._commit_directory()
+                else:
+                    if self.fsync:
+                        _fsync(self.path)
+                    os.replace(self.path, self.target)
+                self.done = True
                 if self.fsync:
-                    _fsync(self.path)
-                os.replace(self.path, self.target)
-            self.done = True
-            if self.fsync:
-                _fsync(os.path.dirname(os.path.abspath(self.target.rstrip(os.sep))), directory=True)
-        except BaseException:
-            self.abort()
-            raise
+                    _fsync(os.path.dirname(self._place), directory=True)
+            except BaseException:
+                self.abort()
+                raise
 
     def _commit_directory(self) -> None:
         if self.fsync:
@@ -149,7 +154,7 @@ class AtomicOutput:
                     if not os.path.islink(os.path.join(root, name)):
                         _fsync(os.path.join(root, name))
                 _fsync(root, directory=True)
-        target = os.path.abspath(self.target.rstrip(os.sep))
+        target = self._place
         parent, name = os.path.split(target)
         if not os.path.isdir(target):
             os.rename(self.path, target)
@@ -192,6 +197,27 @@ class AtomicOutput:
             self.commit()
         else:
             self.abort()
+
+
+def carry_over(directory: str, staging: str, leave_out) -> None:
+    """Hard-link (or copy) into ``staging`` every entry of ``directory`` but those ``leave_out(entry)``
+    (an :class:`os.DirEntry`) picks and temporary ones (``*.part``): what a directory about to be
+    replaced holds besides the output's own files (a README beside a golden set's frames).
+    Subdirectories are copied whole; nothing happens when ``directory`` does not exist."""
+    if not os.path.isdir(directory):
+        return
+    with os.scandir(directory) as entries:
+        for entry in entries:
+            copy = os.path.join(staging, entry.name)
+            if entry.name.endswith(TEMP_SUFFIX) or leave_out(entry):
+                continue
+            if entry.is_dir(follow_symlinks=False):
+                shutil.copytree(entry.path, copy, symlinks=True)
+                continue
+            try:
+                os.link(entry.path, copy, follow_symlinks=False)
+            except OSError:
+                shutil.copy2(entry.path, copy, follow_symlinks=False)
 
 
 def atomic_output(target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True) -> AtomicOutput:

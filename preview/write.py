@@ -40,7 +40,7 @@ from .log import warn
 from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
 from .oserror import output_error
 from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
-from .swap import AtomicOutput, atomic_output, fsync_directory
+from .swap import AtomicOutput, atomic_output, carry_over, fsync_directory
 from .webp import WebpWriter
 from .writer import MAX_BUFFERED_BYTES, Writer  # noqa: F401
 
@@ -224,9 +224,14 @@ class PngWriter(Writer):
     """Numbered PNGs into a directory (``frame_0000.png`` …) or after a ``%04d`` pattern, or
     (``kind="png"``) one still picture.
 
-    Each frame goes to a temporary file beside its final name; all are renamed
-    into place only once the last frame is written, so a failed run leaves a
-    directory of earlier frames as it was.
+    A directory is written whole beside its final place and swapped in with one
+    rename (:func:`preview.swap.atomic_output`, as a golden set is): a reader
+    sees the earlier frames or the new ones, never a mix, and a failed run
+    leaves the earlier directory as it was. What else it held (notes, another
+    program's files) is carried over; frames of an earlier, longer run past this
+    run's last are not, and a warning says so. A pattern's frames live among
+    other files, so each frame goes to a temporary file beside its final name,
+    and all are renamed into place, as one commit, once the last one is written.
     """
 
     kind, extension = "png-dir", ""
@@ -234,14 +239,9 @@ class PngWriter(Writer):
     def __init__(self, target: str, kind: str, first_number: int = 0):
         self.target = target
         self.first_number = first_number
-        self._made_directory = None
-        if kind == "png-dir":
-            if not os.path.isdir(target):
-                os.mkdir(target)
-                self._made_directory = target  # removed again if the run fails
-            self.pattern = os.path.join(target, "frame_%04d.png")
-        else:
-            self.pattern = target  # a %04d pattern, or a single picture
+        self.directory = kind == "png-dir"
+        self._output: AtomicOutput | None = None   # the directory being written (png-dir)
+        self.pattern = os.path.join(target, "frame_%04d.png") if self.directory else target
         self.single = kind == "png"
         if self.single:
             self.max_frames = 1
@@ -261,57 +261,76 @@ class PngWriter(Writer):
     def _add(self, frame: np.ndarray) -> None:
         from .png import encode_png
 
-        # One fsync a frame would cost more than encoding it; the directory is flushed once, at the end.
-        output = atomic_output(self.name(self.count), suffix=".png", fsync=False)
-        self._pending.append(output)
         # Unfiltered, zlib level 1 (preview.png): a third of Pillow's time, and no larger for flat figures.
         data = encode_png(frame)
-        with open(output.path, "wb") as fh:
+        if self.directory:
+            if self._output is None:      # made by the first add(), inside write_frames' clean-up
+                self._output = atomic_output(self.target, directory=True, fsync=False)
+            path = os.path.join(self._output.path, os.path.basename(self.name(self.count)))
+        else:
+            # One fsync a frame would cost more than encoding it; the directory is flushed once, at the end.
+            output = atomic_output(self.name(self.count), suffix=".png", fsync=False)
+            self._pending.append(output)
+            path = output.path
+        with open(path, "wb") as fh:
             fh.write(data)
 
     def _commit(self) -> None:
-        for output in self._pending:
-            output.commit()
-        self._pending = []
-        if not self.single:
-            self._remove_stale()
-        directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
-        for directory in directories:
-            fsync_directory(directory)
-
-    def _remove_stale(self) -> None:
-        """Remove the frames an earlier, longer run left under the same names, past this run's
-        last: a sequence must not go on with another motion's frames. Only files named exactly
-        as this writer names a frame go, and a warning says so."""
-        directory, pattern = os.path.split(os.path.abspath(self.pattern))
-        match = re.search(r"%0?\d*d", pattern)
-        prefix, suffix = pattern[:match.start()], pattern[match.end():]
-        number = re.compile(re.escape(prefix) + r"(\d+)" + re.escape(suffix))
-        last = self.first_number + self.count - 1
-        stale = []
-        with os.scandir(directory) as entries:
-            for entry in entries:
-                found = number.fullmatch(entry.name)
-                if found and int(found.group(1)) > last and pattern % int(found.group(1)) == entry.name \
-                        and entry.is_file(follow_symlinks=False):
-                    stale.append((int(found.group(1)), entry.path))
-        for _, path in stale:
-            os.unlink(path)
-        if stale:
+        if self.directory:
+            stale = self._stale(self.target)
+            ours = self._numbered()
+            carry_over(self.target, self._output.path,
+                       lambda entry: ours(entry) is not None and ours(entry) >= self.first_number)
+            fsync_directory(self._output.path)
+            self._output.commit()
+            fsync_directory(os.path.dirname(os.path.realpath(self.target)))
+        else:
+            for output in self._pending:
+                output.commit()
+            self._pending = []
+            if not self.single:
+                stale = self._stale(os.path.dirname(os.path.abspath(self.pattern)))
+                for _, path in stale:
+                    os.unlink(path)
+            directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
+            for directory in directories:
+                fsync_directory(directory)
+        if not self.single and stale:
             numbers = sorted(n for n, _ in stale)
             warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
                  f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
                  f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
 
+    def _numbered(self):
+        """A function of an :class:`os.DirEntry`: the frame number when the entry is a file named
+        exactly as this writer names a frame, else None."""
+        pattern = os.path.basename(self.pattern)
+        match = re.search(r"%0?\d*d", pattern)
+        number = re.compile(re.escape(pattern[:match.start()]) + r"(\d+)" + re.escape(pattern[match.end():]))
+
+        def numbered(entry) -> int | None:
+            found = number.fullmatch(entry.name)
+            if found and pattern % int(found.group(1)) == entry.name and entry.is_file(follow_symlinks=False):
+                return int(found.group(1))
+            return None
+        return numbered
+
+    def _stale(self, directory: str) -> list[tuple[int, str]]:
+        """(number, path) of the frames an earlier, longer run left in ``directory`` under this
+        writer's names, past this run's last: a sequence must not go on with another motion's
+        frames. Only files named exactly as this writer names a frame count."""
+        if self.single or not os.path.isdir(directory):
+            return []
+        numbered, last = self._numbered(), self.first_number + self.count - 1
+        with os.scandir(directory) as entries:
+            return [(n, entry.path) for entry in entries if (n := numbered(entry)) is not None and n > last]
+
     def _abort(self) -> None:
         for output in self._pending:
             output.abort()
         self._pending = []
-        if self._made_directory:
-            try:
-                os.rmdir(self._made_directory)
-            except OSError:
-                pass  # something else was put in it meanwhile: leave it
+        if self._output is not None:
+            self._output.abort()
 
 
 class PngPatternWriter(PngWriter):

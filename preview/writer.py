@@ -76,14 +76,17 @@ class Writer:
 
     def commit(self) -> None:
         """Finish the output and put it in place; on any failure, :meth:`abort` and re-raise."""
+        from . import interrupt
+
         if self.count == 0:
             self.abort()
             raise OutputError("no frames to write", file=self.target)
-        try:
-            self._commit()
-        except BaseException:
-            self.abort()
-            raise
+        with interrupt.committing(self.target):     # a signal now waits until the output is whole
+            try:
+                self._commit()
+            except BaseException:
+                self.abort()
+                raise
 
     def abort(self) -> None:
         """Drop the output: temporary files go, the target stays as it was. Never raises."""

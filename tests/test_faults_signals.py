@@ -112,6 +112,7 @@ def test_a_signal_inside_an_import_is_held_until_the_import_is_over(tmp_path, mo
         assert not getattr(sys.modules.get("swallows"), "SWALLOWED", False)
     finally:
         sys.modules.pop("swallows", None)
+        interrupt.finish()
         for s, handler in old.items():
             signal.signal(s, handler)
 
@@ -127,5 +128,6 @@ def test_a_signal_before_the_command_starts_is_raised_when_it_does():
         with pytest.raises(KeyboardInterrupt):
             interrupt.deliver()
     finally:
+        interrupt.finish()
         for s, handler in old.items():
             signal.signal(s, handler)

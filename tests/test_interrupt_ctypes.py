@@ -30,6 +30,7 @@ def armed():
     for s, handler in saved.items():
         signal.signal(s, handler)
     interrupt._pending = None
+    interrupt.finish()          # the interrupt raised here is not the next test's
 
 
 def test_interrupt_during_argument_conversion_is_a_keyboard_interrupt(armed):

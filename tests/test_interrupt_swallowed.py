@@ -25,6 +25,7 @@ def armed(monkeypatch):
     interrupt._pending = None
     interrupt._retrying.clear()
     interrupt.arm()            # back to a clean state for the next test
+    interrupt.finish()
     for s, handler in old.items():
         signal.signal(s, handler)
 

@@ -57,3 +57,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        late = interrupt.finish()       # the output was committed first: still a success
+        if late:
+            print(f"{PROG}: {late}", file=sys.stderr)

@@ -1,0 +1,150 @@
+"""A commit is all or nothing, and the exit status says which: a signal during a commit is held until
+the output is in place; once it is, the command ends as a success and says a signal came after."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+from conftest import ROOT, run_main
+
+WOLF = ROOT / "assets/skeletons/wolf.json"
+IDLE = ROOT / "assets/motions/wolf_idle.mot"
+
+
+def signal_after(monkeypatch, module, name, sig=signal.SIGTERM, nth=1):
+    """Replace ``module.name`` by the real function followed by ``sig`` to this process (the Python
+    handler then runs at the next instruction, inside the commit); returns how many calls were made."""
+    real, calls = getattr(module, name), {"n": 0}
+
+    def call(*args, **kwargs):
+        result = real(*args, **kwargs)
+        calls["n"] += 1
+        if calls["n"] == nth:
+            os.kill(os.getpid(), sig)
+        return result
+
+    monkeypatch.setattr(module, name, call)
+    return calls
+
+
+def strays(directory) -> list[str]:
+    return sorted(n for n in os.listdir(directory) if n.startswith("."))
+
+
+def assert_committed(proc, output):
+    """Exit 0, the summary, and one line saying a signal came once the output was written."""
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert any(line.startswith(f"mot-preview: wrote {output}") for line in lines), lines
+    after = [line for line in lines if "after" in line and "SIGTERM" in line]
+    assert len(after) == 1 and str(output) in after[0], lines
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_right_after_a_gifs_rename_is_reported_and_the_run_succeeds(tmp_path, monkeypatch, sig):
+    from preview import swap
+
+    out = tmp_path / "out.gif"
+    out.write_bytes(b"earlier")
+    signal_after(monkeypatch, swap.os, "replace", sig)
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "24x24", "--end", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert out.read_bytes()[:3] == b"GIF"
+    assert f"{sig.name} came after {out} was written" in proc.stderr
+    assert strays(tmp_path) == []
+
+
+def test_a_png_directory_is_committed_as_one_swap(tmp_path, monkeypatch):
+    from preview import swap
+
+    out = tmp_path / "frames"
+    assert run_main(IDLE, "--skeleton", WOLF, "-o", f"{out}/", "--size", "16x16", "--end", "2").returncode == 0
+    (out / "notes.txt").write_text("mine")
+    before = {n: (out / n).read_bytes() for n in os.listdir(out)}
+    replaced = []
+    monkeypatch.setattr(swap.os, "replace", lambda a, b, real=os.replace: (replaced.append(b), real(a, b)))
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "16x16", "--start", "5", "--end", "6")
+    assert proc.returncode == 0, proc.stderr
+    assert replaced == []                                # no frame renamed on its own
+    assert sorted(os.listdir(out)) == ["frame_0000.png", "frame_0001.png", "notes.txt"]
+    assert (out / "notes.txt").read_bytes() == before["notes.txt"]
+    assert (out / "frame_0000.png").read_bytes() != before["frame_0000.png"]
+    assert strays(tmp_path) == []
+
+
+def test_a_signal_during_a_png_directorys_swap_is_held_until_it_is_done(tmp_path, monkeypatch):
+    from preview import swap
+
+    out = tmp_path / "frames"
+    assert run_main(IDLE, "--skeleton", WOLF, "-o", f"{out}/", "--size", "16x16", "--end", "2").returncode == 0
+    signal_after(monkeypatch, swap, "exchange")
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "16x16", "--start", "5", "--end", "8")
+    assert_committed(proc, out)
+    assert sorted(os.listdir(out)) == [f"frame_{i:04d}.png" for i in range(4)]
+    assert strays(tmp_path) == []
+
+
+def test_a_signal_while_the_old_golden_set_is_removed_finishes_the_clean_up(tmp_path, monkeypatch):
+    from preview import swap
+
+    golden = tmp_path / "golden"
+    update = ("check", IDLE, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "16x16")
+    assert run_main(*update, "--frames", "0,1,2").returncode == 0
+    signal_after(monkeypatch, swap.shutil, "rmtree")
+    proc = run_main(*update, "--frames", "3")
+    assert proc.returncode == 0, proc.stderr
+    assert "SIGTERM came after" in proc.stderr and str(golden) in proc.stderr
+    assert sorted(os.listdir(golden)) == ["frame_0000.png", "golden.json"]
+    assert strays(tmp_path) == []
+
+
+def test_a_golden_set_through_a_symlink_is_updated_where_it_lives(tmp_path):
+    real = tmp_path / "sets" / "wolf"
+    real.parent.mkdir()
+    link = tmp_path / "golden"
+    def update(golden, frames):
+        return run_main("check", IDLE, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "16x16",
+                        "--frames", frames)
+
+    assert update(real, "0,1").returncode == 0
+    link.symlink_to(real, target_is_directory=True)
+    proc = update(link, "4")
+    assert proc.returncode == 0, proc.stderr
+    assert link.is_symlink() and os.readlink(link) == str(real)
+    assert sorted(os.listdir(real)) == ["frame_0000.png", "golden.json"]
+    assert strays(tmp_path) == [] and strays(real.parent) == []
+    assert run_main("check", IDLE, "--skeleton", WOLF, "--golden", link).returncode == 0
+
+
+def test_a_signal_while_the_encoding_process_commits_is_held_until_it_is_done(tmp_path, monkeypatch):
+    from preview import encoder
+
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 1)
+    real = encoder.EncodingProcess._receive
+
+    def receive(self):
+        reply = real(self)
+        if reply[0] == "done":         # the child has renamed the output: the parent is still in commit()
+            os.kill(os.getpid(), signal.SIGTERM)
+        return reply
+
+    monkeypatch.setattr(encoder.EncodingProcess, "_receive", receive)
+    out = tmp_path / "out.gif"
+    out.write_bytes(b"earlier")
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "24x24", "--end", "1")
+    assert_committed(proc, out)
+    assert out.read_bytes()[:3] == b"GIF" and strays(tmp_path) == []
+
+
+def test_a_signal_before_the_commit_still_interrupts_and_keeps_the_earlier_output(tmp_path, monkeypatch):
+    from preview import write
+
+    out = tmp_path / "out.gif"
+    out.write_bytes(b"earlier")
+    signal_after(monkeypatch, write.GifWriter, "_quantize", nth=2)
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "24x24", "--end", "2")
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"]
+    assert out.read_bytes() == b"earlier" and strays(tmp_path) == []
