@@ -17,8 +17,10 @@ frames), and only for outputs large enough to repay starting a Python
 threads of one process, and so does a command whose second process cannot
 start (:class:`EncoderUnavailable`: it warns and goes on).
 
-The child is ``python -m preview.encoder SOCKET SHARED`` (two inherited
-file descriptors), in a session of its own, with its stderr kept aside. The
+The child is ``python -m preview.encoder SOCKET SHARED TAG`` (two inherited
+file descriptors and a name for its temporary files), in a session of its own,
+with its stderr kept aside. Should it die while writing, the parent removes
+the temporary files it had made (their names carry TAG: :func:`preview.swap.remove_tagged`). The
 messages run over a socket pair (a :class:`multiprocessing.connection.Connection`
 on each end); the frames themselves go through a ring of slots in a shared,
 unlinked file in ``/dev/shm``, a copy into memory both processes map where
@@ -37,7 +39,7 @@ error is ``("error", exception)``, sent when it happens; the child then reads
 and drops frames until the parent, which looks before every frame, stops.
 To abort, the parent just closes its end: the child, reading end-of-file
 (also when the parent was killed), aborts its writer (its temporary files
-go) and exits. The child ignores SIGINT and SIGTERM and is in a process
+go) and exits. The child ignores SIGINT, SIGTERM and SIGHUP and is in a process
 group of its own: an interrupt is the parent's to handle, and must not kill
 the child before it has cleaned up.
 """
@@ -95,6 +97,7 @@ class EncodingProcess:
     """
 
     def __init__(self):
+        import secrets
         import socket
         import subprocess
         from multiprocessing.connection import Connection
@@ -114,7 +117,8 @@ class EncodingProcess:
             # Its stderr is kept aside: it has nothing to say while it works (warnings and errors come
             # over the socket), and if it cannot start, its last line goes into one message.
             self._stderr = tempfile.TemporaryFile()
-            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds)],
+            self._tag = f"enc{secrets.token_hex(4)}"
+            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds), self._tag],
                                              pass_fds=fds, env=env, start_new_session=True,
                                              stdin=subprocess.DEVNULL, stderr=self._stderr)
         finally:
@@ -262,6 +266,18 @@ class EncodingProcess:
                 raise
             finally:
                 self._process = None
+                self._remove_leftovers()
+
+    def _remove_leftovers(self) -> None:
+        """What the child made and did not commit or remove (it died while writing: killed, out of
+        memory): its hidden temporary file or directory beside the target, a pattern's frame parts."""
+        from .swap import remove_tagged
+
+        if self.target is None:
+            return
+        target = self.target.rstrip(os.sep) or self.target
+        for directory in {os.path.dirname(os.path.abspath(target)), os.path.dirname(os.path.realpath(target))}:
+            remove_tagged(directory, self._tag)
 
     def __enter__(self):
         return self
@@ -370,9 +386,15 @@ def write_drawn(drawn, process: EncodingProcess) -> int:
     return write_through(drawn, lambda item: process.add(*item), process)
 
 
-if __name__ == "__main__":          # the child: python -m preview.encoder SOCKET_FD SHARED_FD
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+if __name__ == "__main__":          # the child: python -m preview.encoder SOCKET_FD SHARED_FD TAG
+    from .interrupt import SIGNALS
+
+    for _signal in SIGNALS:
+        signal.signal(_signal, signal.SIG_IGN)
     from multiprocessing.connection import Connection
+
+    from .swap import tag_temporaries
+
+    tag_temporaries(sys.argv[3])
 
     _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

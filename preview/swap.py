@@ -56,6 +56,34 @@ def exchange(a: str, b: str) -> bool:
     raise OSError(code, os.strerror(code), b)
 
 
+#: Put into the name of every temporary file or directory this process makes (see :func:`tag_temporaries`).
+_tag = ""
+
+
+def tag_temporaries(tag: str) -> None:
+    """Name every temporary output this process makes from now on with ``tag`` as well
+    (``.<name>.<tag>-<random>….part``): the encoding process is started with its parent's tag,
+    so that the parent can remove what it left should it die (:func:`remove_tagged`)."""
+    global _tag
+    _tag = f"{tag}-"
+
+
+def remove_tagged(directory: str, tag: str) -> None:
+    """Remove the temporary files and directories in ``directory`` that a process tagged ``tag``
+    made (:func:`tag_temporaries`) and did not commit or remove itself. Never raises."""
+    try:
+        with os.scandir(directory) as entries:
+            found = [e for e in entries if e.name.startswith(".") and f".{tag}-" in e.name
+                     and e.name.endswith(TEMP_SUFFIX)]
+    except OSError:
+        return
+    for entry in found:
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            remove_quietly(entry.path)
+
+
 def _umask() -> int:
     umask = os.umask(0)
     os.umask(umask)
@@ -110,10 +138,10 @@ class AtomicOutput:
         parent, name = os.path.split(self._place)
         if directory:
             os.makedirs(parent, exist_ok=True)
-            self.path = tempfile.mkdtemp(prefix=f".{name}.", suffix=TEMP_SUFFIX, dir=parent)
+            self.path = tempfile.mkdtemp(prefix=f".{name}.{_tag}", suffix=TEMP_SUFFIX, dir=parent)
             os.chmod(self.path, 0o777 & ~_umask())   # mkdtemp makes it 0700; a plain mkdir would not
         else:
-            fd, self.path = tempfile.mkstemp(prefix=f".{name}.", suffix=suffix + TEMP_SUFFIX, dir=parent)
+            fd, self.path = tempfile.mkstemp(prefix=f".{name}.{_tag}", suffix=suffix + TEMP_SUFFIX, dir=parent)
             try:
                 os.fchmod(fd, 0o666 & ~_umask())     # mkstemp makes it 0600; a plain open() would not
             finally:

@@ -252,3 +252,28 @@ def test_a_failure_at_the_childs_commit_is_one_line_naming_the_output(tmp_path):
         encoder.write_drawn(frames(), process)
     assert caught.value.file == str(target)
     assert os.listdir(tmp_path) == ["a.gif"] and target.is_dir() and os.listdir(target) == []
+
+
+@pytest.mark.parametrize("kind, name", [("gif", "a.gif"), ("png-dir", "frames"), ("png-pattern", "f_%04d.png"),
+                                        ("mp4", "a.mp4")])
+def test_a_dying_encoding_process_leaves_nothing_behind(tmp_path, kind, name):
+    """The child killed while it writes: the parent removes its temporary file or directory of frames."""
+    from preview.errors import OutputError
+
+    target = str(tmp_path / name)
+    (tmp_path / "mine.txt").write_text("not the encoder's")
+    palette = {"palette_frames": [drawn(1)[0][0]]} if kind == "gif" else {}
+    process = encoder.EncodingProcess().open(target, kind, fps=30, loop=True, **palette)
+    items = drawn(40)
+    with pytest.raises(OutputError, match="the encoding process stopped"):
+        for i, item in enumerate(items):
+            process.add(*item)
+            if i == 3:
+                deadline = time.monotonic() + 20
+                while not any(n.endswith(".part") for n in os.listdir(tmp_path)):   # it is writing
+                    assert time.monotonic() < deadline
+                    time.sleep(0.01)
+                os.kill(process._process.pid, signal.SIGKILL)
+        process.commit()
+    process.abort()
+    assert os.listdir(tmp_path) == ["mine.txt"]
