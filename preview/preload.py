@@ -24,10 +24,12 @@ def _preload() -> None:
     # cancelled) and ends when the batch's own process does (end of file on a pipe). Until then
     # the batch waits for its workers through it: a server that died first would report every
     # worker gone while they still clean up. multiprocessing ignores SIGINT once the server
-    # serves; from here on (this module, then the pool's others) it ignores SIGINT and SIGTERM.
-    # A worker arms its own handlers first thing.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    # serves; from here on (this module, then the pool's others) it ignores SIGINT, SIGTERM and
+    # SIGHUP (a terminal closed). A worker arms its own handlers first thing.
+    from .interrupt import SIGNALS
+
+    for sig in SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
     try:
         from tqdm import tqdm  # noqa: F401  (a worker sets its lock first)
 

@@ -18,7 +18,7 @@ started for another backend, workers are spawned.
 
 How a batch stops:
 
-* **the parent is interrupted** (Ctrl-C, SIGTERM): it sends SIGTERM to every
+* **the parent is interrupted** (Ctrl-C, SIGTERM, SIGHUP): it sends SIGTERM to every
   worker (again every :data:`RESEND_S` seconds while it runs), waits
   :data:`STOP_WAIT_S` for them and kills what is left, then
   raises KeyboardInterrupt. A worker handles SIGTERM like the command does
@@ -31,7 +31,7 @@ How a batch stops:
   SIGTERM every :data:`WATCH_S` seconds until the job stops;
 * **the whole group is signalled** (Ctrl-C in a terminal, a CI job
   cancelled): each process stops by itself as above. The forkserver ignores
-  SIGINT and SIGTERM (:mod:`preview.preload`) and ends when the parent does:
+  SIGINT, SIGTERM and SIGHUP (:mod:`preview.preload`) and ends when the parent does:
   the parent learns of its workers' ends through it, and waits for them.
 """
 

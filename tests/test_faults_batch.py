@@ -78,11 +78,12 @@ def long_motion(path: Path, frames: int = 3000) -> Path:
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="finds the workers through /proc (Linux)")
 @pytest.mark.parametrize("how", ["SIGTERM to the parent", "SIGINT to the group", "SIGTERM to the group",
-                                 "SIGKILL to the parent"])
+                                 "SIGHUP to the group", "SIGKILL to the parent"])
 def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, how):
     """Earlier outputs stay; with SIGTERM to the group (a CI job cancelled) the batch makes its
     directory, and removes it again: the command waits for its workers' clean-up, which it cannot if
-    the process they were forked from went first."""
+    the process they were forked from went first. SIGHUP (a terminal closed) is SIGTERM; nothing is left
+    in the temporary directory either (multiprocessing's ``pymp-*``, the forkserver's socket)."""
     a, b = long_motion(tmp_path / "a.mot"), long_motion(tmp_path / "b.mot")
     out = tmp_path / "out"
     made = how == "SIGTERM to the group"
@@ -90,7 +91,9 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         out.mkdir()
         (out / "a.gif").write_bytes(b"earlier a")
         (out / "b.gif").write_bytes(b"earlier b")
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    temporary = tmp_path / "tmp"
+    temporary.mkdir()
+    env = dict(os.environ, PYTHONPATH=str(ROOT), TMPDIR=str(temporary))
     proc = subprocess.Popen([sys.executable, "-m", "preview", str(a), str(b), "--skeleton", str(WOLF), "-o", str(out),
                              "--jobs", "2", "--size", "32x32"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env, start_new_session=True)
@@ -127,12 +130,14 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
     if how != "SIGKILL to the parent":
         assert proc.returncode == 130, (proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
+        assert os.listdir(temporary) == [], stderr
+    temporary.rmdir() if how != "SIGKILL to the parent" else None
     if made:
         assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot"], (sorted(os.listdir(tmp_path)), stderr)
         return
     assert (out / "a.gif").read_bytes() == b"earlier a" and (out / "b.gif").read_bytes() == b"earlier b"
     assert sorted(os.listdir(out)) == ["a.gif", "b.gif"], (sorted(os.listdir(out)), stderr)
-    assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"]
+    assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"] + (["tmp"] if how == "SIGKILL to the parent" else [])
 
 
 def test_a_batch_that_made_its_directory_and_wrote_nothing_removes_it(tmp_path):

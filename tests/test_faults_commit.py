@@ -139,12 +139,14 @@ def test_a_signal_while_the_encoding_process_commits_is_held_until_it_is_done(tm
     assert out.read_bytes()[:3] == b"GIF" and strays(tmp_path) == []
 
 
-def test_a_signal_before_the_commit_still_interrupts_and_keeps_the_earlier_output(tmp_path, monkeypatch):
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_signal_before_the_commit_still_interrupts_and_keeps_the_earlier_output(tmp_path, monkeypatch, sig):
+    """SIGHUP (a terminal closed) is handled as SIGTERM is."""
     from preview import write
 
     out = tmp_path / "out.gif"
     out.write_bytes(b"earlier")
-    signal_after(monkeypatch, write.GifWriter, "_quantize", nth=2)
+    signal_after(monkeypatch, write.GifWriter, "_quantize", sig, nth=2)
     proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "24x24", "--end", "2")
     assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"]
     assert out.read_bytes() == b"earlier" and strays(tmp_path) == []
