@@ -4,6 +4,7 @@ workers go too, clean their temporary files, and earlier outputs stay byte for b
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -131,13 +132,13 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         assert proc.returncode == 130, (proc.returncode, stderr)
         assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
         assert os.listdir(temporary) == [], stderr
-    temporary.rmdir() if how != "SIGKILL to the parent" else None
+    shutil.rmtree(temporary)      # a killed parent cannot remove multiprocessing's: it is not asked to
     if made:
         assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot"], (sorted(os.listdir(tmp_path)), stderr)
         return
     assert (out / "a.gif").read_bytes() == b"earlier a" and (out / "b.gif").read_bytes() == b"earlier b"
     assert sorted(os.listdir(out)) == ["a.gif", "b.gif"], (sorted(os.listdir(out)), stderr)
-    assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"] + (["tmp"] if how == "SIGKILL to the parent" else [])
+    assert sorted(os.listdir(tmp_path)) == ["a.mot", "b.mot", "out"]
 
 
 def test_a_batch_that_made_its_directory_and_wrote_nothing_removes_it(tmp_path):

@@ -131,3 +131,18 @@ def test_a_signal_before_the_command_starts_is_raised_when_it_does():
         interrupt.finish()
         for s, handler in old.items():
             signal.signal(s, handler)
+
+
+def test_the_command_arms_before_any_other_module_of_ours_and_a_library_import_does_not():
+    """``python -m preview``: the handler is the first thing the package does (preview/__init__.py's
+    first import), so the window before it is the interpreter's own start-up; ``import preview`` in
+    someone else's program leaves their signal handlers alone."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "preview", "--version"], capture_output=True,
+                          text=True, env=env, timeout=60)
+    ours = [line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines()
+            if line.rsplit("|", 1)[-1].strip().startswith("preview")]
+    assert ours[:2] == ["preview.interrupt", "preview.errors"], ours[:5]
+    script = "import signal, preview; print(*(signal.getsignal(s) == signal.SIG_DFL for s in (1, 15)))"
+    library = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    assert library.stdout.split() == ["True", "True"], library
