@@ -191,6 +191,31 @@ def check_meta(meta, path: str) -> None:
     for where, value in _numbers(meta, "$"):
         if not math.isfinite(value):
             raise GoldenError(f"expected a finite number, found {json.dumps(value)}", file=path, where=where)
+    _check_values(meta, path)
+
+
+def _check_values(meta: dict, path: str) -> None:
+    """Raise GoldenError at the JSON path of a setting the schema lets through but nothing can draw
+    with: a render number out of :data:`preview.render.options.RANGES`, an unknown up axis, a scale
+    out of range (each named here, in the set, never as a command-line option the user did not give)."""
+    from .errors import RenderError
+    from .skeletons.skeleton import SCALE_RANGE, UP_AXES
+
+    try:
+        options_from_settings(meta["render"])
+    except RenderError as exc:
+        raise GoldenError(exc.message, file=path, where=f"$.render.{exc.where}" if exc.where else "$.render") from None
+    view = meta.get("skeleton_view")
+    if not isinstance(view, dict):
+        return
+    if view.get("up") is not None and view["up"] not in UP_AXES:
+        raise GoldenError(f"expected one of {', '.join(map(repr, UP_AXES))}, found {json.dumps(view['up'])}",
+                          file=path, where="$.skeleton_view.up")
+    scale = view.get("scale")
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                              or not SCALE_RANGE[0] <= scale <= SCALE_RANGE[1]):
+        raise GoldenError(f"expected metres per model unit, {SCALE_RANGE[0]:g} to {SCALE_RANGE[1]:g}, found "
+                          f"{json.dumps(scale)}", file=path, where="$.skeleton_view.scale")
 
 
 def _numbers(node, where: str):
@@ -210,6 +235,7 @@ def load_frames(directory: str, meta: dict) -> list[np.ndarray]:
     from PIL import Image
 
     frames = []
+    width, height = meta["render"].get("size", (0, 0))
     for entry in meta["frames"]:
         path = os.path.join(directory, os.path.basename(entry["file"]))
         try:
@@ -218,6 +244,9 @@ def load_frames(directory: str, meta: dict) -> list[np.ndarray]:
                 # this PNG is far larger than any picture (at most 8192 × 8192) a set can hold.
                 warnings.simplefilter("error", Image.DecompressionBombWarning)
                 with Image.open(path) as image:
+                    if image.size != (width, height):    # a broken set, not a picture that differs
+                        raise GoldenError(f"the frame is {image.size[0]}×{image.size[1]}; golden.json says the "
+                                          f"set's pictures are {width}×{height}", file=path)
                     frames.append(np.asarray(image.convert("RGB")))
         except (Image.DecompressionBombError, Image.DecompressionBombWarning):
             raise GoldenError(f"the PNG claims more pixels than Pillow decodes (over {Image.MAX_IMAGE_PIXELS}); "

@@ -141,21 +141,38 @@ def parse_size(text) -> tuple[int, int]:
         raise UsageError(f"--size {text}: {exc.message}") from None
 
 
+#: The option that gives each number of RenderOptions.
+OPTION_OF = {"azimuth": "--azimuth", "elevation": "--elevation", "distance": "--distance", "zoom": "--zoom",
+             "frame_rate": "--fps"}
+
+
 def render_options(args):
-    """RenderOptions from the command line (camera, size, backend, ground)."""
+    """RenderOptions from the command line (camera, size, backend, ground); a number out of range is
+    a UsageError naming its option."""
+    from ..errors import RenderError
     from ..render import RenderOptions
 
-    return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
-                         distance=args.distance, zoom=args.zoom, follow=args.follow,
-                         backend=args.backend, ground=not args.no_ground,
-                         antialias="none" if args.no_antialias else RenderOptions.antialias,
-                         frame_rate=getattr(args, "fps", RenderOptions.frame_rate))
+    try:
+        return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
+                             distance=args.distance, zoom=args.zoom, follow=args.follow,
+                             backend=args.backend, ground=not args.no_ground,
+                             antialias="none" if args.no_antialias else RenderOptions.antialias,
+                             frame_rate=getattr(args, "fps", RenderOptions.frame_rate))
+    except RenderError as exc:
+        if exc.where not in OPTION_OF:
+            raise
+        value = getattr(args, "fps" if exc.where == "frame_rate" else exc.where)
+        raise UsageError(f"{OPTION_OF[exc.where]} {value:g}: {exc.message}") from None
 
 
 def selected_times(motion: Motion, args):
     """The motion frames the output shows, from --start/--end/--fps/--speed."""
+    from ..mot.layout import FPS_RANGE, SPEED_RANGE
     from ..sample import frame_times
 
+    for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE)):
+        if not low <= value <= high:
+            raise UsageError(f"{option} {value:g}: expected {low:g} to {high:g}")
     try:
         return frame_times(motion.frame_count, start=args.start, end=args.end, fps=args.fps, speed=args.speed)
     except ValueError as exc:

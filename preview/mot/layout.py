@@ -14,6 +14,10 @@ import numpy as np
 
 MAGIC = b"mtb3"
 FPS = 30
+#: Output frames a second and playback speeds a render accepts (inclusive): beyond them a frame's
+#: delay or the frame count overflows what any output holds.
+FPS_RANGE = (0.1, 1000.0)
+SPEED_RANGE = (1e-3, 1e3)
 
 HEADER = np.dtype([("magic", "S4"), ("frame_count", "<u2"), ("records", "u1"), ("loop", "u1")])
 RECORD = np.dtype([("bone", "i1"), ("code", "u1"), ("keys", "<u2"), ("data", "<u4")])

@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ..errors import RenderError
-from ..mot.layout import FPS
+from ..mot.layout import FPS, FPS_RANGE
 
 MIN_SIDE, MAX_SIDE = 16, 8192
 
@@ -55,6 +55,21 @@ class RenderOptions:
     yfov: float = 35.0
     antialias: str | bool = "fxaa"
     frame_rate: float = FPS
+
+    def __post_init__(self):
+        for name, (low, high) in RANGES.items():
+            value = getattr(self, name)
+            if value is None and name == "distance":
+                continue                        # fitted to the motion
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+                found = f"{value:g}" if isinstance(value, (int, float)) else repr(value)
+                raise RenderError(f"expected {low:g} to {high:g}, found {found}", where=name)
+
+
+#: The range (inclusive) of each number of :class:`RenderOptions`, checked when one is made: beyond
+#: them there is nothing to see, and the camera's arithmetic overflows (a zoom of 1e-300).
+RANGES = {"azimuth": (-36000.0, 36000.0), "elevation": (-90.0, 90.0), "distance": (1e-3, 1e6),
+          "zoom": (1e-3, 1e3), "yfov": (1.0, 179.0), "frame_rate": FPS_RANGE}
 
 
 #: Ways of smoothing edges (RenderOptions.antialias).

@@ -55,6 +55,9 @@ class BvhMotion:
     channels: list[tuple[str, str]]
 
 
+#: Seconds a BVH frame may last (inclusive): 10 000 frames a second to one a minute.
+FRAME_TIME_RANGE = (1e-4, 60.0)
+
 def _read_text(path) -> tuple[str, str, str]:
     """(file name, text, skeleton name) of a ``.bvh``, limited to ``skeleton.MAX_FILE_BYTES``."""
     from .limits import read_limited
@@ -155,6 +158,9 @@ def parse_bvh_motion(text: str, *, file: str | None = None, name: str = "skeleto
     if count < 1 or not (math.isfinite(frame_time) and frame_time > 0):
         fail(f"expected at least 1 frame and a positive frame time, found {count} frames of {frame_time:g} s",
              f"line {line}")
+    if not FRAME_TIME_RANGE[0] <= frame_time <= FRAME_TIME_RANGE[1]:
+        fail(f"Frame Time {frame_time:g} s: expected {FRAME_TIME_RANGE[0]:g} to {FRAME_TIME_RANGE[1]:g} "
+             "seconds a frame", f"line {line}")
     tokens = rest[match.end():].split()
     width = len(channels)
     if len(tokens) != count * width:

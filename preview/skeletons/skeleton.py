@@ -8,7 +8,6 @@ document and :mod:`.loader` picks the reader by file name.
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass
 
@@ -191,6 +190,10 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
+#: Metres per model unit a skeleton may be given (--scale, a golden set's skeleton_view), inclusive.
+SCALE_RANGE = (1e-6, 1e6)
+
+
 def with_view(skeleton: Skeleton, *, up: str | None = None, scale: float | None = None, warn=None) -> Skeleton:
     """``skeleton`` with its up axis and unit factor replaced where given (``--up``, ``--scale``).
 
@@ -202,8 +205,9 @@ def with_view(skeleton: Skeleton, *, up: str | None = None, scale: float | None 
 
     if up is not None and up not in UP_AXES:
         raise SkeletonError(f"--up {up!r}: expected one of {', '.join(UP_AXES)}")
-    if scale is not None and not (math.isfinite(scale) and scale > 0):
-        raise SkeletonError(f"--scale {scale!r}: expected a positive number (metres per model unit)")
+    if scale is not None and not SCALE_RANGE[0] <= scale <= SCALE_RANGE[1]:
+        raise SkeletonError(f"--scale {scale:g}: expected a positive number, {SCALE_RANGE[0]:g} to {SCALE_RANGE[1]:g} "
+                            "(metres per model unit)")
     if (scale is None and warn and skeleton.units is not None
             and skeleton.units.strip().lower() not in UNITS_IN_METRES):
         warn(f"units {skeleton.units!r} are not a unit this tool knows ({', '.join(list(UNITS_IN_METRES)[:8])} …); "
