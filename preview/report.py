@@ -21,6 +21,7 @@ import datetime
 import html
 import json
 import os
+import re
 import shutil
 import xml.etree.ElementTree as ET
 
@@ -175,6 +176,25 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
 
 
 # --------------------------------------------------------------------------
+# Text any XML 1.0 reader takes
+
+#: What XML 1.0 forbids in a document (outside its production Char): C0 controls but tab and the
+#: line ends, lone surrogates (an undecodable byte of a file name), U+FFFE and U+FFFF.
+_NOT_XML = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")
+
+
+def xml_safe(text: str) -> str:
+    """``text`` with every character XML 1.0 forbids written as its escape (``\\x01``, ``\\udcff``),
+    as the command line writes a control character in a file name."""
+    return _NOT_XML.sub(lambda m: ascii(m.group())[1:-1], text)
+
+
+def escape(text: str) -> str:
+    """``text`` for an HTML page: :func:`xml_safe`, then markup escaped."""
+    return html.escape(xml_safe(text))
+
+
+# --------------------------------------------------------------------------
 # JUnit XML
 
 
@@ -199,6 +219,9 @@ def junit_xml(run: dict, report_dir: str) -> bytes:
         elif entry["status"] == ERROR:
             error = ET.SubElement(case, "error", message=entry["text"], type="error")
             error.text = entry["text"]
+    for element in suite.iter():       # a motion's name or message may hold anything a file name can
+        element.attrib.update({key: xml_safe(value) for key, value in element.attrib.items()})
+        element.text = xml_safe(element.text) if element.text else element.text
     ET.indent(suite)
     return ET.tostring(suite, encoding="utf-8", xml_declaration=True) + b"\n"
 
@@ -259,21 +282,21 @@ def _data_uri(path: str) -> tuple[str, tuple[int, int]] | None:
 
 def _img(uri: str, size: tuple[int, int], scale: int, alt: str) -> str:
     w, h = size
-    return f'<img src="{uri}" width="{w * scale}" height="{h * scale}" alt="{html.escape(alt)}">'
+    return f'<img src="{uri}" width="{w * scale}" height="{h * scale}" alt="{escape(alt)}">'
 
 
 def _frame_table(summary: dict) -> str:
     rows = ["<tr><th>frame</th><th>changed share</th><th>changed pixels</th><th>max diff</th><th>SSIM</th>"
             "<th>verdict</th></tr>"]
     for f in summary.get("frames", []):
-        rows.append(f'<tr class="{"" if f["passed"] else "bad"}"><td>{html.escape(str(f.get("label", f["index"])))}'
+        rows.append(f'<tr class="{"" if f["passed"] else "bad"}"><td>{escape(str(f.get("label", f["index"])))}'
                     f'</td><td>{f["share"]:.3%}</td><td>{f.get("changed_pixels", "")}</td><td>{f["max_diff"]}</td>'
                     f'<td>{f["ssim"]:.4f}</td><td>{"pass" if f["passed"] else "FAIL"}</td></tr>')
     return "<table>" + "".join(rows) + "</table>"
 
 
 def _frame_section(frame: dict, summary: dict, directory: str) -> str:
-    label = html.escape(str(frame.get("label", frame["index"])))
+    label = escape(str(frame.get("label", frame["index"])))
     pictures = {}
     for kind in FRAME_KINDS:
         name = os.path.basename(str(frame.get("files", {}).get(kind, "")))
@@ -299,17 +322,17 @@ def _frame_section(frame: dict, summary: dict, directory: str) -> str:
 
 def _motion_section(entry: dict, report_dir: str) -> str:
     status, summary = entry["status"], entry.get("summary") or {}
-    title = (f'<summary><span class="{status}">{html.escape(status)}</span> {html.escape(entry["motion"])} — '
-             f'{html.escape(entry["text"])}</summary>')
+    title = (f'<summary><span class="{status}">{escape(status)}</span> {escape(entry["motion"])} — '
+             f'{escape(entry["text"])}</summary>')
     body = []
     if entry.get("golden"):
-        body.append(f'<p>golden set: <code>{html.escape(str(entry["golden"]))}</code></p>')
+        body.append(f'<p>golden set: <code>{escape(str(entry["golden"]))}</code></p>')
     for note in summary.get("notes", []):
-        body.append(f'<p class="error">{html.escape(note)}</p>')
+        body.append(f'<p class="error">{escape(note)}</p>')
     if status == ERROR:
-        body.append(f"<pre>{html.escape(entry['text'])}</pre>")
+        body.append(f"<pre>{escape(entry['text'])}</pre>")
     if summary.get("problem"):
-        body.append(f'<p class="FAIL">{html.escape(summary["problem"])}</p>')
+        body.append(f'<p class="FAIL">{escape(summary["problem"])}</p>')
     if summary:
         body.append(_frame_table(summary))
         directory = os.path.join(report_dir, entry["dir"])
@@ -337,7 +360,7 @@ def html_page(run: dict, report_dir: str) -> str:
     return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width"><title>mot-preview check: {verdict}</title>'
             f"<style>{STYLE}</style></head><body><h1>mot-preview check: {verdict}</h1>"
-            f'<p class="meta">{"<br>".join(html.escape(m) for m in meta)}</p>'
+            f'<p class="meta">{"<br>".join(escape(m) for m in meta)}</p>'
             + "".join(sections) + f"<script>{SCRIPT}</script></body></html>\n")
 
 
