@@ -25,8 +25,9 @@ messages run over a socket pair (a :class:`multiprocessing.connection.Connection
 on each end); the frames themselves go through a ring of slots in a shared,
 unlinked file in ``/dev/shm``, a copy into memory both processes map where
 the socket would copy twice through the kernel (0.4–0.7 ms a 480 × 480
-frame in the drawing process). Where the ring cannot be reserved (a small
-``/dev/shm``), frames go over the socket.
+frame in the drawing process). Where ``/dev/shm`` cannot hold the ring in
+any way (read-only, out of inodes, full, too small), frames go over the
+socket, and a warning says so once.
 
 The child sends ``("ready",)`` once its imports are done. The parent sends
 ``("open", kind, target, options)``, at the first frame ``("ring", slots,
@@ -105,7 +106,12 @@ class EncodingProcess:
         ours, theirs = socket.socketpair()
         # The frames travel through a shared file (in memory where /dev/shm is), unlinked from the
         # start so that nothing stays behind however either process ends; sized at the first frame.
-        self._shared = tempfile.TemporaryFile(dir="/dev/shm" if os.path.isdir("/dev/shm") else None)
+        self._shared, self._no_ring = None, None
+        self._shm = "/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir()
+        try:
+            self._shared = tempfile.TemporaryFile(dir=self._shm)
+        except OSError as exc:           # read-only, or no inode left: the socket carries the frames
+            self._no_ring = exc
         # Its own Python, not multiprocessing's "spawn", which would run the caller's main
         # module again (a script without a __main__ guard would start over). Its own session
         # too: a Ctrl-C at the terminal reaches this process, which then aborts it.
@@ -113,12 +119,13 @@ class EncodingProcess:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (package_root,
                                                                          os.environ.get("PYTHONPATH")))))
         try:
-            fds = (theirs.fileno(), self._shared.fileno())
+            fds = (theirs.fileno(), *([self._shared.fileno()] if self._shared is not None else []))
             # Its stderr is kept aside: it has nothing to say while it works (warnings and errors come
             # over the socket), and if it cannot start, its last line goes into one message.
             self._stderr = tempfile.TemporaryFile()
             self._tag = f"enc{secrets.token_hex(4)}"
-            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds), self._tag],
+            arguments = [str(theirs.fileno()), str(fds[1] if len(fds) > 1 else -1), self._tag]
+            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *arguments],
                                              pass_fds=fds, env=env, start_new_session=True,
                                              stdin=subprocess.DEVNULL, stderr=self._stderr)
         finally:
@@ -176,6 +183,8 @@ class EncodingProcess:
         nbytes = int(np.prod(shape))
         slots = max(1, min(RING_SLOTS, RING_BYTES // max(nbytes, 1)))
         try:
+            if self._shared is None:
+                raise self._no_ring
             # Reserved now: a full /dev/shm (Docker's is 64 MiB) would otherwise kill the process
             # with SIGBUS at the first write into a page it cannot hold. (Where the call is
             # missing, macOS, the file is only sized; its temporary directory is on disk.)
@@ -184,10 +193,15 @@ class EncodingProcess:
                 reserve(self._shared.fileno(), 0, slots * nbytes)
             else:
                 self._shared.truncate(slots * nbytes)
-        except OSError:
+            memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
+        except OSError as exc:
+            from .log import warn
+            from .oserror import describe
+
+            warn(f"{self._shm}: cannot hold {slots * nbytes // 2**20 or 1} MiB of frames for the encoding process "
+                 f"({describe(exc)}); sending them over its socket instead")
             self._ring = np.empty((0, *shape), dtype=np.uint8)      # no ring: every frame over the socket
             return
-        memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
         self._ring = np.frombuffer(memory, dtype=np.uint8).reshape(slots, *shape)
         self._free = list(range(slots))
         self._conn.send(("ring", slots, tuple(shape)))

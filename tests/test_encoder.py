@@ -186,17 +186,35 @@ def test_a_second_process_that_cannot_start_is_a_warning_and_the_command_encodes
     assert sorted(os.listdir(tmp_path)) == ["a.gif", "python"]
 
 
-def test_frames_go_over_the_socket_when_the_shared_ring_cannot_be_reserved(tmp_path, monkeypatch):
-    """A /dev/shm too small for the ring (Docker gives 64 MiB): no SIGBUS, the same output."""
-    def full(*args):
-        raise OSError(28, "No space left on device")
+def _fails(code):
+    def fail(*args, **kwargs):
+        raise OSError(code, os.strerror(code))
+    return fail
+
+
+@pytest.mark.parametrize("how", ["read-only", "no inode", "full", "tiny"])
+def test_frames_go_over_the_socket_when_dev_shm_cannot_hold_the_ring(tmp_path, monkeypatch, caplog, how):
+    """/dev/shm read-only or out of inodes (the shared file cannot be made), full or too small for the
+    ring (it cannot be reserved: Docker gives 64 MiB): no SIGBUS, no error, the same output, one warning."""
+    import errno
+    import logging
+    import tempfile
 
     items = drawn()
     in_one_process(items, str(tmp_path / "one.gif"), "gif", palette_frames=[items[0][0]])
-    monkeypatch.setattr(encoder.os, "posix_fallocate", full)
+    if how in ("read-only", "no inode"):
+        real = tempfile.TemporaryFile
+        code = errno.EROFS if how == "read-only" else errno.ENOSPC
+        monkeypatch.setattr(encoder.tempfile, "TemporaryFile",
+                            lambda *a, dir=None, **k: _fails(code)() if dir == "/dev/shm" else real(*a, dir=dir, **k))
+    else:
+        monkeypatch.setattr(encoder.os, "posix_fallocate", _fails(errno.ENOSPC if how == "full" else errno.EFBIG))
+    caplog.set_level(logging.WARNING, logger="preview")
     process = apart(items, str(tmp_path / "two.gif"), "gif", palette_frames=[items[0][0]])
     assert process.count == len(items)
     assert np.array_equal(read_gif(tmp_path / "one.gif")[0], read_gif(tmp_path / "two.gif")[0])
+    warnings = [r.getMessage() for r in caplog.records]
+    assert len(warnings) == 1 and "/dev/shm" in warnings[0] and "socket" in warnings[0], warnings
 
 
 def test_sigterm_to_a_real_command_encoding_apart_exits_130_and_leaves_nothing(tmp_path):
