@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ArchiveError
+from .sniff import looks_like
 
 COUNT = np.dtype("<u4")
 OFFSET = np.dtype("<u4")          # from the archive's start: where the member's data begins
@@ -44,9 +45,6 @@ _SPEC = re.compile(r"^(.+\.dat):(.+)$", re.IGNORECASE)
 
 # Refused before reading: the game's archives are at most tens of megabytes.
 MAX_FILE_BYTES = 1024 * 1024 * 1024
-
-# Files given as an archive by mistake: said so rather than called encrypted.
-_OTHER_MAGICS = {b"mtb3": "a .mot motion", b"mdb\0": "an MDB model", b"scr\0": "an MD or SCR model"}
 
 ENCRYPTED = "encrypted; decrypt it with the game's tools first"
 
@@ -100,8 +98,10 @@ def read_archive(data: bytes, *, file: str | None = None) -> Archive:
 
     if len(data) < COUNT.itemsize:
         fail(0, f"{len(data)} bytes; an archive starts with a u32 entry count")
-    if data[:4] in _OTHER_MAGICS:
-        fail(0, f"starts with {data[:4]!r}, the magic of {_OTHER_MAGICS[data[:4]]}, not an archive")
+    # A file given as an archive by mistake is said to be what it is, rather than called encrypted.
+    kind = looks_like(data)
+    if kind is not None:
+        fail(0, f"this is {kind}, not an archive")
     count = int(np.frombuffer(data, COUNT, 1)[0])
     # The flags after the tags are not needed: a member's header may start
     # right after the tags [guess: the tool's archives always have them].

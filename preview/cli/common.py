@@ -221,6 +221,8 @@ def archive_model_default(args, *, as_skeleton: bool = False) -> str:
     try:
         spec = model_spec(archive)
     except PreviewError as exc:
+        if exc.where:          # damaged at a byte: the archive's own error, naming it and the place
+            raise
         return f"; {exc.message.replace('the archive', os.path.basename(archive), 1)}"
     if as_skeleton:
         args.skeleton = spec

@@ -85,6 +85,13 @@ class _Reader:
         head = np.frombuffer(buf, HEADER, count=1)[0]
         magic = bytes(head["magic"]).ljust(4, b"\0")
         if magic != MAGIC and not self.any_magic:
+            from ..sniff import looks_like
+
+            kind = looks_like(self.buf)
+            if kind is not None and "model" in kind:
+                self.fail(0, f"this is {kind}, not a motion; give it with --model, or as --skeleton")
+            if kind is not None:
+                self.fail(0, f"this is {kind}, not a motion (expected magic {MAGIC!r})")
             self.fail(0, f"expected magic {MAGIC!r}, found {magic!r} (pass --any-magic to read it anyway)")
         game = self.game = self.game or self.detect_game()
         frame_count = int(head["frame_count"]) - game.stored_frames

@@ -115,6 +115,12 @@ def closest_name(name: str, names: list[str]) -> str | None:
 
 def _decode_json(data: bytes, file: str):
     """Bytes -> plain JSON values, every failure a SkeletonError with a line and column."""
+    from ..sniff import looks_like
+
+    kind = looks_like(data)
+    if kind is not None and kind != "a JSON file":
+        raise SkeletonError(f"this is {kind}, not a skeleton (a .json, .bvh, .glb/.gltf/.vrm or a game model)",
+                            file=file)
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
