@@ -72,3 +72,42 @@ def test_a_bvh_frame_time_out_of_range_is_one_line(tmp_path):
                    "  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\nFrames: 2\nFrame Time: 1e300\n0 0 0\n0 0 0\n")
     proc = run_main("encode", bvh, "-o", tmp_path / "a.mot")
     assert_one_line_error(proc, "a.bvh", "Frame Time", "expected")
+
+
+def test_a_skeleton_bone_resting_beyond_any_picture_names_the_skeleton_and_the_json_path(tmp_path):
+    import warnings
+
+    doc = json.loads(WOLF.read_text())
+    doc["bones"][2]["translation"] = [0.0, 3e38, 0.0]
+    skeleton = tmp_path / "far.json"
+    skeleton.write_text(json.dumps(doc))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")               # a numpy RuntimeWarning on the way was the bug
+        proc = run_main(IDLE, "--skeleton", skeleton, "-o", tmp_path / "a.gif", "--size", "16x16")
+    assert_one_line_error(proc, "far.json", "$.bones[2].translation[1]", "expected")
+
+
+def test_a_placement_beyond_any_picture_names_the_skeleton_and_the_json_path(tmp_path):
+    doc = json.loads(WOLF.read_text())
+    doc["placement"] = [[1, 0, 0, 1e308], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]
+    skeleton = tmp_path / "placed.json"
+    skeleton.write_text(json.dumps(doc))
+    proc = run_main(IDLE, "--skeleton", skeleton, "-o", tmp_path / "a.gif", "--size", "16x16")
+    assert_one_line_error(proc, "placed.json", "$.placement[0][3]", "expected")
+
+
+def test_a_model_bone_resting_beyond_any_picture_is_the_models_error_at_its_byte(tmp_path):
+    import struct
+
+    from preview.errors import ModelFormatError
+    from preview.model import read_model
+    from support.gamefiles import hand_container, hand_mdb
+
+    mark = struct.pack("<f", 12345.0)
+    vertices = [(0.0, 0.0, 0.0, 0), (1.0, 0.0, 0.0, 0), (0.0, 1.0, 0.0, 0)]
+    data = hand_container([hand_mdb([(0.0, 0.0, 0.0, -1), (12345.0, 1.0, 0.0, 0)], vertices)])
+    at = data.index(mark)
+    data = data[:at] + struct.pack("<f", 3e38) + data[at + 4:]
+    with pytest.raises(ModelFormatError, match="expected") as caught:
+        read_model(data, file="far.md")
+    assert caught.value.offset == at

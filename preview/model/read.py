@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import ModelFormatError, UsageError
+from ..skeletons.limits import MAX_REST
 from ..skeletons.schema import parse_skeleton
 from ..skeletons.skeleton import Skeleton
 from .bones import skeleton_document
@@ -301,6 +302,11 @@ class _Reader:
         if len(bad):
             b = int(bad[0])
             self.fail(at + BONE.itemsize * b, f"bone {b}: offset {offsets[b].tolist()} is not finite")
+        big = np.argwhere(np.abs(offsets) > MAX_REST)
+        if len(big):
+            b, axis = (int(v) for v in big[0])
+            self.fail(at + BONE.itemsize * b + 4 * axis, f"bone {b}: offset {offsets[b].tolist()}; expected at "
+                                                         f"most ±{MAX_REST:g} model units")
         cycle = _in_cycle(parents)
         if len(cycle):
             b = int(cycle[0])

@@ -31,6 +31,12 @@ MAX_FILE_BYTES = 64 * 1024 * 1024
 # posed into (frames x bones x 4 x 4) arrays of many gigabytes.
 MAX_BONES = 65_536
 
+# The largest magnitude a rest translation, rotation or scale, or a placement's entry, may have
+# (model units, degrees): beyond it the rig cannot be drawn (the poser refuses joints past 1e12
+# units) and forward kinematics' products overflow. Refused where the file says it, by JSON path
+# or byte, rather than as a joint of the motion later.
+MAX_REST = 1e9
+
 
 def read_limited(name: str) -> bytes:
     """A file's bytes, refusing one larger than :data:`MAX_FILE_BYTES`; SkeletonError if unreadable."""

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import SkeletonError
-from .limits import MAX_BONES, NO_INDEX, parents_first, read_limited
+from .limits import MAX_BONES, MAX_REST, NO_INDEX, parents_first, read_limited
 from .skeleton import NAMELESS, REST_FIELDS, SIDE_COLORS, UP_AXES, Skeleton, _frozen, guess_side, mirror_sides
 
 if TYPE_CHECKING:
@@ -253,6 +253,10 @@ def _placement(value, fail) -> np.ndarray | None:
     if len(bad):
         r, c = bad[0]
         fail(f"expected a finite number, found {_number(float(m[r, c]))}", f"$.placement[{r}][{c}]")
+    big = np.argwhere(np.abs(m) > MAX_REST)
+    if len(big):
+        r, c = big[0]
+        fail(f"expected at most ±{MAX_REST:g}, found {_number(float(m[r, c]))}", f"$.placement[{r}][{c}]")
     if not np.array_equal(m[3], (0.0, 0.0, 0.0, 1.0)):
         fail(f"expected the last row [0, 0, 0, 1] of an affine matrix, found {m[3].tolist()}", "$.placement[3]")
     det = float(np.linalg.det(m[:3, :3]))
@@ -285,6 +289,11 @@ def _check_finite(bones, rest, radii, given_colors, fail):
     table = np.concatenate([rest, np.where(has_radius, radii, 0.0)[:, None], colors], axis=1)
     bad = np.argwhere(~np.isfinite(table))
     if len(bad) == 0:
+        big = np.argwhere(np.abs(rest) > MAX_REST)
+        if len(big):
+            i, column = big[0]
+            fail(f"expected at most ±{MAX_REST:g}, found {_number(float(rest[i, column]))}",
+                 f"$.bones[{i}].{REST_FIELDS[column // 3][0]}[{column % 3}]")
         return
     i, column = bad[0]  # row-major: the first bone in the file with a bad number
     if column < 9:
