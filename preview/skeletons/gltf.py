@@ -31,6 +31,7 @@ def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], N
 
     name = os.fspath(path)
     data = read_limited(name)
+    check_limits(data, name)
     try:
         if data[:4] == b"glTF":
             document = pygltflib.GLTF2.load_from_bytes(data)
@@ -49,6 +50,52 @@ def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], N
         # checks in gltf_skeleton did not foresee still means a broken file, not a bug here.
         raise SkeletonError(f"unexpected glTF structure: {type(exc).__name__}: {str(exc)[:120]}",
                             file=name) from None
+
+
+#: Most entries a glTF's top-level arrays (nodes, accessors, meshes, …) may hold, and most bytes a
+#: buffer may claim: far above any rig, and checked on the JSON, before pygltflib decodes a Python
+#: object per entry (200 000 trivial accessors took it 50 s of CPU).
+MAX_ENTRIES = 65_536
+MAX_BUFFER_BYTES = 2**30
+
+
+def _json_part(data: bytes):
+    """The JSON of a .gltf, or of a .glb's first chunk, decoded with the standard library; None when
+    it cannot be (pygltflib then says why)."""
+    import json
+    import struct
+
+    if data[:4] == b"glTF":
+        if len(data) < 20:
+            return None
+        length, kind = struct.unpack_from("<I4s", data, 12)
+        if kind != b"JSON":
+            return None
+        data = data[20:20 + length]
+    try:
+        return json.loads(data.decode("utf-8-sig"))
+    except (ValueError, RecursionError):
+        return None
+
+
+def check_limits(data: bytes, file: str) -> None:
+    """Refuse, before decoding, a glTF whose JSON lists more than :data:`MAX_ENTRIES` of anything
+    or a buffer of more than :data:`MAX_BUFFER_BYTES`: SkeletonError at the JSON path."""
+    from .limits import MAX_BONES
+
+    document = _json_part(data)
+    if not isinstance(document, dict):
+        return
+    for key, value in document.items():
+        limit = MAX_BONES if key == "nodes" else MAX_ENTRIES
+        if isinstance(value, list) and len(value) > limit:
+            raise SkeletonError(f"{len(value)} {key}; at most {limit} are supported", file=file, path=f"$.{key}")
+    buffers = document.get("buffers")
+    for i, buffer in enumerate(buffers if isinstance(buffers, list) else []):
+        size = buffer.get("byteLength") if isinstance(buffer, dict) else None
+        if isinstance(size, (int, float)) and not isinstance(size, bool) and size > MAX_BUFFER_BYTES:
+            raise SkeletonError(f"a buffer of {size:.0f} bytes; at most {MAX_BUFFER_BYTES // 2**20} MiB are supported",
+                                file=file, path=f"$.buffers[{i}].byteLength")
 
 
 def _node_vector(node, i: int, key: str, n: int, default, fail) -> np.ndarray:
