@@ -11,8 +11,10 @@ different picture: a bone a few degrees off, a joint in another colour.
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -81,18 +83,29 @@ def compare_images(expected, actual, *, index: int = 0, tolerance: int = DEFAULT
     return FrameResult(index, share, int(diff.max(initial=0)), ssim, passed, changed)
 
 
-def compare_sequences(expected: list, actual: list, **options) -> Comparison:
-    """Compare frame by frame. A count or size mismatch fails with ``problem`` set, never raises."""
+def compare_sequences(expected: Iterable, actual: Iterable, *, on_failure=None, **options) -> Comparison:
+    """Compare frame by frame, one expected and one actual frame at a time (iterables of (H, W, 3) uint8:
+    memory stays at two frames however many there are). A count or size mismatch fails with
+    ``problem`` set, never raises. ``on_failure(result, expected_frame, actual_frame)`` is called for
+    each failing frame while its pictures are at hand (:func:`write_failure_pictures`)."""
     settings = {k: options.get(k, d) for k, d in
                 (("tolerance", DEFAULT_TOLERANCE), ("max_share", DEFAULT_MAX_SHARE), ("min_ssim", DEFAULT_MIN_SSIM))}
-    if len(expected) != len(actual):
-        return Comparison(False, [], f"expected {len(expected)} frames, got {len(actual)}", **settings)
+    expected, actual = iter(expected), iter(actual)
     results = []
-    for i, (e, a) in enumerate(zip(expected, actual)):
+    for i in itertools.count():
+        e = next(expected, None)
+        a = next(actual, None)
+        if e is None or a is None:
+            if e is None and a is None:
+                break
+            counts = (i + (e is not None) + sum(1 for _ in expected), i + (a is not None) + sum(1 for _ in actual))
+            return Comparison(False, [], f"expected {counts[0]} frames, got {counts[1]}", **settings)
         if np.shape(e)[:2] != np.shape(a)[:2]:
             return Comparison(False, results, f"frame {i}: expected size {np.shape(e)[1]}×{np.shape(e)[0]}, "
                                               f"got {np.shape(a)[1]}×{np.shape(a)[0]}", **settings)
         results.append(compare_images(e, a, index=i, **settings))
+        if on_failure is not None and not results[-1].passed:
+            on_failure(results[-1], e, a)
     return Comparison(all(r.passed for r in results), results, None, **settings)
 
 
@@ -121,27 +134,37 @@ def write_report(comparison: Comparison, expected: list, actual: list, report_di
     ``extra``: more keys for ``summary.json`` (what was checked against what).
     Returns the summary dict (also what ``summary.json`` holds).
     """
-    from PIL import Image
-
-    from .swap import atomic_output
     from .write import write_bytes_atomically
 
     os.makedirs(report_dir, exist_ok=True)
     for result in comparison.failed:
-        label = labels[result.index] if labels else result.index
-        stem = os.path.join(report_dir, f"frame_{label}")
-        e, a = _rgb(expected[result.index]), _rgb(actual[result.index])
-        for kind, picture in (("expected", e), ("actual", a), ("diff", diff_image(e, a, comparison.tolerance))):
-            path = f"{stem}_{kind}.png"
-            with atomic_output(path, suffix=".png", fsync=False) as tmp:     # pictures to look at
-                Image.fromarray(picture).save(tmp, format="PNG")
-            result.files[kind] = path
+        if not result.files:        # not written while comparing (on_failure)
+            write_failure_pictures(result, expected[result.index], actual[result.index], report_dir,
+                                   labels[result.index] if labels else result.index, comparison.tolerance)
     summary = {**summary_dict(comparison, labels), **(extra or {})}
     # summary.json is what --accept-failing trusts later: whole or not there.
     write_bytes_atomically(os.path.join(report_dir, "summary.json"), json.dumps(summary, indent=2).encode())
     write_bytes_atomically(os.path.join(report_dir, "summary.txt"),
                            ("\n".join(verdict_lines(comparison, labels)) + "\n").encode())
     return summary
+
+
+def write_failure_pictures(result: FrameResult, expected, actual, report_dir: str, label,
+                           tolerance: int = DEFAULT_TOLERANCE) -> None:
+    """The expected, actual and diff PNGs of one failing frame in ``report_dir``
+    (``frame_<label>_expected.png`` …), recorded in ``result.files``."""
+    from PIL import Image
+
+    from .swap import atomic_output
+
+    os.makedirs(report_dir, exist_ok=True)
+    stem = os.path.join(report_dir, f"frame_{label}")
+    e, a = _rgb(expected), _rgb(actual)
+    for kind, picture in (("expected", e), ("actual", a), ("diff", diff_image(e, a, tolerance))):
+        path = f"{stem}_{kind}.png"
+        with atomic_output(path, suffix=".png", fsync=False) as tmp:     # pictures to look at
+            Image.fromarray(picture).save(tmp, format="PNG")
+        result.files[kind] = path
 
 
 def summary_dict(comparison: Comparison, labels: list | None = None) -> dict:

@@ -17,6 +17,7 @@ what a check renders with, so a check cannot silently use other settings.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import functools
 import importlib.resources
@@ -230,27 +231,54 @@ def _numbers(node, where: str):
             yield from _numbers(value, f"{where}[{i}]")
 
 
+def check_frames_present(directory: str, meta: dict) -> None:
+    """Before anything is rendered: every frame ``meta`` lists is a file of the set, a PNG of the
+    set's size (only each PNG's header is read). GoldenError names the first that is not."""
+    try:
+        present = set(os.listdir(directory))
+    except OSError as exc:
+        raise GoldenError(f"cannot list: {exc.strerror or exc}", file=directory) from None
+    for i, entry in enumerate(meta["frames"]):
+        name = os.path.basename(entry["file"])
+        if name not in present:
+            raise GoldenError(f"{name} is not in the set", file=os.path.join(directory, GOLDEN_FILE),
+                              where=f"$.frames[{i}].file")
+    for entry in meta["frames"]:
+        with _frame(directory, entry, meta):
+            pass
+
+
+def iter_frames(directory: str, meta: dict):
+    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]``, one at a time."""
+    for entry in meta["frames"]:
+        with _frame(directory, entry, meta) as image:
+            yield np.asarray(image.convert("RGB"))
+
+
 def load_frames(directory: str, meta: dict) -> list[np.ndarray]:
-    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]``."""
+    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]`` (:func:`iter_frames`)."""
+    return list(iter_frames(directory, meta))
+
+
+@contextlib.contextmanager
+def _frame(directory: str, entry: dict, meta: dict):
+    """One golden frame opened (its header read, the pixels when used), checked for the set's size."""
     from PIL import Image
 
-    frames = []
+    path = os.path.join(directory, os.path.basename(entry["file"]))
     width, height = meta["render"].get("size", (0, 0))
-    for entry in meta["frames"]:
-        path = os.path.join(directory, os.path.basename(entry["file"]))
-        try:
-            with warnings.catch_warnings():
-                # Pillow warns between its pixel limit and twice it, and refuses beyond: both mean
-                # this PNG is far larger than any picture (at most 8192 × 8192) a set can hold.
-                warnings.simplefilter("error", Image.DecompressionBombWarning)
-                with Image.open(path) as image:
-                    if image.size != (width, height):    # a broken set, not a picture that differs
-                        raise GoldenError(f"the frame is {image.size[0]}×{image.size[1]}; golden.json says the "
-                                          f"set's pictures are {width}×{height}", file=path)
-                    frames.append(np.asarray(image.convert("RGB")))
-        except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-            raise GoldenError(f"the PNG claims more pixels than Pillow decodes (over {Image.MAX_IMAGE_PIXELS}); "
-                              f"a golden frame is at most 8192×8192", file=path) from None
-        except (OSError, ValueError) as exc:
-            raise GoldenError(f"cannot read golden frame: {exc}", file=path) from None
-    return frames
+    try:
+        with warnings.catch_warnings():
+            # Pillow warns between its pixel limit and twice it, and refuses beyond: both mean
+            # this PNG is far larger than any picture (at most 8192 × 8192) a set can hold.
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(path) as image:
+                if image.size != (width, height):    # a broken set, not a picture that differs
+                    raise GoldenError(f"the frame is {image.size[0]}×{image.size[1]}; golden.json says the "
+                                      f"set's pictures are {width}×{height}", file=path)
+                yield image
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise GoldenError(f"the PNG claims more pixels than Pillow decodes (over {Image.MAX_IMAGE_PIXELS}); "
+                          f"a golden frame is at most 8192×8192", file=path) from None
+    except (OSError, ValueError) as exc:
+        raise GoldenError(f"cannot read golden frame: {exc}", file=path) from None

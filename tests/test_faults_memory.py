@@ -163,3 +163,52 @@ def test_the_gif_palette_is_chosen_from_small_samples():
     assert {tuple(c) for c in sample.reshape(-1, 3)} == {(0, 0, 0), (213, 94, 0)}
     small = np.zeros((64, 64, 3), np.uint8)
     assert palette_sample(small).shape == (64, 64, 3)
+
+
+# ----------------------------------------------------------------------- golden sets, frame by frame
+
+
+def test_a_golden_json_listing_frames_that_are_not_there_is_refused_before_rendering(tmp_path, monkeypatch):
+    """200 000 frames listed in a small golden.json: refused at once, naming the first missing file."""
+    import json
+
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import pipeline
+
+    wolf, idle = ROOT / "assets/skeletons/wolf.json", ROOT / "assets/motions/wolf_idle.mot"
+    golden = tmp_path / "golden"
+    assert run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--update", "--size", "16x16",
+                    "--frames", "0,1").returncode == 0
+    meta = json.loads((golden / "golden.json").read_text())
+    meta["frames"] += [{"time": 0.0, "file": f"frame_{i:06d}.png"} for i in range(2, 200_000)]
+    (golden / "golden.json").write_text(json.dumps(meta))
+
+    def render(*args, **kwargs):
+        raise AssertionError("rendered before the golden set was checked")
+    monkeypatch.setattr(pipeline, "render_motion", render)
+    proc = run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--report", tmp_path / "report")
+    assert_one_line_error(proc, "frame_000002.png", "$.frames[2].file")
+
+
+def test_frames_are_compared_one_at_a_time():
+    """compare_sequences takes iterables and reads one expected and one actual frame per step, so a
+    check holds two frames however long its golden set is."""
+    from preview.compare import compare_sequences
+
+    order = []
+
+    def frames(kind):
+        for i in range(4):
+            order.append(f"{kind}{i}")
+            yield np.full((8, 8, 3), i, np.uint8)
+
+    comparison = compare_sequences(frames("e"), frames("a"))
+    assert comparison.passed and len(comparison.frames) == 4
+    assert order == ["e0", "a0", "e1", "a1", "e2", "a2", "e3", "a3"]
+
+
+def test_a_count_mismatch_is_still_found_with_iterables():
+    from preview.compare import compare_sequences
+
+    comparison = compare_sequences(iter([np.zeros((8, 8, 3), np.uint8)] * 3), iter([np.zeros((8, 8, 3), np.uint8)] * 2))
+    assert not comparison.passed and comparison.problem == "expected 3 frames, got 2"

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 
-import numpy as np
-
 from ...batch import FAIL, OK, JobResult
 from ...errors import UsageError
 from ..common import (
@@ -34,9 +32,9 @@ def check_file(args) -> tuple[bool, list[str], str]:
     words for a batch's summary line (``5/5 frames within tolerance``).
     """
     from ...accept import check_details
-    from ...compare import compare_sequences, verdict_lines, write_report
+    from ...compare import compare_sequences, verdict_lines, write_failure_pictures, write_report
     from ...glinfo import gl_info, renderer_golden_dir, renderer_note
-    from ...golden import load_frames, load_meta, options_from_settings, save_golden
+    from ...golden import check_frames_present, iter_frames, load_meta, options_from_settings, save_golden
     from ...report import clear_motion_report
 
     if not args.update:
@@ -64,15 +62,23 @@ def check_file(args) -> tuple[bool, list[str], str]:
     skeleton, model = load_drawn(argparse.Namespace(**{**vars(args), "up": view.get("up"), "scale": view.get("scale")}))
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
-    expected = load_frames(args.golden, meta)
-    actual = check_frames(args, motion, skeleton, model, times, options)
-    comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
-                                   min_ssim=args.min_ssim)
+    check_frames_present(args.golden, meta)        # a broken set is an error before any rendering
     labels = [f"{t:g}" for t in times]
+
+    def failed(result, expected, actual):          # its pictures now, while they are at hand
+        write_failure_pictures(result, expected, actual, args.report, labels[result.index], args.tolerance)
+
+    # One golden and one rendered frame at a time: memory flat however long the set is.
+    actual = check_frames(args, motion, skeleton, model, times, options, keep=False)
+    try:
+        comparison = compare_sequences(iter_frames(args.golden, meta), actual, on_failure=failed,
+                                       tolerance=args.tolerance, max_share=args.max_share, min_ssim=args.min_ssim)
+    finally:
+        actual.close()             # a comparison that stopped early (a size mismatch) lets GL go now
     renderer = gl_info(options.backend)
     note = renderer_note(meta.get("renderer"), renderer)
     if not comparison.passed:
-        write_report(comparison, expected, actual, args.report, labels,
+        write_report(comparison, None, None, args.report, labels,
                      extra={**check_details(args.motion, args.skeleton, args.golden, meta), "renderer": renderer,
                             "golden_renderer": meta.get("renderer"), "notes": [note] if note else []})
     verdicts = verdict_lines(comparison, labels)
@@ -89,14 +95,17 @@ def check_file(args) -> tuple[bool, list[str], str]:
     return comparison.passed, lines, summary
 
 
-def check_frames(args, motion, skeleton, model, times, options) -> list[np.ndarray]:
-    """The pictures a check compares: the stick figure, or with --model the skinned mesh."""
+def check_frames(args, motion, skeleton, model, times, options, keep: bool = True):
+    """The pictures a check compares: the stick figure, or with --model the skinned mesh; a list, or
+    with ``keep=False`` an iterable that renders each frame as it is asked for."""
     from ...pipeline import render_model_motion, render_motion
 
     if model is None:
-        return list(render_motion(motion, skeleton, times, options, warn=warn, source=args.motion))
-    return list(render_model_motion(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
-                                    source=args.motion, model_source=args.model))
+        frames = render_motion(motion, skeleton, times, options, warn=warn, source=args.motion)
+    else:
+        frames = render_model_motion(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
+                                     source=args.motion, model_source=args.model)
+    return list(frames) if keep else frames
 
 
 def model_settings(args) -> dict:
