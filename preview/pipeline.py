@@ -42,6 +42,7 @@ from .posing import (  # noqa: F401  (posing's names, importable from here as be
     _report_channels,
     _stderr,
     check_pose_size,
+    check_skin_size,
     checked_poses,
     motion_pose,
     pose_motion,
@@ -192,6 +193,7 @@ def pose_model(motion: Motion, model, times=None, *, skeleton=None, channels: Ch
     skeleton = model.skeleton if skeleton is None else skeleton
     posed = PosedMotion(motion, skeleton, times, channels=channels)
     check_pose_size(posed.frame_count, len(skeleton.names), source)
+    check_skin_size(posed.frame_count, len(model.skeleton.names), source)
     positions = np.empty((posed.frame_count, len(skeleton.names), 3))
     matrices, unmapped = None, []
     # Sampled and posed once, a chunk at a time: the joints for the camera, the skin matrices for the mesh

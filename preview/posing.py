@@ -60,6 +60,9 @@ POSE_CHUNK_JOINTS = _POSE_CHUNK_JOINTS
 #: Most joint positions (frames × bones) one pose holds: (F, B, 3) float64 is 24 bytes each,
 #: 768 MiB at the limit. 65 535 frames of a 512-bone skeleton fit; a 65 536-bone one, 512 frames.
 MAX_JOINT_FRAMES = 2**25
+#: Most skin matrices (frames × the model's joints) a posed game model holds: (F, J, 4, 4) float64
+#: is 128 bytes each, 512 MiB at the limit; 2 000 frames of a 2 048-joint model fit.
+MAX_SKIN_MATRICES = 2**22
 #: Joint-frames a :class:`PosedMotion` poses at once: its temporaries (pose, Euler rotations, local and
 #: world matrices, about 500 bytes a joint-frame) stay near 16 MiB, the constant a streamed render holds
 #: above its pictures; posing costs per chunk a Python step per bone, small beside drawing the frames.
@@ -72,6 +75,14 @@ def check_pose_size(frames: int, bones: int, source: str | None = None) -> None:
         raise PoseError(f"{frames} frames × {bones} bones is {frames * bones} joint positions, more than the "
                         f"{MAX_JOINT_FRAMES} one pose holds ({MAX_JOINT_FRAMES * 24 // 2**20} MiB); show fewer "
                         f"frames (--start, --end, --fps) or use a skeleton with fewer bones", file=source)
+
+
+def check_skin_size(frames: int, joints: int, source: str | None = None) -> None:
+    """Refuse, before anything is allocated, a model's pose of more than :data:`MAX_SKIN_MATRICES`."""
+    if frames * joints > MAX_SKIN_MATRICES:
+        raise PoseError(f"{frames} frames × {joints} model joints is {frames * joints} skin matrices, more than the "
+                        f"{MAX_SKIN_MATRICES} a posed model holds ({MAX_SKIN_MATRICES * 128 // 2**20} MiB); show "
+                        f"fewer frames (--start, --end, --fps)", file=source)
 
 
 class PosedMotion:

@@ -212,3 +212,21 @@ def test_a_count_mismatch_is_still_found_with_iterables():
 
     comparison = compare_sequences(iter([np.zeros((8, 8, 3), np.uint8)] * 3), iter([np.zeros((8, 8, 3), np.uint8)] * 2))
     assert not comparison.passed and comparison.problem == "expected 3 frames, got 2"
+
+
+def test_a_model_posed_into_more_skin_matrices_than_the_limit_is_refused_up_front(tmp_path, monkeypatch):
+    """--model: frames × the model's joints skin matrices (128 bytes each) are counted before any is
+    made, and the refusal names the limit (65 535 frames of a 256-joint model took 3.2 GB)."""
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import posing, skin
+
+    creature = ROOT / "assets/game/creature.md"
+    monkeypatch.setattr(posing, "MAX_SKIN_MATRICES", 50)
+
+    def made(*args, **kwargs):
+        raise AssertionError("skin matrices made before the limit was checked")
+    monkeypatch.setattr(skin, "posed_skin_matrices", made)
+    proc = run_main(ROOT / "assets/motions/wolf_idle.mot", "--model", creature, "-o", tmp_path / "a.gif",
+                    "--size", "16x16")
+    assert_one_line_error(proc, "skin matrices", "more than the 50")
+    assert not (tmp_path / "a.gif").exists()
