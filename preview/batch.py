@@ -113,6 +113,9 @@ def run_job(args: argparse.Namespace) -> JobResult:
 
     ``args.work`` does the job and returns its :class:`JobResult` (the command line sets it: a
     module-level function, so a worker process finds it by name)."""
+    from . import interrupt
+
+    interrupt.resume()        # a signal that came once the last job's output was written stops this one
     try:
         return args.work(args)
     except PreviewError as exc:

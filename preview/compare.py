@@ -155,6 +155,7 @@ def write_failure_pictures(result: FrameResult, expected, actual, report_dir: st
     (``frame_<label>_expected.png`` …), recorded in ``result.files``."""
     from PIL import Image
 
+    from .oserror import output_error
     from .swap import atomic_output
 
     os.makedirs(report_dir, exist_ok=True)
@@ -162,8 +163,11 @@ def write_failure_pictures(result: FrameResult, expected, actual, report_dir: st
     e, a = _rgb(expected), _rgb(actual)
     for kind, picture in (("expected", e), ("actual", a), ("diff", diff_image(e, a, tolerance))):
         path = f"{stem}_{kind}.png"
-        with atomic_output(path, suffix=".png", fsync=False) as tmp:     # pictures to look at
-            Image.fromarray(picture).save(tmp, format="PNG")
+        try:
+            with atomic_output(path, suffix=".png", fsync=False) as tmp:     # pictures to look at
+                Image.fromarray(picture).save(tmp, format="PNG")
+        except OSError as exc:          # a full disk: Pillow's error names no file
+            raise output_error(exc, path) from None
         result.files[kind] = path
 
 

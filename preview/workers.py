@@ -119,6 +119,7 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
             if job is None:
                 return
             conn.send(run_job(job))
+            interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
     except KeyboardInterrupt:
         sys.exit(130)    # quietly: the writer has removed its temporary file on the way out
     except BrokenPipeError:

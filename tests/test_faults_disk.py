@@ -167,3 +167,22 @@ def test_one_line_escapes_control_characters_only():
     from preview.oserror import one_line
 
     assert one_line("a\nb\tc\x1b[31m é ×") == "a\\nb\\tc\\x1b[31m é ×"
+
+
+def test_a_report_on_a_full_disk_names_the_picture_it_could_not_write(tmp_path, monkeypatch):
+    """A failing check's pictures (Pillow's write fails with no file name of its own)."""
+    from PIL import Image
+
+    from conftest import ROOT, assert_one_line_error, run_main
+
+    wolf, idle = ROOT / "assets/skeletons/wolf.json", ROOT / "assets/motions/wolf_idle.mot"
+    golden, report = tmp_path / "golden", tmp_path / "report"
+    assert run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--update", "--size", "16x16",
+                    "--frames", "0").returncode == 0
+    Image.new("RGB", (16, 16), (255, 0, 0)).save(golden / "frame_0000.png")      # the check now fails
+
+    def save(self, fp, *args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(Image.Image, "save", save)
+    proc = run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--report", report)
+    assert_one_line_error(proc, str(report / "frame_0_expected.png"), "disk full")

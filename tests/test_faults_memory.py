@@ -230,3 +230,18 @@ def test_a_model_posed_into_more_skin_matrices_than_the_limit_is_refused_up_fron
                     "--size", "16x16")
     assert_one_line_error(proc, "skin matrices", "more than the 50")
     assert not (tmp_path / "a.gif").exists()
+
+
+def test_running_out_of_memory_is_one_line_not_a_traceback(tmp_path, monkeypatch):
+    """Under an address-space cap (ulimit -v) numpy's allocation fails with a MemoryError subclass."""
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import pipeline
+
+    def pose(*args, **kwargs):
+        raise MemoryError("Unable to allocate 3.20 GiB for an array with shape (65535, 256, 4, 4)")
+    monkeypatch.setattr(pipeline, "pose_model", pose)
+    out = tmp_path / "a.gif"
+    proc = run_main(ROOT / "assets/motions/wolf_idle.mot", "--model", ROOT / "assets/game/creature.md", "-o", out,
+                    "--size", "16x16")
+    assert_one_line_error(proc, "out of memory", "3.20 GiB")
+    assert not out.exists()

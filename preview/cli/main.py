@@ -1,7 +1,7 @@
 """``mot-preview``'s entry: argv ──parser──▶ Namespace ──command──▶ exit status.
 
-Every :class:`PreviewError` and ``OSError`` becomes one line on stderr and exit
-status 2; Ctrl-C and SIGTERM exit 130 (preview.interrupt); a reader of stdout
+Every :class:`PreviewError`, ``OSError`` and ``MemoryError`` becomes one line on
+stderr and exit status 2; Ctrl-C and SIGTERM exit 130 (preview.interrupt); a reader of stdout
 that goes away is not an error.
 """
 
@@ -53,6 +53,13 @@ def main(argv=None) -> int:
         # already removed its temporary file and left any earlier output alone.
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"{PROG}: {one_line(where + describe(exc))}", file=sys.stderr)
+        return EXIT_USAGE
+    except MemoryError as exc:
+        # An allocation the limits did not foresee (an address-space cap, a small machine): every
+        # output has been aborted on the way out, as for any error.
+        said = f": {one_line(str(exc))}" if str(exc) else ""
+        print(f"{PROG}: out of memory{said}; try fewer frames (--start, --end, --fps) or a smaller --size",
+              file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)
