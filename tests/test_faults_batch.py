@@ -8,6 +8,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -92,8 +93,7 @@ def test_a_stopped_batch_stops_its_workers_and_keeps_earlier_outputs(tmp_path, h
         out.mkdir()
         (out / "a.gif").write_bytes(b"earlier a")
         (out / "b.gif").write_bytes(b"earlier b")
-    temporary = tmp_path / "tmp"
-    temporary.mkdir()
+    temporary = Path(tempfile.mkdtemp(prefix="mp"))     # short: the forkserver's socket lives in it
     env = dict(os.environ, PYTHONPATH=str(ROOT), TMPDIR=str(temporary))
     proc = subprocess.Popen([sys.executable, "-m", "preview", str(a), str(b), "--skeleton", str(WOLF), "-o", str(out),
                              "--jobs", "2", "--size", "32x32"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
