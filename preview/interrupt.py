@@ -57,6 +57,7 @@ _raised = 0.0          # when KeyboardInterrupt was last raised (time.monotonic)
 _retrying = threading.Event()
 _held = 0              # how many committing() blocks the main thread is inside
 _settled: str | None = None   # the output just committed (signals are only noted until resume())
+_last: int | None = None      # the signal last raised as KeyboardInterrupt
 
 
 def arm() -> None:
@@ -167,6 +168,14 @@ def resume() -> None:
         raise KeyboardInterrupt
 
 
+def absorbed(target: str) -> None:
+    """The KeyboardInterrupt just raised came once ``target`` was complete after all (a batch whose
+    workers had every result handed back when it stopped): the command ends as a success, and
+    :func:`finish` says the signal came after ``target`` was written."""
+    global _settled, _pending, _raised
+    _settled, _pending, _raised = str(target), _last or signal.SIGTERM, 0.0
+
+
 def finish() -> str | None:
     """The command is over: from here on a signal is only noted (the process is about to exit), and
     the state of this run is cleared (a library caller may run another command in this process).
@@ -182,7 +191,7 @@ def finish() -> str | None:
 
 
 def _handler(signum, frame):
-    global _pending, _raised
+    global _pending, _raised, _last
     if _held or _settled is not None:
         _pending = signum      # a commit is under way or done: noted, raised by the next resume()
         return
@@ -191,7 +200,7 @@ def _handler(signum, frame):
     if _live and not in_import(frame) and not in_finalizer(frame) and not in_argument_conversion(frame):
         # A later one is raised again: the first may have landed in a __del__, where Python
         # prints and drops exceptions.
-        _pending, _raised = None, time.monotonic()
+        _pending, _raised, _last = None, time.monotonic(), signum
         raise KeyboardInterrupt
     _pending = signum
     if _live and not _retrying.is_set():

@@ -175,6 +175,9 @@ class Pool:
         self.context = _context(backend, preload)
         self.size = workers
         self.workers: dict = {}          # connection → (process, job index or None)
+        #: Results busy workers had sent but :meth:`run` had not yielded when the pool stopped
+        #: (job index → JobResult): those jobs are done, their outputs written.
+        self.handed_back: dict = {}
 
     def _start(self):
         while True:
@@ -253,9 +256,14 @@ class Pool:
                 if interrupted and process.is_alive():
                     # Again: a SIGTERM that lands in a __del__ is dropped (preview.interrupt.REPEAT_S).
                     os.kill(process.pid, signal.SIGTERM)
-        for conn, (process, _) in list(self.workers.items()):
+        for conn, (process, index) in list(self.workers.items()):
             if process.is_alive():
                 process.kill()
             process.join()
+            try:
+                if index is not None and conn.poll():
+                    self.handed_back[index] = conn.recv()
+            except (EOFError, OSError):
+                pass
             conn.close()
         self.workers.clear()

@@ -150,3 +150,31 @@ def test_a_signal_before_the_commit_still_interrupts_and_keeps_the_earlier_outpu
     proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "24x24", "--end", "2")
     assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"]
     assert out.read_bytes() == b"earlier" and strays(tmp_path) == []
+
+
+def test_a_signal_once_every_worker_has_handed_back_its_result_is_a_success(tmp_path, monkeypatch):
+    """--jobs: the parent is signalled after the last job's output was written but before it read the
+    result: the results are in the pipes, so the batch is complete (exit 0) and says the signal came."""
+    import multiprocessing.connection
+    import time
+
+    from preview import workers
+
+    real_wait = multiprocessing.connection.wait
+
+    def wait(conns, timeout=None):
+        if not all(hasattr(c, "poll") for c in conns):          # a process's sentinel (join)
+            return real_wait(conns, timeout)
+        deadline = time.monotonic() + 60
+        while len(real_wait(conns, 0)) < len(conns) and time.monotonic() < deadline:
+            time.sleep(0.01)                     # until every busy worker has written its result
+        os.kill(os.getpid(), signal.SIGTERM)
+        return real_wait(conns, timeout)
+
+    monkeypatch.setattr(workers.multiprocessing.connection, "wait", wait)
+    alert = ROOT / "assets/motions/wolf_alert.mot"
+    out = tmp_path / "out"
+    proc = run_main(IDLE, alert, "--skeleton", WOLF, "-o", out, "--jobs", "2", "--size", "16x16", "--end", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(os.listdir(out)) == ["wolf_alert.gif", "wolf_idle.gif"]
+    assert "SIGTERM came after" in proc.stderr and "2 motions: 2 ok" in proc.stderr, proc.stderr

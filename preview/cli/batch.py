@@ -68,15 +68,27 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
             results.append(run_job(job))
             print(results[-1].line(), flush=True)
     else:
+        from .. import interrupt
         from ..workers import Pool
 
         done: dict[int, JobResult] = {}
-        with Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,)) as pool:
-            for index, result in pool.run(jobs):
-                done[index] = result or JobResult(jobs[index].motion, ERROR, "internal error: its worker process died")
-                while len(results) in done:        # one line per motion, in the order given
-                    results.append(done[len(results)])
-                    print(results[-1].line(), flush=True)
+        pool = Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,))
+        try:
+            with pool:
+                for index, result in pool.run(jobs):
+                    done[index] = result or JobResult(jobs[index].motion, ERROR,
+                                                      "internal error: its worker process died")
+                    while len(results) in done:        # one line per motion, in the order given
+                        results.append(done[len(results)])
+                        print(results[-1].line(), flush=True)
+        except KeyboardInterrupt:
+            done.update(pool.handed_back)
+            if len(done) < len(jobs):
+                raise
+            interrupt.absorbed(args.output if args.command == "render" else args.golden)   # every job was done
+        while len(results) < len(jobs):
+            results.append(done[len(results)])
+            print(results[-1].line(), flush=True)
     if args.command == "check" and not args.update:
         from ..report import write_batch_report
 
