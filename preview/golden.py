@@ -243,15 +243,17 @@ def check_frames_present(directory: str, meta: dict) -> None:
         if name not in present:
             raise GoldenError(f"{name} is not in the set", file=os.path.join(directory, GOLDEN_FILE),
                               where=f"$.frames[{i}].file")
+    size = options_from_settings(meta["render"]).size
     for entry in meta["frames"]:
-        with _frame(directory, entry, meta):
+        with _frame(directory, entry, size):
             pass
 
 
 def iter_frames(directory: str, meta: dict):
     """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]``, one at a time."""
+    size = options_from_settings(meta["render"]).size
     for entry in meta["frames"]:
-        with _frame(directory, entry, meta) as image:
+        with _frame(directory, entry, size) as image:
             yield np.asarray(image.convert("RGB"))
 
 
@@ -261,12 +263,12 @@ def load_frames(directory: str, meta: dict) -> list[np.ndarray]:
 
 
 @contextlib.contextmanager
-def _frame(directory: str, entry: dict, meta: dict):
-    """One golden frame opened (its header read, the pixels when used), checked for the set's size."""
+def _frame(directory: str, entry: dict, size: tuple[int, int]):
+    """One golden frame opened (its header read, the pixels when used), checked for the set's ``size``."""
     from PIL import Image
 
     path = os.path.join(directory, os.path.basename(entry["file"]))
-    width, height = meta["render"].get("size", (0, 0))
+    width, height = size
     try:
         with warnings.catch_warnings():
             # Pillow warns between its pixel limit and twice it, and refuses beyond: both mean
