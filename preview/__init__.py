@@ -13,17 +13,24 @@ Nothing here imports OpenGL, pyrender or trimesh until rendering is asked for, n
 until a name below is used.
 """
 
+import signal
 import sys
 
-if "-m" in sys.orig_argv[1:] and sys.orig_argv[sys.orig_argv.index("-m") + 1:][:1] == [__name__] \
-        or sys.argv[0].endswith("mot-preview"):
-    # The command itself (python -m preview, the mot-preview script), not a library import: the
-    # signal handler goes in before anything else of ours runs, so that from here on a signal
-    # during start-up is exit 130 (preview.interrupt). The window before this line is the
-    # interpreter's own start-up.
-    from .interrupt import arm as _arm
+if hasattr(signal, "pthread_sigmask") and (
+        "-m" in sys.orig_argv[1:] and sys.orig_argv[sys.orig_argv.index("-m") + 1:][:1] == [__name__]
+        or sys.argv[0].endswith("mot-preview")):
+    # The command itself (python -m preview, the mot-preview script), not a library import: from
+    # here on a signal during start-up is exit 130 (preview.interrupt). The signals are blocked
+    # (the kernel keeps them pending) while the handler's module loads, then delivered to it; the
+    # window before this line is the interpreter's own start-up.
+    _held = {signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ())}
+    signal.pthread_sigmask(signal.SIG_BLOCK, _held)
+    try:
+        from .interrupt import arm as _arm
 
-    _arm()
+        _arm()
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _held)
 
 from .errors import MotFormatError, OutputError, PreviewError, RenderError, SkeletonError, UsageError
 

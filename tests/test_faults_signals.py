@@ -146,3 +146,21 @@ def test_the_command_arms_before_any_other_module_of_ours_and_a_library_import_d
     script = "import signal, preview; print(*(signal.getsignal(s) == signal.SIG_DFL for s in (1, 15)))"
     library = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
     assert library.stdout.split() == ["True", "True"], library
+
+
+def test_a_signal_while_the_handler_itself_loads_is_held_for_it():
+    """The signals are blocked from the package's first line until its handler is in: one sent while
+    preview.interrupt is being imported is exit 130, not the default death."""
+    script = ("import os, signal, sys\n"
+              "sys.argv[0] = 'mot-preview'\n"
+              "class Hook:\n"
+              "    def find_spec(self, name, path=None, target=None):\n"
+              "        if name == 'preview.interrupt':\n"
+              "            os.kill(os.getpid(), signal.SIGTERM)\n"
+              "sys.meta_path.insert(0, Hook())\n"
+              "import preview\n"
+              "from preview.cli import main\n"
+              "sys.exit(main(['info', '--help']))\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc
