@@ -96,6 +96,7 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
         plan.append((source, target, str(frame.get("label", frame["index"]))))
     if not plan:
         return f"nothing to accept: no failing frame in {directory}"
+    from . import interrupt
     from .swap import atomic_output
 
     outputs = []
@@ -106,8 +107,9 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
             outputs.append(atomic_output(target, suffix=".png"))
             with open(outputs[-1].path, "wb") as fh:
                 fh.write(data)
-        for output in outputs:
-            output.commit()
+        with interrupt.committing(golden):     # every frame renamed, or none: a signal waits
+            for output in outputs:
+                output.commit()
     except BaseException:
         for output in outputs:
             output.abort()
