@@ -16,10 +16,11 @@ IDLE = ROOT / "assets/motions/wolf_idle.mot"
 @pytest.mark.parametrize("option, value", [("--zoom", "1e-300"), ("--zoom", "1e300"), ("--distance", "1e300"),
                                            ("--distance", "1e-300"), ("--fps", "0.001"), ("--fps", "1e300"),
                                            ("--elevation", "1e300"), ("--azimuth", "1e300"), ("--speed", "1e-300"),
-                                           ("--scale", "1e300"), ("--scale", "1e-300")])
+                                           ("--scale", "1e300"), ("--scale", "1e-300"),
+                                           ("--end", "1e300"), ("--start", "-1e300")])
 def test_a_number_out_of_range_on_the_command_line_names_the_option(tmp_path, option, value):
     out = tmp_path / "a.gif"
-    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "16x16", "--end", "2", option, value)
+    proc = run_main(IDLE, "--skeleton", WOLF, "-o", out, "--size", "16x16", "--end", "2", f"{option}={value}")
     assert_one_line_error(proc, f"{option} {float(value):g}", "expected")
     assert not out.exists()
 

@@ -167,11 +167,13 @@ def render_options(args):
 
 def selected_times(motion: Motion, args):
     """The motion frames the output shows, from --start/--end/--fps/--speed."""
-    from ..mot.layout import FPS_RANGE, SPEED_RANGE
+    from ..mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
     from ..sample import frame_times
 
-    for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE)):
-        if not low <= value <= high:
+    frames = (-MAX_FRAMES, MAX_FRAMES)
+    for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE),
+                                       ("--start", args.start, frames), ("--end", args.end, frames)):
+        if value is not None and not low <= value <= high:
             raise UsageError(f"{option} {value:g}: expected {low:g} to {high:g}")
     try:
         return frame_times(motion.frame_count, start=args.start, end=args.end, fps=args.fps, speed=args.speed)

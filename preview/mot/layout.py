@@ -18,6 +18,8 @@ FPS = 30
 #: delay or the frame count overflows what any output holds.
 FPS_RANGE = (0.1, 1000.0)
 SPEED_RANGE = (1e-3, 1e3)
+#: Frames a motion can have (the header's u16 count): --start and --end lie within ± this.
+MAX_FRAMES = 65_535
 
 HEADER = np.dtype([("magic", "S4"), ("frame_count", "<u2"), ("records", "u1"), ("loop", "u1")])
 RECORD = np.dtype([("bone", "i1"), ("code", "u1"), ("keys", "<u2"), ("data", "<u4")])
