@@ -276,11 +276,14 @@ class PngWriter(Writer):
             fh.write(data)
 
     def _commit(self) -> None:
+        stale = self._stale(self.target if self.directory else os.path.dirname(os.path.abspath(self.pattern)))
         if self.directory:
-            stale = self._stale(self.target)
-            ours = self._numbered()
-            carry_over(self.target, self._output.path,
-                       lambda entry: ours(entry) is not None and ours(entry) >= self.first_number)
+            numbered = self._numbered()
+
+            def replaced(entry) -> bool:       # this run's frames and those past its last: not carried over
+                number = numbered(entry)
+                return number is not None and number >= self.first_number
+            carry_over(self.target, self._output.path, replaced)
             fsync_directory(self._output.path)
             self._output.commit()
             fsync_directory(os.path.dirname(os.path.realpath(self.target)))
@@ -288,14 +291,12 @@ class PngWriter(Writer):
             for output in self._pending:
                 output.commit()
             self._pending = []
-            if not self.single:
-                stale = self._stale(os.path.dirname(os.path.abspath(self.pattern)))
-                for _, path in stale:
-                    os.unlink(path)
+            for _, path in stale:
+                os.unlink(path)
             directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
             for directory in directories:
                 fsync_directory(directory)
-        if not self.single and stale:
+        if stale:
             numbers = sorted(n for n, _ in stale)
             warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
                  f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
