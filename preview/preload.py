@@ -30,6 +30,7 @@ def _preload() -> None:
 
     for sig in SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)   # started blocked: held ones are dropped now
     try:
         from tqdm import tqdm  # noqa: F401  (a worker sets its lock first)
 

@@ -100,6 +100,7 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
     from .batch import run_job
 
     interrupt.arm()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupt.SIGNALS)     # started blocked (_stop_signals_blocked)
     if environment is not None:
         os.environ.clear()
         os.environ.update(environment)
@@ -164,6 +165,22 @@ def _server_environment(context):
             os.environ["PYOPENGL_PLATFORM"] = before
 
 
+@contextlib.contextmanager
+def _stop_signals_blocked():
+    """While a process starts: SIGINT, SIGTERM and SIGHUP blocked, so that what starts (the forkserver,
+    a spawned worker, and the workers forked from the server) inherits them blocked: the kernel
+    holds a group's signal until that process ignores it (:mod:`preview.preload`) or has its handler
+    (:func:`worker_main`), instead of a KeyboardInterrupt traceback from its start-up. Here, a
+    signal that came meanwhile is delivered when the block ends."""
+    from .interrupt import SIGNALS
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 class Pool:
     """N worker processes; :meth:`run` yields ``(index, JobResult or None)`` as jobs finish (None: the
     worker died on it). Use as a context manager: leaving it stops every worker.
@@ -183,7 +200,7 @@ class Pool:
         while True:
             parent_end, child_end = self.context.Pipe()
             try:
-                with _server_environment(self.context):
+                with _stop_signals_blocked(), _server_environment(self.context):
                     process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)),
                                                    daemon=True, name="mot-preview-worker")
                     process.start()

@@ -87,3 +87,29 @@ def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawne
     assert [r.getMessage() for r in caplog.records] == [
         "cannot start a worker from the forkserver (OSError: No usable temporary directory found); "
         "starting each worker as a new Python instead"]
+
+
+def test_workers_and_their_server_start_with_the_stop_signals_blocked_and_unblock_them_once_handled(monkeypatch):
+    """A group signal while the forkserver or a worker is still importing is held by the kernel until
+    that process has its handler (or ignores it): never a KeyboardInterrupt traceback from its start-up."""
+    import contextlib
+
+    from preview import interrupt, workers
+    from support.workerprobe import blocked_signals
+
+    seen, real = [], workers._server_environment
+
+    @contextlib.contextmanager
+    def environment(context):          # entered around each worker's start
+        seen.append(set(signal.pthread_sigmask(signal.SIG_BLOCK, [])))
+        with real(context):
+            yield
+
+    monkeypatch.setattr(workers, "_server_environment", environment)
+    backend = workers._server_backend or "osmesa"
+    with workers.Pool(1, backend) as pool:
+        jobs = [argparse.Namespace(motion="m", backend=backend, work=blocked_signals)]
+        during_job = set(map(int, run(pool, jobs)[0]))
+    assert seen and set(interrupt.SIGNALS) <= seen[0]                  # inherited by what starts
+    assert not set(interrupt.SIGNALS) & set(signal.pthread_sigmask(signal.SIG_BLOCK, []))   # and given back
+    assert not {int(s) for s in interrupt.SIGNALS} & during_job         # the worker has its handler now

@@ -27,3 +27,11 @@ def environment_value(args) -> JobResult:
 def whose_child(args) -> JobResult:
     """The worker's pid and its parent's, and nothing loaded for it."""
     return JobResult(args.motion, OK, f"{os.getpid()} {os.getppid()}")
+
+
+def blocked_signals(args) -> JobResult:
+    """The signals the worker has blocked while it runs a job (numbers, space-separated)."""
+    import signal
+
+    blocked = sorted(signal.pthread_sigmask(signal.SIG_BLOCK, []))
+    return JobResult(args.motion, OK, " ".join(str(int(s)) for s in blocked))
