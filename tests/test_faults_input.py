@@ -90,25 +90,21 @@ def test_the_limit_is_checked_before_the_pose_is_allocated(tmp_path):
     assert peak < 16 * 2**20, peak          # the pose alone would be 3 GiB
 
 
-@pytest.mark.parametrize("first, words", [
-    ({"translation": [1e308, 1e308, 1e308]}, "beyond what can be drawn"),
-    ({"scale": [1e300, 1e300, 1e300]}, "beyond what can be drawn"),
+@pytest.mark.parametrize("first, where", [
+    ({"translation": [1e308, 1e308, 1e308]}, "$.bones[1].translation[0]"),
+    ({"scale": [1e300, 1e300, 1e300]}, "$.bones[1].scale[0]"),
 ])
-def test_extreme_skeleton_numbers_are_words_not_numpy_warnings(tmp_path, first, words):
+def test_extreme_skeleton_numbers_are_words_not_numpy_warnings(tmp_path, first, where):
+    """A rest pose no picture can hold is the skeleton's error, at its JSON path, for every command."""
     doc = chain(4, **first)
-    doc["bones"][2].update(first)                 # two in a row: the product overflows
+    doc["bones"][2].update(first)                 # two in a row: the product would overflow
     skeleton = write_json(tmp_path / "x.json", doc)
     motion = long_motion(tmp_path, 3)
-    with _no_numpy_warnings():
-        proc = run_main(motion, "--skeleton", skeleton, "-o", tmp_path / "a.gif", "--size", "32x32", "-q")
-    assert_one_line_error(proc, words)
-    with _no_numpy_warnings():
-        proc = run_main("dump", motion, "--skeleton", skeleton)
-    assert proc.returncode == 0
-    assert "RuntimeWarning" not in proc.stderr
-    assert "overflow to infinity or NaN" in proc.stderr
-    joints = json.loads(proc.stdout)["joints"]
-    assert joints[3]["positions"][0] == [None, None, None] or None in joints[3]["positions"][0]
+    for command in ([motion, "--skeleton", skeleton, "-o", tmp_path / "a.gif", "--size", "32x32", "-q"],
+                    ["dump", motion, "--skeleton", skeleton]):
+        with _no_numpy_warnings():
+            proc = run_main(*command)
+        assert_one_line_error(proc, "x.json", where, "expected at most")
 
 
 class _no_numpy_warnings:

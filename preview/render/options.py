@@ -8,6 +8,7 @@ No GL here; the command line and the golden sets take their defaults from
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ..errors import RenderError
@@ -61,14 +62,15 @@ class RenderOptions:
             value = getattr(self, name)
             if value is None and name == "distance":
                 continue                        # fitted to the motion
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
-                found = f"{value:g}" if isinstance(value, (int, float)) else repr(value)
-                raise RenderError(f"expected {low:g} to {high:g}, found {found}", where=name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise RenderError(f"expected a finite number, found {value!r}", where=name)
+            if not low <= value <= high:
+                raise RenderError(f"expected {low:g} to {high:g}, found {value:g}", where=name)
 
 
 #: The range (inclusive) of each number of :class:`RenderOptions`, checked when one is made: beyond
 #: them there is nothing to see, and the camera's arithmetic overflows (a zoom of 1e-300).
-RANGES = {"azimuth": (-36000.0, 36000.0), "elevation": (-90.0, 90.0), "distance": (1e-3, 1e6),
+RANGES = {"azimuth": (-36000.0, 36000.0), "elevation": (-36000.0, 36000.0), "distance": (1e-3, 1e6),
           "zoom": (1e-3, 1e3), "yfov": (1.0, 179.0), "frame_rate": FPS_RANGE}
 
 
