@@ -112,6 +112,7 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
         plan.append((source, target, str(frame.get("label", frame["index"]))))
     if not plan:
         return f"nothing to accept: no failing frame in {directory}"
+    from . import interrupt
     from .golden import GOLDEN_FILE
     from .swap import atomic_output
 
@@ -129,8 +130,9 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
             with open(outputs[-1].path, "w") as fh:
                 json.dump(recorded, fh, indent=2)
                 fh.write("\n")
-        for output in outputs:
-            output.commit()
+        with interrupt.committing(golden):     # every frame renamed, or none: a signal waits
+            for output in outputs:
+                output.commit()
     except BaseException:
         for output in outputs:
             output.abort()

@@ -118,6 +118,9 @@ def run_job(args: argparse.Namespace) -> JobResult:
     import dataclasses
     import time
 
+    from . import interrupt
+
+    interrupt.resume()        # a signal that came once the last job's output was written stops this one
     start = time.perf_counter()
     try:
         return dataclasses.replace(args.work(args), seconds=time.perf_counter() - start)

@@ -17,14 +17,17 @@ frames), and only for outputs large enough to repay starting a Python
 threads of one process, and so does a command whose second process cannot
 start (:class:`EncoderUnavailable`: it warns and goes on).
 
-The child is ``python -m preview.encoder SOCKET SHARED`` (two inherited
-file descriptors), in a session of its own, with its stderr kept aside. The
+The child is ``python -m preview.encoder SOCKET SHARED TAG`` (two inherited
+file descriptors and a name for its temporary files), in a session of its own,
+with its stderr kept aside. Should it die while writing, the parent removes
+the temporary files it had made (their names carry TAG: :func:`preview.swap.remove_tagged`). The
 messages run over a socket pair (a :class:`multiprocessing.connection.Connection`
 on each end); the frames themselves go through a ring of slots in a shared,
 unlinked file in ``/dev/shm``, a copy into memory both processes map where
 the socket would copy twice through the kernel (0.4–0.7 ms a 480 × 480
-frame in the drawing process). Where the ring cannot be reserved (a small
-``/dev/shm``), frames go over the socket.
+frame in the drawing process). Where ``/dev/shm`` cannot hold the ring in
+any way (read-only, out of inodes, full, too small), frames go over the
+socket, and a warning says so once.
 
 The child sends ``("ready",)`` once its imports are done. The parent sends
 ``("open", kind, target, options)``, at the first frame ``("ring", slots,
@@ -37,7 +40,7 @@ error is ``("error", exception)``, sent when it happens; the child then reads
 and drops frames until the parent, which looks before every frame, stops.
 To abort, the parent just closes its end: the child, reading end-of-file
 (also when the parent was killed), aborts its writer (its temporary files
-go) and exits. The child ignores SIGINT and SIGTERM and is in a process
+go) and exits. The child ignores SIGINT, SIGTERM and SIGHUP and is in a process
 group of its own: an interrupt is the parent's to handle, and must not kill
 the child before it has cleaned up.
 """
@@ -97,6 +100,7 @@ class EncodingProcess:
     """
 
     def __init__(self):
+        import secrets
         import socket
         import subprocess
         from multiprocessing.connection import Connection
@@ -104,7 +108,12 @@ class EncodingProcess:
         ours, theirs = socket.socketpair()
         # The frames travel through a shared file (in memory where /dev/shm is), unlinked from the
         # start so that nothing stays behind however either process ends; sized at the first frame.
-        self._shared = tempfile.TemporaryFile(dir="/dev/shm" if os.path.isdir("/dev/shm") else None)
+        self._shared, self._no_ring = None, None
+        self._shm = "/dev/shm" if os.path.isdir("/dev/shm") else tempfile.gettempdir()
+        try:
+            self._shared = tempfile.TemporaryFile(dir=self._shm)
+        except OSError as exc:           # read-only, or no inode left: the socket carries the frames
+            self._no_ring = exc
         # Its own Python, not multiprocessing's "spawn", which would run the caller's main
         # module again (a script without a __main__ guard would start over). Its own session
         # too: a Ctrl-C at the terminal reaches this process, which then aborts it.
@@ -112,11 +121,13 @@ class EncodingProcess:
         env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (package_root,
                                                                          os.environ.get("PYTHONPATH")))))
         try:
-            fds = (theirs.fileno(), self._shared.fileno())
+            fds = (theirs.fileno(), *([self._shared.fileno()] if self._shared is not None else []))
             # Its stderr is kept aside: it has nothing to say while it works (warnings and errors come
             # over the socket), and if it cannot start, its last line goes into one message.
             self._stderr = tempfile.TemporaryFile()
-            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *map(str, fds)],
+            self._tag = f"enc{secrets.token_hex(4)}"
+            arguments = [str(theirs.fileno()), str(fds[1] if len(fds) > 1 else -1), self._tag]
+            self._process = subprocess.Popen([sys.executable, "-m", "preview.encoder", *arguments],
                                              pass_fds=fds, env=env, start_new_session=True,
                                              stdin=subprocess.DEVNULL, stderr=self._stderr)
         finally:
@@ -174,6 +185,8 @@ class EncodingProcess:
         nbytes = int(np.prod(shape))
         slots = max(1, min(RING_SLOTS, RING_BYTES // max(nbytes, 1)))
         try:
+            if self._shared is None:
+                raise self._no_ring
             # Reserved now: a full /dev/shm (Docker's is 64 MiB) would otherwise kill the process
             # with SIGBUS at the first write into a page it cannot hold. (Where the call is
             # missing, macOS, the file is only sized; its temporary directory is on disk.)
@@ -182,10 +195,15 @@ class EncodingProcess:
                 reserve(self._shared.fileno(), 0, slots * nbytes)
             else:
                 self._shared.truncate(slots * nbytes)
-        except OSError:
+            memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
+        except OSError as exc:
+            from .log import warn
+            from .oserror import describe
+
+            warn(f"{self._shm}: cannot hold {slots * nbytes // 2**20 or 1} MiB of frames for the encoding process "
+                 f"({describe(exc)}); sending them over its socket instead")
             self._ring = np.empty((0, *shape), dtype=np.uint8)      # no ring: every frame over the socket
             return
-        memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
         self._ring = np.frombuffer(memory, dtype=np.uint8).reshape(slots, *shape)
         self._free = list(range(slots))
         self._conn.send(("ring", slots, tuple(shape)))
@@ -201,19 +219,24 @@ class EncodingProcess:
             raise reply[1]
 
     def commit(self) -> None:
-        """Finish the output in the child and wait for it; raises what the child raised."""
-        try:
-            self._conn.send(("commit",))
-            while True:
-                reply = self._receive()
-                if reply[0] == "done":
-                    _, self.count, self.size = reply
-                    break
-                self._take(reply)
-        except BaseException:
-            self.abort()
-            raise
-        self._close()
+        """Finish the output in the child and wait for it; raises what the child raised. A signal
+        meanwhile waits until the child is done (:func:`preview.interrupt.committing`): once it
+        has sent "commit", the child renames the output whatever this process does."""
+        from . import interrupt
+
+        with interrupt.committing(self.target):
+            try:
+                self._conn.send(("commit",))
+                while True:
+                    reply = self._receive()
+                    if reply[0] == "done":
+                        _, self.count, self.size = reply
+                        break
+                    self._take(reply)
+            except BaseException:
+                self.abort()
+                raise
+            self._close()
 
     def abort(self) -> None:
         """Drop the output: the child removes its temporary files and exits. Never raises."""
@@ -259,6 +282,18 @@ class EncodingProcess:
                 raise
             finally:
                 self._process = None
+                self._remove_leftovers()
+
+    def _remove_leftovers(self) -> None:
+        """What the child made and did not commit or remove (it died while writing: killed, out of
+        memory): its hidden temporary file or directory beside the target, a pattern's frame parts."""
+        from .swap import remove_tagged
+
+        if self.target is None:
+            return
+        target = self.target.rstrip(os.sep) or self.target
+        for directory in {os.path.dirname(os.path.abspath(target)), os.path.dirname(os.path.realpath(target))}:
+            remove_tagged(directory, self._tag)
 
     def __enter__(self):
         return self
@@ -367,9 +402,15 @@ def write_drawn(drawn, process: EncodingProcess) -> int:
     return write_through(drawn, lambda item: process.add(*item), process)
 
 
-if __name__ == "__main__":          # the child: python -m preview.encoder SOCKET_FD SHARED_FD
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+if __name__ == "__main__":          # the child: python -m preview.encoder SOCKET_FD SHARED_FD TAG
+    from .interrupt import SIGNALS
+
+    for _signal in SIGNALS:
+        signal.signal(_signal, signal.SIG_IGN)
     from multiprocessing.connection import Connection
+
+    from .swap import tag_temporaries
+
+    tag_temporaries(sys.argv[3])
 
     _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

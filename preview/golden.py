@@ -25,6 +25,7 @@ frame's ``joints`` let a check name the bones that moved; sets without them
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import functools
 import importlib.resources
@@ -89,13 +90,13 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     """
     from PIL import Image
 
-    from .swap import atomic_output
+    from .swap import atomic_output, carry_over
 
     old_frames = _frame_files(directory)
     entries, names = [], []
     try:
         with atomic_output(directory, directory=True) as staging:
-            _carry_over(directory, staging, old_frames)
+            carry_over(directory, staging, lambda entry: entry.name in old_frames)
             for i, (frame, time) in enumerate(zip(frames, times)):
                 name = f"frame_{i:04d}.png"
                 Image.fromarray(np.asarray(frame, np.uint8)).save(os.path.join(staging, name), format="PNG")
@@ -129,25 +130,6 @@ def _frame_files(directory: str) -> set[str]:
     except GoldenError:
         pass
     return names | {GOLDEN_FILE}
-
-
-def _carry_over(directory: str, staging: str, frames: set[str]) -> None:
-    """Hard-link (or copy) into ``staging`` what ``directory`` holds besides a set's own files."""
-    if not os.path.isdir(directory):
-        return
-    import shutil
-
-    for name in os.listdir(directory):
-        source, copy = os.path.join(directory, name), os.path.join(staging, name)
-        if name in frames or name.endswith(".part"):
-            continue
-        if os.path.isdir(source) and not os.path.islink(source):
-            shutil.copytree(source, copy, symlinks=True)
-            continue
-        try:
-            os.link(source, copy, follow_symlinks=False)
-        except OSError:
-            shutil.copy2(source, copy, follow_symlinks=False)
 
 
 def load_meta(directory: str) -> dict:
@@ -222,6 +204,7 @@ def check_meta(meta, path: str) -> None:
         if not math.isfinite(value):
             raise GoldenError(f"expected a finite number, found {json.dumps(value)}", file=path, where=where)
     _check_view(meta, path)
+    _check_values(meta, path)
 
 
 def _check_recorded_view(view: dict, frames: int, path: str) -> None:
@@ -273,6 +256,30 @@ def _check_view(meta: dict, path: str) -> None:
                               where=f"$.frames[{i}].joints")
 
 
+def _check_values(meta: dict, path: str) -> None:
+    """Raise GoldenError at the JSON path of a setting the schema lets through but nothing can draw
+    with: a render number out of :data:`preview.render.options.RANGES`, an unknown up axis, a scale
+    out of range (each named here, in the set, never as a command-line option the user did not give)."""
+    from .errors import RenderError
+    from .skeletons.skeleton import SCALE_RANGE, UP_AXES
+
+    try:
+        options_from_settings(meta["render"])
+    except RenderError as exc:
+        raise GoldenError(exc.message, file=path, where=f"$.render.{exc.where}" if exc.where else "$.render") from None
+    view = meta.get("skeleton_view")
+    if not isinstance(view, dict):
+        return
+    if view.get("up") is not None and view["up"] not in UP_AXES:
+        raise GoldenError(f"expected one of {', '.join(map(repr, UP_AXES))}, found {json.dumps(view['up'])}",
+                          file=path, where="$.skeleton_view.up")
+    scale = view.get("scale")
+    if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
+                              or not SCALE_RANGE[0] <= scale <= SCALE_RANGE[1]):
+        raise GoldenError(f"expected metres per model unit, {SCALE_RANGE[0]:g} to {SCALE_RANGE[1]:g}, found "
+                          f"{json.dumps(scale)}", file=path, where="$.skeleton_view.scale")
+
+
 def _numbers(node, where: str):
     """(JSON path, value) of every float in a decoded document."""
     if isinstance(node, float):
@@ -285,23 +292,56 @@ def _numbers(node, where: str):
             yield from _numbers(value, f"{where}[{i}]")
 
 
+def check_frames_present(directory: str, meta: dict) -> None:
+    """Before anything is rendered: every frame ``meta`` lists is a file of the set, a PNG of the
+    set's size (only each PNG's header is read). GoldenError names the first that is not."""
+    try:
+        present = set(os.listdir(directory))
+    except OSError as exc:
+        raise GoldenError(f"cannot list: {exc.strerror or exc}", file=directory) from None
+    for i, entry in enumerate(meta["frames"]):
+        name = os.path.basename(entry["file"])
+        if name not in present:
+            raise GoldenError(f"{name} is not in the set", file=os.path.join(directory, GOLDEN_FILE),
+                              where=f"$.frames[{i}].file")
+    size = options_from_settings(meta["render"]).size
+    for entry in meta["frames"]:
+        with _frame(directory, entry, size):
+            pass
+
+
+def iter_frames(directory: str, meta: dict):
+    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]``, one at a time."""
+    size = options_from_settings(meta["render"]).size
+    for entry in meta["frames"]:
+        with _frame(directory, entry, size) as image:
+            yield np.asarray(image.convert("RGB"))
+
+
 def load_frames(directory: str, meta: dict) -> list[np.ndarray]:
-    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]``."""
+    """The golden pictures as (H, W, 3) uint8, in the order of ``meta["frames"]`` (:func:`iter_frames`)."""
+    return list(iter_frames(directory, meta))
+
+
+@contextlib.contextmanager
+def _frame(directory: str, entry: dict, size: tuple[int, int]):
+    """One golden frame opened (its header read, the pixels when used), checked for the set's ``size``."""
     from PIL import Image
 
-    frames = []
-    for entry in meta["frames"]:
-        path = os.path.join(directory, os.path.basename(entry["file"]))
-        try:
-            with warnings.catch_warnings():
-                # Pillow warns between its pixel limit and twice it, and refuses beyond: both mean
-                # this PNG is far larger than any picture (at most 8192 × 8192) a set can hold.
-                warnings.simplefilter("error", Image.DecompressionBombWarning)
-                with Image.open(path) as image:
-                    frames.append(np.asarray(image.convert("RGB")))
-        except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-            raise GoldenError(f"the PNG claims more pixels than Pillow decodes (over {Image.MAX_IMAGE_PIXELS}); "
-                              f"a golden frame is at most 8192×8192", file=path) from None
-        except (OSError, ValueError) as exc:
-            raise GoldenError(f"cannot read golden frame: {exc}", file=path) from None
-    return frames
+    path = os.path.join(directory, os.path.basename(entry["file"]))
+    width, height = size
+    try:
+        with warnings.catch_warnings():
+            # Pillow warns between its pixel limit and twice it, and refuses beyond: both mean
+            # this PNG is far larger than any picture (at most 8192 × 8192) a set can hold.
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(path) as image:
+                if image.size != (width, height):    # a broken set, not a picture that differs
+                    raise GoldenError(f"the frame is {image.size[0]}×{image.size[1]}; golden.json says the "
+                                      f"set's pictures are {width}×{height}", file=path)
+                yield image
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise GoldenError(f"the PNG claims more pixels than Pillow decodes (over {Image.MAX_IMAGE_PIXELS}); "
+                          f"a golden frame is at most 8192×8192", file=path) from None
+    except (OSError, ValueError) as exc:
+        raise GoldenError(f"cannot read golden frame: {exc}", file=path) from None

@@ -18,7 +18,7 @@ started for another backend, workers are spawned.
 
 How a batch stops:
 
-* **the parent is interrupted** (Ctrl-C, SIGTERM): it sends SIGTERM to every
+* **the parent is interrupted** (Ctrl-C, SIGTERM, SIGHUP): it sends SIGTERM to every
   worker (again every :data:`RESEND_S` seconds while it runs), waits
   :data:`STOP_WAIT_S` for them and kills what is left, then
   raises KeyboardInterrupt. A worker handles SIGTERM like the command does
@@ -31,7 +31,7 @@ How a batch stops:
   SIGTERM every :data:`WATCH_S` seconds until the job stops;
 * **the whole group is signalled** (Ctrl-C in a terminal, a CI job
   cancelled): each process stops by itself as above. The forkserver ignores
-  SIGINT and SIGTERM (:mod:`preview.preload`) and ends when the parent does:
+  SIGINT, SIGTERM and SIGHUP (:mod:`preview.preload`) and ends when the parent does:
   the parent learns of its workers' ends through it, and waits for them.
 """
 
@@ -100,6 +100,7 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
     from .batch import run_job
 
     interrupt.arm()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupt.SIGNALS)     # started blocked (_stop_signals_blocked)
     if environment is not None:
         os.environ.clear()
         os.environ.update(environment)
@@ -119,6 +120,7 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
             if job is None:
                 return
             conn.send(run_job(job))
+            interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
     except KeyboardInterrupt:
         sys.exit(130)    # quietly: the writer has removed its temporary file on the way out
     except BrokenPipeError:
@@ -163,6 +165,22 @@ def _server_environment(context):
             os.environ["PYOPENGL_PLATFORM"] = before
 
 
+@contextlib.contextmanager
+def _stop_signals_blocked():
+    """While a process starts: SIGINT, SIGTERM and SIGHUP blocked, so that what starts (the forkserver,
+    a spawned worker, and the workers forked from the server) inherits them blocked: the kernel
+    holds a group's signal until that process ignores it (:mod:`preview.preload`) or has its handler
+    (:func:`worker_main`), instead of a KeyboardInterrupt traceback from its start-up. Here, a
+    signal that came meanwhile is delivered when the block ends."""
+    from .interrupt import SIGNALS
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
 class Pool:
     """N worker processes; :meth:`run` yields ``(index, JobResult or None)`` as jobs finish (None: the
     worker died on it). Use as a context manager: leaving it stops every worker.
@@ -174,12 +192,15 @@ class Pool:
         self.context = _context(backend, preload)
         self.size = workers
         self.workers: dict = {}          # connection → (process, job index or None)
+        #: Results busy workers had sent but :meth:`run` had not yielded when the pool stopped
+        #: (job index → JobResult): those jobs are done, their outputs written.
+        self.handed_back: dict = {}
 
     def _start(self):
         while True:
             parent_end, child_end = self.context.Pipe()
             try:
-                with _server_environment(self.context):
+                with _stop_signals_blocked(), _server_environment(self.context):
                     process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)),
                                                    daemon=True, name="mot-preview-worker")
                     process.start()
@@ -252,9 +273,14 @@ class Pool:
                 if interrupted and process.is_alive():
                     # Again: a SIGTERM that lands in a __del__ is dropped (preview.interrupt.REPEAT_S).
                     os.kill(process.pid, signal.SIGTERM)
-        for conn, (process, _) in list(self.workers.items()):
+        for conn, (process, index) in list(self.workers.items()):
             if process.is_alive():
                 process.kill()
             process.join()
+            try:
+                if index is not None and conn.poll():
+                    self.handed_back[index] = conn.recv()
+            except (EOFError, OSError):
+                pass
             conn.close()
         self.workers.clear()

@@ -163,3 +163,85 @@ def test_the_gif_palette_is_chosen_from_small_samples():
     assert {tuple(c) for c in sample.reshape(-1, 3)} == {(0, 0, 0), (213, 94, 0)}
     small = np.zeros((64, 64, 3), np.uint8)
     assert palette_sample(small).shape == (64, 64, 3)
+
+
+# ----------------------------------------------------------------------- golden sets, frame by frame
+
+
+def test_a_golden_json_listing_frames_that_are_not_there_is_refused_before_rendering(tmp_path, monkeypatch):
+    """200 000 frames listed in a small golden.json: refused at once, naming the first missing file."""
+    import json
+
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import pipeline
+
+    wolf, idle = ROOT / "assets/skeletons/wolf.json", ROOT / "assets/motions/wolf_idle.mot"
+    golden = tmp_path / "golden"
+    assert run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--update", "--size", "16x16",
+                    "--frames", "0,1").returncode == 0
+    meta = json.loads((golden / "golden.json").read_text())
+    meta["frames"] += [{"time": 0.0, "file": f"frame_{i:06d}.png"} for i in range(2, 200_000)]
+    (golden / "golden.json").write_text(json.dumps(meta))
+
+    def render(*args, **kwargs):
+        raise AssertionError("rendered before the golden set was checked")
+    monkeypatch.setattr(pipeline, "render_motion", render)
+    proc = run_main("check", idle, "--skeleton", wolf, "--golden", golden, "--report", tmp_path / "report")
+    assert_one_line_error(proc, "frame_000002.png", "$.frames[2].file")
+
+
+def test_frames_are_compared_one_at_a_time():
+    """compare_sequences takes iterables and reads one expected and one actual frame per step, so a
+    check holds two frames however long its golden set is."""
+    from preview.compare import compare_sequences
+
+    order = []
+
+    def frames(kind):
+        for i in range(4):
+            order.append(f"{kind}{i}")
+            yield np.full((8, 8, 3), i, np.uint8)
+
+    comparison = compare_sequences(frames("e"), frames("a"))
+    assert comparison.passed and len(comparison.frames) == 4
+    assert order == ["e0", "a0", "e1", "a1", "e2", "a2", "e3", "a3"]
+
+
+def test_a_count_mismatch_is_still_found_with_iterables():
+    from preview.compare import compare_sequences
+
+    comparison = compare_sequences(iter([np.zeros((8, 8, 3), np.uint8)] * 3), iter([np.zeros((8, 8, 3), np.uint8)] * 2))
+    assert not comparison.passed and comparison.problem == "expected 3 frames, got 2"
+
+
+def test_a_model_posed_into_more_skin_matrices_than_the_limit_is_refused_up_front(tmp_path, monkeypatch):
+    """--model: frames × the model's joints skin matrices (128 bytes each) are counted before any is
+    made, and the refusal names the limit (65 535 frames of a 256-joint model took 3.2 GB)."""
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import posing, skin
+
+    creature = ROOT / "assets/game/creature.md"
+    monkeypatch.setattr(posing, "MAX_SKIN_MATRICES", 50)
+
+    def made(*args, **kwargs):
+        raise AssertionError("skin matrices made before the limit was checked")
+    monkeypatch.setattr(skin, "posed_skin_matrices", made)
+    proc = run_main(ROOT / "assets/motions/wolf_idle.mot", "--model", creature, "-o", tmp_path / "a.gif",
+                    "--size", "16x16")
+    assert_one_line_error(proc, "skin matrices", "more than the 50")
+    assert not (tmp_path / "a.gif").exists()
+
+
+def test_running_out_of_memory_is_one_line_not_a_traceback(tmp_path, monkeypatch):
+    """Under an address-space cap (ulimit -v) numpy's allocation fails with a MemoryError subclass."""
+    from conftest import ROOT, assert_one_line_error, run_main
+    from preview import pipeline
+
+    def pose(*args, **kwargs):
+        raise MemoryError("Unable to allocate 3.20 GiB for an array with shape (65535, 256, 4, 4)")
+    monkeypatch.setattr(pipeline, "pose_model", pose)
+    out = tmp_path / "a.gif"
+    proc = run_main(ROOT / "assets/motions/wolf_idle.mot", "--model", ROOT / "assets/game/creature.md", "-o", out,
+                    "--size", "16x16")
+    assert_one_line_error(proc, "out of memory", "3.20 GiB")
+    assert not out.exists()

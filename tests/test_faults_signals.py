@@ -112,6 +112,7 @@ def test_a_signal_inside_an_import_is_held_until_the_import_is_over(tmp_path, mo
         assert not getattr(sys.modules.get("swallows"), "SWALLOWED", False)
     finally:
         sys.modules.pop("swallows", None)
+        interrupt.finish()
         for s, handler in old.items():
             signal.signal(s, handler)
 
@@ -127,5 +128,39 @@ def test_a_signal_before_the_command_starts_is_raised_when_it_does():
         with pytest.raises(KeyboardInterrupt):
             interrupt.deliver()
     finally:
+        interrupt.finish()
         for s, handler in old.items():
             signal.signal(s, handler)
+
+
+def test_the_command_arms_before_any_other_module_of_ours_and_a_library_import_does_not():
+    """``python -m preview``: the handler is the first thing the package does (preview/__init__.py's
+    first import), so the window before it is the interpreter's own start-up; ``import preview`` in
+    someone else's program leaves their signal handlers alone."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "preview", "--version"], capture_output=True,
+                          text=True, env=env, timeout=60)
+    ours = [line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines()
+            if line.rsplit("|", 1)[-1].strip().startswith("preview")]
+    assert ours[:2] == ["preview.interrupt", "preview.errors"], ours[:5]
+    script = "import signal, preview; print(*(signal.getsignal(s) == signal.SIG_DFL for s in (1, 15)))"
+    library = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    assert library.stdout.split() == ["True", "True"], library
+
+
+def test_a_signal_while_the_handler_itself_loads_is_held_for_it():
+    """The signals are blocked from the package's first line until its handler is in: one sent while
+    preview.interrupt is being imported is exit 130, not the default death."""
+    script = ("import os, signal, sys\n"
+              "sys.argv[0] = 'mot-preview'\n"
+              "class Hook:\n"
+              "    def find_spec(self, name, path=None, target=None):\n"
+              "        if name == 'preview.interrupt':\n"
+              "            os.kill(os.getpid(), signal.SIGTERM)\n"
+              "sys.meta_path.insert(0, Hook())\n"
+              "import preview\n"
+              "from preview.cli import main\n"
+              "sys.exit(main(['info', '--help']))\n")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc

@@ -108,3 +108,29 @@ def test_an_egl_batch_and_check_update_with_jobs_in_a_fresh_process(tmp_path):
     assert check.returncode == 0, check.stderr
     assert "2 motions: 2 ok, 0 failed, 0 errors" in check.stderr, check.stderr
     assert sorted(p.name for p in (tmp_path / "golden").iterdir()) == ["wolf_idle", "wolf_trot"]
+
+
+def test_workers_and_their_server_start_with_the_stop_signals_blocked_and_unblock_them_once_handled(monkeypatch):
+    """A group signal while the forkserver or a worker is still importing is held by the kernel until
+    that process has its handler (or ignores it): never a KeyboardInterrupt traceback from its start-up."""
+    import contextlib
+
+    from preview import interrupt, workers
+    from support.workerprobe import blocked_signals
+
+    seen, real = [], workers._server_environment
+
+    @contextlib.contextmanager
+    def environment(context):          # entered around each worker's start
+        seen.append(set(signal.pthread_sigmask(signal.SIG_BLOCK, [])))
+        with real(context):
+            yield
+
+    monkeypatch.setattr(workers, "_server_environment", environment)
+    backend = workers._server_backend or "osmesa"
+    with workers.Pool(1, backend) as pool:
+        jobs = [argparse.Namespace(motion="m", backend=backend, work=blocked_signals)]
+        during_job = set(map(int, run(pool, jobs)[0]))
+    assert seen and set(interrupt.SIGNALS) <= seen[0]                  # inherited by what starts
+    assert not set(interrupt.SIGNALS) & set(signal.pthread_sigmask(signal.SIG_BLOCK, []))   # and given back
+    assert not {int(s) for s in interrupt.SIGNALS} & during_job         # the worker has its handler now

@@ -177,22 +177,42 @@ def parse_size(text) -> tuple[int, int]:
         raise UsageError(f"--size {text}: {exc.message}") from None
 
 
+#: The option that gives each number of RenderOptions.
+OPTION_OF = {"azimuth": "--azimuth", "elevation": "--elevation", "distance": "--distance", "zoom": "--zoom",
+             "frame_rate": "--fps"}
+
+
 def render_options(args):
-    """RenderOptions from the command line (camera, size, backend, ground)."""
+    """RenderOptions from the command line (camera, size, backend, ground); a number out of range is
+    a UsageError naming its option."""
+    from ..errors import RenderError
     from ..render import RenderOptions
 
-    return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
-                         distance=args.distance, zoom=args.zoom, follow=args.follow,
-                         backend=args.backend, ground=not args.no_ground,
-                         antialias="none" if args.no_antialias else RenderOptions.antialias,
-                         frame_rate=getattr(args, "fps", RenderOptions.frame_rate))
+    try:
+        return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
+                             distance=args.distance, zoom=args.zoom, follow=args.follow,
+                             backend=args.backend, ground=not args.no_ground,
+                             antialias="none" if args.no_antialias else RenderOptions.antialias,
+                             frame_rate=getattr(args, "fps", RenderOptions.frame_rate))
+    except RenderError as exc:
+        if exc.where not in OPTION_OF:
+            raise
+        value = getattr(args, "fps" if exc.where == "frame_rate" else exc.where)
+        raise UsageError(f"{OPTION_OF[exc.where]} {value:g}: {exc.message}") from None
 
 
 def selected_times(motion: Motion, args):
-    """The motion frames the output shows, from --start/--end/--fps/--speed; a --start or --end
-    outside the motion's frames 0..N-1 is refused (a single pose is held: any frame shows it)."""
+    """The motion frames the output shows, from --start/--end/--fps/--speed; each checked for range,
+    and a --start or --end outside the motion's frames 0..N-1 is refused (a single pose is held: any
+    frame shows it)."""
+    from ..mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
     from ..sample import frame_times
 
+    frames = (-MAX_FRAMES, MAX_FRAMES)
+    for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE),
+                                       ("--start", args.start, frames), ("--end", args.end, frames)):
+        if value is not None and not low <= value <= high:
+            raise UsageError(f"{option} {value:g}: expected {low:g} to {high:g}")
     last = motion.frame_count - 1
     for flag, value in (("--start", args.start), ("--end", args.end)):
         if last > 0 and value is not None and math.isfinite(value) and not 0 <= value <= last:
@@ -247,6 +267,8 @@ def archive_model_default(args, *, as_skeleton: bool = False) -> str:
     try:
         spec = model_spec(archive)
     except PreviewError as exc:
+        if exc.where:          # damaged at a byte: the archive's own error, naming it and the place
+            raise
         return f"; {exc.message.replace('the archive', os.path.basename(archive), 1)}"
     if as_skeleton:
         args.skeleton = spec

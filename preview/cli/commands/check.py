@@ -42,10 +42,10 @@ def check_file(args) -> tuple[bool, list[str], str]:
     finding of its own. ``--refit`` draws under the view fitted now.
     """
     from ...accept import check_details
-    from ...compare import compare_sequences, verdict_lines, write_report
+    from ...compare import compare_sequences, verdict_lines, write_failure_pictures, write_report
     from ...findings import moved_bones, moved_words, skeleton_digest, view_changes
     from ...glinfo import gl_info, renderer_golden_dir, renderer_note
-    from ...golden import load_frames, load_meta, options_from_settings, save_golden
+    from ...golden import check_frames_present, iter_frames, load_meta, options_from_settings, save_golden
     from ...render.view import view_record
     from ...report import clear_motion_report
 
@@ -83,12 +83,21 @@ def check_file(args) -> tuple[bool, list[str], str]:
     skeleton, model = load_drawn(argparse.Namespace(**{**vars(args), "up": view.get("up"), "scale": view.get("scale")}))
     options = options_from_settings(meta["render"])
     times = [entry["time"] for entry in meta["frames"]]
-    expected = load_frames(args.golden, meta)
+    check_frames_present(args.golden, meta)        # a broken set is an error before any rendering
+    labels = [f"{t:g}" for t in times]
+
+    def failed(result, expected, actual):          # its pictures now, while they are at hand
+        write_failure_pictures(result, expected, actual, args.report, labels[result.index], args.tolerance)
+
     recorded = meta.get("view")
-    drawn = check_frames(args, motion, skeleton, model, times, options, pin=None if args.refit else recorded)
-    actual = drawn.frames
-    comparison = compare_sequences(expected, actual, tolerance=args.tolerance, max_share=args.max_share,
-                                   min_ssim=args.min_ssim)
+    # One golden and one rendered frame at a time: memory flat however long the set is.
+    drawn = check_frames(args, motion, skeleton, model, times, options, pin=None if args.refit else recorded,
+                         keep=False)
+    try:
+        comparison = compare_sequences(iter_frames(args.golden, meta), drawn.frames, on_failure=failed,
+                                       tolerance=args.tolerance, max_share=args.max_share, min_ssim=args.min_ssim)
+    finally:
+        drawn.frames.close()       # a comparison that stopped early (a size mismatch) lets GL go now
     notes = []
     if recorded is None:
         notes.append("the golden set records no view (an older set): the camera was fitted again, so a change of "
@@ -107,7 +116,6 @@ def check_file(args) -> tuple[bool, list[str], str]:
                                        size=options.size)
         comparison.moved_text = moved_words(comparison.moved)
     comparison.passed = comparison.passed and not comparison.findings
-    labels = [f"{t:g}" for t in times]
     renderer = gl_info(options.backend)
     note = renderer_note(meta.get("renderer"), renderer)
     if note:
@@ -115,7 +123,7 @@ def check_file(args) -> tuple[bool, list[str], str]:
     if not comparison.passed:
         # The failing frames' joints, for --accept-failing to record with their pictures.
         joints = {str(f.index): np.round(drawn.joints[f.index], 6).tolist() for f in comparison.failed}
-        write_report(comparison, expected, actual, args.report, labels,
+        write_report(comparison, None, None, args.report, labels,
                      extra={**check_details(args.motion, args.skeleton, args.golden, meta), "renderer": renderer,
                             "golden_renderer": meta.get("renderer"), "notes": notes, "bones": drawn.names,
                             "actual_joints": joints})
@@ -172,7 +180,7 @@ class Drawn:
     """What a check drew: the pictures, the view they were drawn under and the one fitted to the
     motion now (the same unless pinned), and the drawn bones' joints at each frame."""
 
-    frames: list[np.ndarray]
+    frames: list[np.ndarray]     # or a generator of them (check_frames keep=False)
     view: object                 # preview.render.view._View drawn under
     fitted: object               # the _View fitted to the motion now
     skeleton: object             # the Skeleton that was posed
@@ -181,11 +189,18 @@ class Drawn:
     joints: np.ndarray           # (F, D, 3) world metres
 
 
-def check_frames(args, motion, skeleton, model, times, options, *, pin: dict | None = None) -> Drawn:
+def check_frames(args, motion, skeleton, model, times, options, *, pin: dict | None = None,
+                 keep: bool = True) -> Drawn:
     """The pictures a check compares (the stick figure, or with --model the skinned mesh), drawn
-    under the recorded view ``pin`` when given; with a progress bar on a terminal unless -q."""
+    under the recorded view ``pin`` when given; with a progress bar on a terminal unless -q. The
+    frames are a list, or with ``keep=False`` a generator that renders each as it is asked for
+    (close it to let the GL context go)."""
     from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
 
+    # The drawn bones' joints first: nothing below may fail once a renderer holds a GL context.
+    posed = skeleton if skeleton is not None else model.skeleton
+    figure = drawn_figure(pose_motion(motion, posed, times, warn=None, source=args.motion), posed)
+    names = [posed.names[k] for k in np.flatnonzero(posed.drawn)]
     quiet = getattr(args, "quiet", False)
     # A notice that the camera follows is for a view that is fitted; a recorded one is not.
     info = (lambda message: None) if pin is not None else None
@@ -195,13 +210,18 @@ def check_frames(args, motion, skeleton, model, times, options, *, pin: dict | N
     else:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
                                   source=args.motion, model_source=args.model, pin=pin, info=info)
-    with renderer:
-        frames = list(progress(renderer.frames(), len(times), quiet, args.motion))
-    posed = skeleton if skeleton is not None else model.skeleton
-    figure = drawn_figure(pose_motion(motion, posed, times, warn=None, source=args.motion), posed)
-    names = [posed.names[k] for k in np.flatnonzero(posed.drawn)]
+    frames = _frames(renderer, len(times), quiet, args.motion)
+    if keep:
+        frames = list(frames)
     return Drawn(frames, renderer.view, renderer.fitted_view, posed, names, np.asarray(figure.parents),
                  np.asarray(figure.positions))
+
+
+def _frames(renderer, count: int, quiet: bool, name: str):
+    """The renderer's frames as they are asked for; closing the generator (or reaching its end)
+    closes the renderer, and with it the GL context."""
+    with renderer:
+        yield from progress(renderer.frames(), count, quiet, name)
 
 
 def model_settings(args) -> dict:
