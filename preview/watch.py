@@ -33,6 +33,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass
 
+from . import interrupt
 from .errors import PreviewError
 
 #: A file is read once its size, times and inode have not changed for this long (seconds).
@@ -187,4 +188,7 @@ def _render_settled(files, changed, found, render, report, hold_s) -> dict:
             report(Render(changed, seconds, error=exc))
             return found
         report(Render(changed, time.monotonic() - started, result=result))
+        # The output is committed and the watch goes back to waiting: a signal that came during the
+        # commit, held so the output went in whole, ends the watch now, and a later one at once.
+        interrupt.resume()
         return found

@@ -108,11 +108,11 @@ def cmd_watch(args) -> int:
     from ...watch import watch_inputs
     from ...write import check_output_path, output_kind
 
-    bvh_skeleton_default(args)
-    hint = archive_model_default(args)
     if is_archive_path(args.motion):
         raise UsageError(f"{args.motion} is a .dat archive; watch shows one motion: name it, ARCHIVE.dat:MEMBER "
                          f"(see {PROG} list {args.motion})")
+    bvh_skeleton_default(args)
+    hint = archive_model_default(args)
     if not args.skeleton and not args.model:
         raise UsageError("watch needs --skeleton FILE (the bone hierarchy) or --model FILE (a game model)" + hint)
     if not args.output:
