@@ -14,6 +14,7 @@ import trimesh
 from conftest import ROOT, TERMINATOR, assert_one_line_error, header, run_cli, run_main, single_record
 from preview import SkeletonError, load_skeleton, parse_skeleton, read_mot
 from preview.gltf import continuous_quaternions, motion_to_gltf, save_gltf
+from support.creature import half_weighted_creature
 from support.gltf_math import trs_matrix
 
 ASSETS = ROOT / "assets"
@@ -297,18 +298,6 @@ def gltf_skinned(gltf: pygltflib.GLTF2, t: float | None) -> np.ndarray:
         blended = np.einsum("vk,vkij->vij", weights, joint[joints])
         out.append(np.einsum("vij,vj->vi", blended, np.column_stack([position, np.ones(len(position))]))[:, :3])
     return np.concatenate(out)
-
-
-def half_weighted_creature(tmp_path):
-    """The creature with its legs' weight table left out: 288 vertices that stay at rest."""
-    from preview.model import MeshTables, write_container, write_mdb
-    from support.creature import creature_bones, creature_meshes
-
-    meshes = creature_meshes()
-    meshes[1] = MeshTables(meshes[1].vertices, meshes[1].colors, None, 1, meshes[1].uvs)
-    path = tmp_path / "half.md"
-    path.write_bytes(write_container([write_mdb(creature_bones(), meshes)]))
-    return path
 
 
 @pytest.mark.parametrize("which", ["creature", "half"])

@@ -7,7 +7,6 @@ glTF node tree, quaternions turned into matrices by the textbook formula), never
 from __future__ import annotations
 
 import json
-import math
 
 import numpy as np
 import pygltflib
@@ -20,7 +19,7 @@ from preview.mot import Motion
 from preview.pipeline import pose_motion
 from preview.skeleton import NO_INDEX
 from support.gltf_math import trs_matrix
-from support.rigs import two_skin_rig
+from support.rigs import mixamo_rig, quat_axis, two_skin_rig
 
 # ----------------------------------------------------------------------------------------------
 # The scene graph, computed independently (glTF 2.0 specification, "Transformations")
@@ -47,31 +46,8 @@ def scene_world(gltf) -> dict[str, np.ndarray]:
     return out
 
 
-def quat_axis(axis: str, degrees: float) -> list[float]:
-    half = math.radians(degrees) / 2
-    v = [0.0, 0.0, 0.0]
-    v["xyz".index(axis)] = math.sin(half)
-    return v + [math.cos(half)]
-
-
 # ----------------------------------------------------------------------------------------------
 # Rigs built from the specification, shaped like the public ones
-
-
-def mixamo_rig() -> pygltflib.GLTF2:
-    """An ``Armature`` node (−90° about X, scale 0.01) above a Z-up rig in centimetres, as Mixamo exports."""
-    n = pygltflib.Node
-    nodes = [
-        n(name="Armature", children=[1, 6], rotation=quat_axis("x", -90), scale=[0.01, 0.01, 0.01]),  # 0
-        n(name="mixamorig:Hips", children=[2, 4], translation=[0, 0, 100]),                           # 1
-        n(name="mixamorig:Spine", children=[3], translation=[0, 0, 20], rotation=quat_axis("x", 10)),  # 2
-        n(name="mixamorig:Head", translation=[0, 1, 40]),                                              # 3
-        n(name="mixamorig:LeftUpLeg", children=[5], translation=[10, 0, -5]),                        # 4
-        n(name="mixamorig:LeftLeg", translation=[0, -2, -45], rotation=quat_axis("y", 20)),          # 5
-        n(name="Body", mesh=0, skin=0),                                                                # 6
-    ]
-    return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
-                           skins=[pygltflib.Skin(name="Armature", joints=[1, 2, 3, 4, 5])])
 
 
 def z_up_rig() -> pygltflib.GLTF2:

@@ -202,3 +202,12 @@ def creature_archive() -> bytes:
 
     motions = creature_motions()
     return write_dat([("MD", creature_model())] + [("MOT", write_mot(motions[k])) for k in ("walk", "look", "wag")])
+
+
+def half_weighted_creature(tmp_path):
+    """The creature with its legs' weight table left out: 288 vertices that stay at rest."""
+    meshes = creature_meshes()
+    meshes[1] = MeshTables(meshes[1].vertices, meshes[1].colors, None, 1, meshes[1].uvs)
+    path = tmp_path / "half.md"
+    path.write_bytes(write_container([write_mdb(creature_bones(), meshes)]))
+    return path

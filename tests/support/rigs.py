@@ -1,11 +1,20 @@
 """glTF rigs shaped like the ones other tools write, built from the specification with pygltflib.
 
-    pygltflib nodes + skins ──two_skin_rig──▶ GLTF2 (save it as .glb / .gltf)
+    pygltflib nodes + skins ──two_skin_rig, mixamo_rig──▶ GLTF2 (save it as .glb / .gltf)
 """
 
 from __future__ import annotations
 
+import math
+
 import pygltflib
+
+
+def quat_axis(axis: str, degrees: float) -> list[float]:
+    half = math.radians(degrees) / 2
+    v = [0.0, 0.0, 0.0]
+    v["xyz".index(axis)] = math.sin(half)
+    return v + [math.cos(half)]
 
 
 def two_skin_rig() -> pygltflib.GLTF2:
@@ -23,3 +32,19 @@ def two_skin_rig() -> pygltflib.GLTF2:
     return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
                            skins=[pygltflib.Skin(name="hero", joints=[1, 2, 3]),
                                   pygltflib.Skin(name="pet", joints=[5, 6])])
+
+
+def mixamo_rig() -> pygltflib.GLTF2:
+    """An ``Armature`` node (−90° about X, scale 0.01) above a Z-up rig in centimetres, as Mixamo exports."""
+    n = pygltflib.Node
+    nodes = [
+        n(name="Armature", children=[1, 6], rotation=quat_axis("x", -90), scale=[0.01, 0.01, 0.01]),  # 0
+        n(name="mixamorig:Hips", children=[2, 4], translation=[0, 0, 100]),                           # 1
+        n(name="mixamorig:Spine", children=[3], translation=[0, 0, 20], rotation=quat_axis("x", 10)),  # 2
+        n(name="mixamorig:Head", translation=[0, 1, 40]),                                              # 3
+        n(name="mixamorig:LeftUpLeg", children=[5], translation=[10, 0, -5]),                        # 4
+        n(name="mixamorig:LeftLeg", translation=[0, -2, -45], rotation=quat_axis("y", 20)),          # 5
+        n(name="Body", mesh=0, skin=0),                                                                # 6
+    ]
+    return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
+                           skins=[pygltflib.Skin(name="Armature", joints=[1, 2, 3, 4, 5])])
