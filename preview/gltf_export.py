@@ -16,7 +16,9 @@ What an exported file holds:
   mapping and the undrawn bones again. A skeleton whose ``world_placement`` is not the
   identity (a placement, Z up, units other than metres) gets one more node
   above the root holding it as a ``matrix``, which reading folds back into the
-  placement;
+  placement; the skinned mesh's node stays a scene root, its vertices and bind
+  matrices given in that node's frame (what Blender's importer needs for the
+  right rest pose);
 * **one skinned mesh** of the stick figure (the renderer's joint spheres and
   octahedral bones, in the bind pose), whose skin's joints are those nodes.
   Each vertex follows exactly one joint: a sphere its own joint, a bone's
@@ -200,22 +202,30 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
         # The rig's placement, up axis and units as one node above the root, so the
         # scene graph gives the same world positions (glTF is Y up, in metres) and
         # reading the file back folds it into the skeleton's placement again.
-        gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=roots,
+        gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=list(roots),
                                          matrix=[float(x) for x in placement.T.reshape(16)]))
         scene_nodes = [len(gltf.nodes) - 1]
     if primitives:
-        joint_nodes, binds, top = list(range(B)), list(rest_world), roots[0]
+        # With a placement node, the vertices and bind matrices are given in that node's frame (the
+        # skinned mesh's node stays a scene root, where glTF wants it): a joint's world matrix times its
+        # inverse bind still takes a vertex to the same world position, and Blender, which takes the
+        # bind pose as relative to the armature's parent (the placement node), gets the right rest pose
+        # too; world-space binds turned and scaled its rest pose by the placement twice.
+        placed = scene_nodes != roots
+        frame = np.linalg.inv(placement) if placed else np.eye(4)
+        if placed:
+            primitives = [_in_frame(primitive, frame) for primitive in primitives]
+        joint_nodes, binds, top = list(range(B)), list(frame @ rest_world), roots[0]
         if any(np.any(p["joints"] == REST_JOINT) for p in primitives):
             # Vertices that stay at rest follow a node above the whole rig that no channel moves (the
-            # placement node, or an identity node made for them): its joint matrix is the identity.
-            still = placement
-            if scene_nodes == roots:
+            # placement node, or an identity node made for them): bound where it is, it never moves them.
+            if not placed:
                 gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} rest", children=roots))
-                scene_nodes, still = [len(gltf.nodes) - 1], np.eye(4)
+                scene_nodes = [len(gltf.nodes) - 1]
             top = scene_nodes[0]
             gltf.nodes[top].extras = {**(gltf.nodes[top].extras or {}), "rest_joint": True}   # not a bone
             joint_nodes.append(top)
-            binds.append(still)
+            binds.append(np.eye(4))
         materials: dict[str, int] = {}
         built = [_primitive(blob, primitive, materials, gltf, B) for primitive in primitives]
         label = primitives[0].get("name", "mesh") if len(primitives) == 1 else "mesh"
@@ -249,6 +259,15 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
         gltf.animations.append(animation)
     blob.finish()
     return gltf
+
+
+def _in_frame(primitive: dict, frame: np.ndarray) -> dict:
+    """``primitive`` with its world positions and normals seen from ``frame`` (4, 4), an affine map."""
+    linear = frame[:3, :3]
+    normals = np.asarray(primitive["normal"], dtype=np.float64) @ np.linalg.inv(linear)   # inverse transpose
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return {**primitive, "position": np.asarray(primitive["position"], dtype=np.float64) @ linear.T + frame[:3, 3],
+            "normal": normals}
 
 
 def _primitive(blob: _Blob, primitive: dict, materials: dict, gltf, bones: int):

@@ -15,6 +15,7 @@ Debian package manager, so the set-up cannot install them, do they skip.
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 
@@ -70,7 +71,10 @@ def files(tmp_path_factory):
     made = {
         "creature": ("export", f"{GAME}/creature.dat:MOT_1", "--model", GAME / "creature.dat"),
         "half": ("export", f"{GAME}/creature.dat:MOT_1", "--model", half),
+        "creature_placed": ("export", f"{GAME}/creature.dat:MOT_1", "--model", GAME / "creature.dat",
+                            "--up", "z", "--scale", "0.01"),
         "wolf": ("export", WOLF, "--skeleton", ROOT / "assets" / "skeletons" / "wolf.json"),
+        "mixamo": ("export", POUNCE, "--skeleton", rig),
     }
     paths = {}
     for name, args in made.items():
@@ -122,14 +126,17 @@ def figure_reference(skeleton_file, motion_file) -> tuple[np.ndarray, dict, floa
 
 @pytest.fixture(scope="module")
 def references(files):
+    creature_placement = load_skeleton(GAME / "creature.md", up="z", scale=0.01, warn=None).world_placement
     return {
         "creature": model_reference(GAME / "creature.md"),
         "half": model_reference(files["half_model"]),
+        "creature_placed": model_reference(GAME / "creature.md", placement=np.asarray(creature_placement)),
         "wolf": figure_reference(ROOT / "assets" / "skeletons" / "wolf.json", WOLF),
+        "mixamo": figure_reference(files["mixamo_rig"], POUNCE),
     }
 
 
-GLTF_CHECKED = ["creature", "half", "wolf"]
+GLTF_CHECKED = ["creature", "half", "creature_placed", "wolf", "mixamo"]
 
 
 def frames_of(name: str) -> list[int]:
@@ -237,6 +244,14 @@ def test_blender_poses_our_exports_as_we_skin_them(blender, references, name):
     assert_poses_match(blender[name], references[name], name, "Blender")
 
 
+def test_blender_builds_a_placed_rig_at_its_rest_pose(blender, references):
+    # Mixamo's Armature node (turned −90° about X, scale 0.01) above the skin: the bones stand upright.
+    result, joints, size = blender["mixamo"], references["mixamo"][3], references["mixamo"][2]
+    for name, head in result["bones"].items():
+        np.testing.assert_allclose(head, joints[name], atol=NEAR * size, err_msg=name)
+    assert set(result["bones"]) == set(joints)
+
+
 def test_blender_reads_restated_bvh_positions_with_the_bone_lengths_we_read(blender):
     from preview.encode import encode_bvh_file
     from preview.pipeline import pose_motion
@@ -279,3 +294,11 @@ def three(files, tmp_path_factory):
 def test_three_js_poses_our_exports_as_we_skin_them(three, references, name):
     assert_poses_match(three[name], references[name], name, "three.js")
 
+
+def test_three_js_places_a_placed_rig_at_its_rest_pose(three, references):
+    joints, size = references["mixamo"][3], references["mixamo"][2]
+    bones = three["mixamo"]["bones"]
+    for name, position in joints.items():
+        # three.js names a node without the characters its property paths reserve ("mixamorig:Hips" → …Hips).
+        np.testing.assert_allclose(bones[re.sub(r"[\[\]\.:/]", "", name.replace(" ", "_"))], position,
+                                   atol=NEAR * size, err_msg=name)
