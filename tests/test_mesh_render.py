@@ -13,6 +13,7 @@ from preview.mot import write_mot
 from preview.pipeline import drawn_figure, model_renderer
 from preview.pose import joint_positions, local_matrices, world_matrices
 from preview.render import RenderOptions
+from preview.render.view import SHADOW_COLOR
 from preview.skin import Skin, posed_skin_matrices, skin_vertices
 from support.creature import creature_model, creature_motions
 from support.projection import perspective, project
@@ -170,6 +171,27 @@ def test_shadow_and_bones_overlay():
     assert shadow.sum() > 100
     assert (mesh_only[shadow].astype(int).sum(axis=1) < no_shadow[shadow].astype(int).sum(axis=1)).all()
     assert (shadow & ~dilate(raster(under, skin.triangles, shadow.shape), 1)).sum() == 0
+
+
+def test_the_shadow_of_an_open_mesh_has_no_cracks_at_its_joints():
+    # The creature's open tubes, bent at their joints by the walk: the upper half of a bent open tube does
+    # not cover its whole outline from above, so a shadow of only the triangles that face up shows hairline
+    # cracks where the tubes bend. Every pixel the flattened mesh covers is shadow, unless the mesh is in front.
+    model = read_model(creature_model(), file="creature.md")
+    options = RenderOptions(size=(320, 320), azimuth=45, elevation=25, antialias="none")
+    with model_renderer(creature_motions()["walk"], model, [0, 7], options, warn=None) as r:
+        assert r.two_sided
+        for frame in (0, 1):
+            img = r.render(frame)
+            skinned = skin_vertices(r.skin, r.matrices[frame])
+            mesh = raster(pixels_of(skinned, r, frame), r.skin.triangles, img.shape[:2])
+            flat = skinned.copy()
+            flat[:, 1] = r.view.ground_y
+            under = raster(pixels_of(flat, r, frame), r.skin.triangles, img.shape[:2])
+            shadow = np.abs(img.astype(int) - np.round(np.asarray(SHADOW_COLOR) * 255)).max(axis=2) <= 2
+            inner = under & ~dilate(~under, 1)                   # a pixel in from the outline's edge
+            missing = inner & ~dilate(mesh, 1) & ~shadow
+            assert inner.sum() > 1000 and missing.sum() == 0, f"frame {frame}: {missing.sum()} pixels"
 
 
 def test_model_renderer_poses_a_read_model(tmp_path):

@@ -13,7 +13,9 @@ vertex in numpy, drawn with pyrender's flat shader):
   in place with ``glBufferSubData``. Copies of one point (triangle strips
   store a point once per strip) share a normal, so strips show no seams.
   The shadow is the same triangles flattened onto the floor, a second
-  primitive of the same pyrender mesh, drawn from above only;
+  primitive of the same pyrender mesh, drawn from above only for a closed
+  mesh and from both sides for an open one (whose triangles facing up
+  leave cracks where it bends);
 * the camera is fitted to a cheap bound of the skinned mesh: the corners of
   each frame's axis-aligned box of all skinned vertices (skinned once for
   the whole motion, a few frames at a time). That can frame the mesh a
@@ -116,8 +118,10 @@ class MeshRenderer(FigureRenderer):
             self._shadow["color"] = (*SHADOW_COLOR, 1.0)
         self._skinned = np.empty((skin.vertex_count, 3))
         self._update_mesh(0)
-        # The shadow (the same triangles flattened) is drawn from above only: the triangles that
-        # faced up already cover the whole outline, at half the cost.
+        # The shadow is the same triangles flattened. A closed mesh's triangles that face up already
+        # cover its whole outline, so its shadow is drawn from above only, at half the cost; an open
+        # mesh's are not enough (the upper half of a bent open tube leaves hairline cracks where it
+        # bends), so its shadow is drawn from both sides, as the mesh itself is.
         material = _material(pyrender)
         material.doubleSided = self.two_sided
         primitives = [pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
@@ -125,8 +129,10 @@ class MeshRenderer(FigureRenderer):
         buffers = [v]
         if self._shadow is not None:
             w = self._shadow
+            flat = _material(pyrender)
+            flat.doubleSided = self.two_sided
             primitives.append(pyrender.Primitive(positions=w["position"], normals=w["normal"], color_0=w["color"],
-                                                 indices=faces, material=_material(pyrender)))
+                                                 indices=faces, material=flat))
             buffers.append(w)
         self._mesh = pyrender.Mesh(primitives)
         self.scene.add(self._mesh)
