@@ -226,11 +226,13 @@ def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=
 
     ``skeleton`` as for :func:`pose_model`; ``bones``: draw the stick figure
     of that skeleton over the mesh. ``source`` names the motion in errors,
-    ``model_source`` the model; ``pin`` and ``info`` as for :func:`figure_renderer`.
+    ``model_source`` the model; ``pin`` and ``info`` as for :func:`figure_renderer`. Without
+    ``options``, the defaults seen from the model's three-quarter view (:data:`~preview.render.options.MODEL_AZIMUTH`).
     """
     from .follow import decide_follow
     from .mesh_render import MeshRenderer
     from .render import RenderOptions
+    from .render.options import MODEL_AZIMUTH
 
     skin = model_skin(model, warn=warn, source=model_source)
     skeleton = model.skeleton if skeleton is None else skeleton
@@ -238,7 +240,8 @@ def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=
     drawn = drawn_figure(positions, skeleton, warn)
     # A game model's root stays on the origin and its first drawn bone carries the motion: the camera
     # decides whether to follow, and follows, that bone, as it does for the stick figure.
-    options = decide_follow(drawn.positions, options or RenderOptions(), say=_info(info, warn))
+    options = options or RenderOptions(azimuth=MODEL_AZIMUTH)
+    options = decide_follow(drawn.positions, options, say=_info(info, warn))
     shown = drawn.positions
     root = shown[:, options.root] if 0 <= options.root < shown.shape[1] else positions[:, 0]
     return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None, pin=pin)

@@ -20,8 +20,21 @@ def test_the_picture_defaults_are_render_options_objects(argv):
     from preview.render import RenderOptions
 
     args = _picture(argv)
-    for name in ("size", "azimuth", "elevation", "distance", "zoom", "follow", "backend"):
+    for name in ("size", "elevation", "distance", "zoom", "follow", "backend"):
         assert getattr(args, name) is getattr(RenderOptions, name), name
+    assert args.azimuth is None             # chosen by what is drawn (render.options.default_azimuth)
+
+
+def test_a_model_is_seen_from_three_quarters_and_a_stick_figure_from_the_front():
+    from preview.cli import render_options
+    from preview.render import RenderOptions
+    from preview.render.options import MODEL_AZIMUTH
+
+    assert MODEL_AZIMUTH == 45.0 and RenderOptions.azimuth == 0.0
+    assert render_options(_picture(["render", "a.mot", "--model", "m.md", "-o", "a.gif"])).azimuth == MODEL_AZIMUTH
+    assert render_options(_picture(["render", "a.mot", "--skeleton", "s.json", "-o", "a.gif"])).azimuth == 0.0
+    given = _picture(["render", "a.mot", "--model", "m.md", "--azimuth", "0", "-o", "a.gif"])
+    assert render_options(given).azimuth == 0
 
 
 def test_the_options_built_from_the_defaults_are_render_options_defaults():

@@ -153,10 +153,13 @@ def parse_size(text) -> tuple[int, int]:
 
 
 def render_options(args):
-    """RenderOptions from the command line (camera, size, backend, ground)."""
+    """RenderOptions from the command line (camera, size, backend, ground); without --azimuth, a model
+    is seen from its three-quarter view (:func:`preview.render.options.default_azimuth`)."""
     from ..render import RenderOptions
+    from ..render.options import default_azimuth
 
-    return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
+    azimuth = default_azimuth(bool(getattr(args, "model", None))) if args.azimuth is None else args.azimuth
+    return RenderOptions(size=parse_size(args.size), azimuth=azimuth, elevation=args.elevation,
                          distance=args.distance, zoom=args.zoom, follow=args.follow,
                          backend=args.backend, ground=not args.no_ground,
                          antialias="none" if args.no_antialias else RenderOptions.antialias,

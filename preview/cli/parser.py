@@ -18,6 +18,7 @@ from .. import __version__
 from ..errors import UsageError
 from ..mot import FPS, GAMES
 from ..render import BACKENDS, RenderOptions
+from ..render.options import MODEL_AZIMUTH
 from ..write import FORMATS
 from .common import PICTURE_OPTIONS, PROG
 
@@ -102,9 +103,10 @@ def build_parser() -> argparse.ArgumentParser:
         g = p.add_argument_group("picture and camera")
         g.add_argument("--size", default=RenderOptions.size, metavar="WxH",
                        help="picture size in pixels (default {}x{})".format(*RenderOptions.size))
-        g.add_argument("--azimuth", type=float, default=RenderOptions.azimuth, metavar="DEG",
+        g.add_argument("--azimuth", type=float, default=None, metavar="DEG",
                        help="turn the camera about the vertical axis; 0 looks from +Z, 90 from +X "
-                            f"(default {RenderOptions.azimuth:g})")
+                            f"(default {RenderOptions.azimuth:g}, the front; with --model {MODEL_AZIMUTH:g}, "
+                            "a three-quarter view)")
         g.add_argument("--elevation", type=float, default=RenderOptions.elevation, metavar="DEG",
                        help=f"look down from above by this angle (default {RenderOptions.elevation:g})")
         g.add_argument("--distance", type=float, default=RenderOptions.distance, metavar="D",

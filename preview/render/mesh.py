@@ -45,7 +45,7 @@ from ..figure import VERTEX, Figure, StickFigure
 from ..skin import Skin, box_corners, skin_vertices, skinned_bounds
 from .base import _material
 from .compat import vertex_buffer
-from .options import RenderOptions
+from .options import MODEL_AZIMUTH, RenderOptions
 from .stick import FigureRenderer
 from .view import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
 
@@ -61,7 +61,8 @@ class MeshRenderer(FigureRenderer):
     ``skin``: a :class:`preview.skin.Skin` (V vertices, model units, Y up).
     ``matrices``: (F, J, 4, 4) skin matrices of its J joints per frame
     (:func:`preview.skin.posed_skin_matrices`). ``options``:
-    :class:`~preview.render.RenderOptions`; ``follow`` tracks ``root``.
+    :class:`~preview.render.RenderOptions` (default: seen from
+    :data:`~preview.render.options.MODEL_AZIMUTH`); ``follow`` tracks ``root``.
     ``root``: (F, 3) the point a following camera tracks (the skeleton's
     root joint); default the middle of each frame's box.
     ``figure``: a :class:`~preview.figure.Figure` (positions (F, D, 3),
@@ -77,7 +78,7 @@ class MeshRenderer(FigureRenderer):
 
     def __init__(self, skin: Skin, matrices, options: RenderOptions | None = None, *, root=None, figure=None,
                  two_sided: bool | None = None, pin: dict | None = None):
-        options = options if options is not None else RenderOptions()
+        options = options if options is not None else RenderOptions(azimuth=MODEL_AZIMUTH)
         matrices = np.asarray(matrices, dtype=np.float64)
         if matrices.ndim != 4 or matrices.shape[1:] != (skin.joint_count, 4, 4) or len(matrices) == 0:
             raise RenderError(f"skin matrices must be (F, {skin.joint_count}, 4, 4) with F >= 1, "

@@ -57,6 +57,18 @@ class RenderOptions:
     frame_rate: float = FPS
 
 
+#: The camera's azimuth (degrees) for a game model when none is given: a three-quarter view. Game models
+#: face +Z, so from the front (azimuth 0, the stick figure's default) a four-legged creature shows as an
+#: arch of legs in front of a hollow head; from 45 degrees its body, legs and head are all in sight.
+MODEL_AZIMUTH = 45.0
+
+
+def default_azimuth(model: bool) -> float:
+    """The azimuth a picture takes when none is given: :data:`MODEL_AZIMUTH` for a game model's mesh,
+    ``RenderOptions.azimuth`` (the front) for a stick figure."""
+    return MODEL_AZIMUTH if model else RenderOptions.azimuth
+
+
 #: Ways of smoothing edges (RenderOptions.antialias).
 ANTIALIAS = ("fxaa", "msaa", "none")
 
