@@ -71,3 +71,7 @@ class ArchiveError(PreviewError):
     def __init__(self, message: str, *, offset: int | None = None, file: str | None = None):
         self.offset = offset
         super().__init__(message, file=file, where=None if offset is None else f"byte {offset}")
+
+
+class TextureError(PreviewError):
+    """A texture image (``--texture INDEX=IMAGE``) cannot be read, or its index is not a texture index."""

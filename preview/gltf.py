@@ -101,7 +101,7 @@ def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
 
 
 def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None = _stderr,
-                     source: str | None = None) -> list[dict]:
+                     source: str | None = None, textures: dict | None = None) -> list[dict]:
     """A game model's meshes as primitives for :func:`preview.gltf_export.gltf_document`, one per mesh.
 
     Skinned as the preview skins them (:class:`~preview.skin.Skin`): weights
@@ -113,7 +113,8 @@ def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None
     the triangles (the copies of a point that strips store once per strip
     sharing one; a vertex on no triangle with an area gets +Y); colours the
     vertex colours (sRGB, white without); UVs where the file has them; one
-    material per texture index, double-sided unless the surface is closed.
+    material per texture index, double-sided unless the surface is closed, textured with
+    ``textures[index]`` ((H, W, 4) uint8, :func:`preview.model.texture.read_texture`) where given.
     Raises :class:`~preview.errors.ModelFormatError` naming ``source`` when there
     is nothing to draw.
     """
@@ -141,6 +142,7 @@ def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None
             out.append({"position": positions[part], "normal": normals, "color": skin.colors[part],
                         "faces": skin.triangles[corner:corner + t] - first, "joints": joints[part],
                         "weights": weights[part], "uv": mesh.uvs, "material": f"texture {mesh.texture}",
+                        "image": (textures or {}).get(mesh.texture),
                         "name": "mesh", "double_sided": not skin.closed})
         first, corner = first + n, corner + t
     return out
@@ -158,11 +160,13 @@ def _merged_slots(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, 
 
 
 def model_motion_to_gltf(motion: Motion, model, skeleton=None, *, name: str = "motion",
-                         warn: Callable[[str], None] | None = _stderr, source: str | None = None):
+                         warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                         textures: dict | None = None):
     """A glTF 2.0 document of a game model posed by ``motion``: its skeleton as nodes, its meshes skinned
     (:func:`model_primitives`), the motion as one animation (as :func:`motion_to_gltf`, which writes
     the stick figure instead). ``skeleton``: the model's own skeleton seen through ``--up``/``--scale``
-    (default ``model.skeleton``); another skeleton's bones are refused (ValueError)."""
+    (default ``model.skeleton``); another skeleton's bones are refused (ValueError). ``textures``: texture
+    index → (H, W, 4) uint8 image, as for :func:`model_primitives`."""
     from . import __version__
     from .pipeline import motion_pose
     from .sample import default_frames
@@ -173,6 +177,6 @@ def model_motion_to_gltf(motion: Motion, model, skeleton=None, *, name: str = "m
     frames = default_frames(motion)
     pose, channels = motion_pose(motion, skeleton, frames, warn=warn)       # (F, B, 9)
     check_bind_pose(skeleton)
-    primitives = model_primitives(model, skeleton, warn=warn, source=source)
+    primitives = model_primitives(model, skeleton, warn=warn, source=source, textures=textures)
     return gltf_document(motion, skeleton, frames, pose, channels, name=name, primitives=primitives,
                          generator=f"mot-preview {__version__}")

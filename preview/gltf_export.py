@@ -114,6 +114,22 @@ class _Blob:
         self.gltf.accessors.append(accessor)
         return len(self.gltf.accessors) - 1
 
+    def image(self, rgba: np.ndarray) -> int:
+        """A PNG of ``rgba`` (H, W, 4) uint8 in the buffer, as a glTF image; its index."""
+        import io
+
+        import pygltflib
+        from PIL import Image
+
+        out = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(rgba, dtype=np.uint8), "RGBA").save(out, format="PNG")
+        raw = out.getvalue()
+        self.gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=self.length, byteLength=len(raw)))
+        self.parts.append(raw + b"\0" * (-len(raw) % 4))
+        self.length += len(raw) + (-len(raw) % 4)
+        self.gltf.images.append(pygltflib.Image(bufferView=len(self.gltf.bufferViews) - 1, mimeType="image/png"))
+        return len(self.gltf.images) - 1
+
     def finish(self) -> None:
         import pygltflib
 
@@ -161,7 +177,8 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     applied), ``normal`` (V, 3) unit, ``color`` (V, 3) sRGB, ``faces`` (T, 3),
     ``joints`` (V, 4) bone positions (:data:`REST_JOINT`: a node that never
     moves, for vertices that stay at rest), ``weights`` (V, 4) summing to 1,
-    optionally ``uv`` (V, 2) (origin top-left), ``material`` and ``name``
+    optionally ``uv`` (V, 2) (origin top-left), ``image`` (H, W, 4) uint8 RGBA, the texture of its
+    material (embedded as PNG; with ``uv`` only), ``material`` and ``name``
     strings (primitives with the same material share one) and
     ``double_sided`` (whether that material shows back faces).
     ``name``: the animation's name; ``generator``: the asset's generator string.
@@ -293,10 +310,15 @@ def _primitive(blob: _Blob, primitive: dict, materials: dict, gltf, bones: int):
     material = primitive.get("material", "mesh")
     if material not in materials:
         materials[material] = len(gltf.materials)
-        gltf.materials.append(pygltflib.Material(
-            name=material, doubleSided=bool(primitive.get("double_sided", False)),
-            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8)))
+        pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0,
+                                             roughnessFactor=0.8)
+        if primitive.get("image") is not None and primitive.get("uv") is not None:
+            # The image multiplies the vertex colours (glTF's base colour is texture × COLOR_0); the default
+            # sampler repeats, as UVs past 0..1 ask.
+            gltf.textures.append(pygltflib.Texture(source=blob.image(primitive["image"])))
+            pbr.baseColorTexture = pygltflib.TextureInfo(index=len(gltf.textures) - 1)
+        gltf.materials.append(pygltflib.Material(name=material, doubleSided=bool(primitive.get("double_sided", False)),
+                                                 pbrMetallicRoughness=pbr))
     return pygltflib.Primitive(attributes=attributes, indices=indices, material=materials[material],
                                mode=pygltflib.TRIANGLES)
 

@@ -14,6 +14,8 @@ Debian package manager, so the set-up cannot install them, do they skip.
 
 from __future__ import annotations
 
+import base64
+import io
 import json
 import re
 import shutil
@@ -21,6 +23,7 @@ import subprocess
 
 import numpy as np
 import pytest
+from PIL import Image
 
 from conftest import ROOT, run_main
 from preview import load_skeleton, read_mot
@@ -68,11 +71,15 @@ def files(tmp_path_factory):
     rig = out / "mixamo_rig.glb"
     rig.write_bytes(b"".join(mixamo_rig().save_to_bytes()))
     half = half_weighted_creature(out)
+    skin = out / "skin.dds"                            # a texture as games keep them: DDS, in BC1 (DXT1) blocks
+    Image.fromarray(texture_image()).save(skin, pixel_format="DXT1")
     made = {
         "creature": ("export", f"{GAME}/creature.dat:MOT_1", "--model", GAME / "creature.dat"),
         "half": ("export", f"{GAME}/creature.dat:MOT_1", "--model", half),
         "creature_placed": ("export", f"{GAME}/creature.dat:MOT_1", "--model", GAME / "creature.dat",
                             "--up", "z", "--scale", "0.01"),
+        "textured": ("export", f"{GAME}/creature.dat:MOT_1", "--model", GAME / "creature.dat",
+                     "--texture", f"0={skin}"),
         "wolf": ("export", WOLF, "--skeleton", ROOT / "assets" / "skeletons" / "wolf.json"),
         "mixamo": ("export", POUNCE, "--skeleton", rig),
     }
@@ -83,8 +90,14 @@ def files(tmp_path_factory):
         assert proc.returncode == 0, proc.stderr
     paths["wolf_json"] = out / "wolf.gltf"
     assert run_main(*made["wolf"], "-o", paths["wolf_json"], "-q").returncode == 0
-    paths["mixamo_rig"], paths["half_model"] = rig, half
+    paths["mixamo_rig"], paths["half_model"], paths["skin"] = rig, half, skin
     return paths
+
+
+def texture_image() -> np.ndarray:
+    """A 64 x 64 RGB texture that shows which way up it is: red grows to the right, green downwards."""
+    y, x = np.mgrid[0:64, 0:64]
+    return np.stack([x * 4, y * 4, ((x // 8 + y // 8) % 2) * 255], axis=-1).astype(np.uint8)
 
 
 def model_reference(model_file, *, placement=None) -> tuple[np.ndarray, dict[int, np.ndarray], float]:
@@ -129,6 +142,7 @@ def references(files):
     creature_placement = load_skeleton(GAME / "creature.md", up="z", scale=0.01, warn=None).world_placement
     return {
         "creature": model_reference(GAME / "creature.md"),
+        "textured": model_reference(GAME / "creature.md"),
         "half": model_reference(files["half_model"]),
         "creature_placed": model_reference(GAME / "creature.md", placement=np.asarray(creature_placement)),
         "wolf": figure_reference(ROOT / "assets" / "skeletons" / "wolf.json", WOLF),
@@ -136,11 +150,11 @@ def references(files):
     }
 
 
-GLTF_CHECKED = ["creature", "half", "creature_placed", "wolf", "mixamo"]
+GLTF_CHECKED = ["creature", "half", "creature_placed", "textured", "wolf", "mixamo"]
 
 
 def frames_of(name: str) -> list[int]:
-    return MODEL_FRAMES if name.startswith(("creature", "half")) else FIGURE_FRAMES
+    return FIGURE_FRAMES if name in ("wolf", "mixamo") else MODEL_FRAMES
 
 
 def assert_poses_match(result: dict, reference, name: str, client_name: str):
@@ -252,6 +266,17 @@ def test_blender_builds_a_placed_rig_at_its_rest_pose(blender, references):
     assert set(result["bones"]) == set(joints)
 
 
+def test_blender_textures_the_mesh_with_the_given_image(blender, files):
+    from preview.model.texture import read_texture
+
+    (name,) = blender["textured"]["images"]              # texture 1 was not given: no image
+    assert name == "texture 0" and not blender["creature"]["images"]
+    image = blender["textured"]["images"][name]
+    assert image["size"] == [64, 64]
+    pixels = np.array(image["pixels"]).reshape(64, 64, 4)[::-1]       # Blender keeps the bottom row first
+    np.testing.assert_allclose(pixels * 255, read_texture(str(files["skin"])), atol=0.01)
+
+
 def test_blender_reads_restated_bvh_positions_with_the_bone_lengths_we_read(blender):
     from preview.encode import encode_bvh_file
     from preview.pipeline import pose_motion
@@ -302,3 +327,18 @@ def test_three_js_places_a_placed_rig_at_its_rest_pose(three, references):
         # three.js names a node without the characters its property paths reserve ("mixamorig:Hips" → …Hips).
         np.testing.assert_allclose(bones[re.sub(r"[\[\]\.:/]", "", name.replace(" ", "_"))], position,
                                    atol=NEAR * size, err_msg=name)
+
+
+def test_three_js_maps_the_given_image_with_the_file_uvs(three, files):
+    from preview.model import read_model
+    from preview.model.texture import read_texture
+
+    meshes = three["textured"]["materials"]
+    assert [m["material"] for m in meshes] == ["texture 0", "texture 1"] and meshes[1]["map"] is None
+    assert all(m["map"] is None for m in three["creature"]["materials"])
+    got = np.asarray(Image.open(io.BytesIO(base64.b64decode(meshes[0]["map"]["base64"]))).convert("RGBA"))
+    np.testing.assert_array_equal(got, read_texture(str(files["skin"])))
+    model = read_model((GAME / "creature.md").read_bytes(), file="creature.md")
+    for mesh, theirs in zip(model.meshes, meshes):
+        np.testing.assert_allclose(np.reshape(theirs["uv"], (-1, 2)), mesh.uvs, atol=1e-7)
+        assert theirs["vertexColors"]                      # the image multiplies the vertex colours

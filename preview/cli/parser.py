@@ -71,6 +71,12 @@ def build_parser() -> argparse.ArgumentParser:
                             "all entries of an MD are drawn, --entry N draws entry N alone")
         p.add_argument("--bones", action="store_true", help="with --model: draw the stick figure over the mesh")
 
+    def texture_arg(p):
+        p.add_argument("--texture", action="append", default=[], metavar="INDEX=IMAGE",
+                       help="with --model: texture the meshes whose header names texture INDEX with IMAGE (any "
+                            "image Pillow reads: PNG, TGA, DDS, …), multiplied by their vertex colours; "
+                            "repeat for other indices (default: vertex colours alone)")
+
     def output_args(p):
         skeleton_args(p)
         model_args(p)
@@ -223,6 +229,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", metavar="FILE",
                    help="write this game model (.md, .mdb, .scr, or ARCHIVE.dat:MEMBER) with its skeleton, its "
                         "meshes skinned, instead of a stick figure")
+    texture_arg(p)
     p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 

@@ -5,7 +5,8 @@ OUT.json, in the file's axes (glTF: Y up, Blender's (x, y, z) is glTF's (x, −z
 
     {"kind": "gltf", "file": F, "frames": [f, …]}
         ──▶ {"rest": mesh vertices (V, 3) with the armature at rest, "bones": {name: rest head},
-             "posed": {f: mesh vertices (V, 3) at frame f of the file}}
+             "posed": {f: mesh vertices (V, 3) at frame f of the file},
+             "images": {material: {"size": [w, h], "pixels": RGBA floats, bottom row first}}}
     {"kind": "bvh", "file": F, "frames": [f, …]}
         ──▶ {"heads": {f: {name: posed head (3,)}}, "rest": {name: [head, tail]}}
 
@@ -79,7 +80,13 @@ def probe_gltf(job):
     armature = next((o for o in bpy.context.scene.objects if o.type == "ARMATURE"), None)
     scene = bpy.context.scene
     start = first_key(armature)
-    result = {"posed": {}}
+    result = {"posed": {}, "images": {}}
+    for material in bpy.data.materials:
+        for node in (material.node_tree.nodes if material.use_nodes else []):
+            if node.type == "TEX_IMAGE" and node.image is not None:
+                pixels = np.empty(len(node.image.pixels), dtype=np.float32)
+                node.image.pixels.foreach_get(pixels)
+                result["images"][material.name] = {"size": list(node.image.size), "pixels": pixels.tolist()}
     if armature is not None:
         m = np.array(armature.matrix_world)
         result["bones"] = {b.name: gltf_axes(m[:3, :3] @ np.array(b.head_local) + m[:3, 3])[0].tolist()

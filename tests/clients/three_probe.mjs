@@ -3,7 +3,8 @@
 //
 //     {"file": F, "frames": [f, …]}
 //         ──▶ {"rest": vertices (V, 3) before any animation, "bones": {name: world position},
-//              "posed": {f: vertices (V, 3) at frame f, t = f / 30 s}}
+//              "posed": {f: vertices (V, 3) at frame f, t = f / 30 s},
+//              "materials": [{"material": name, "map": {"mimeType", "base64"} or null, "uv": flat UVs}, …]}
 //
 // Vertices are world positions (SkinnedMesh.getVertexPosition, which applies the bones, then the
 // mesh's world matrix), every skinned mesh in scene order, every primitive's vertices in order.
@@ -14,10 +15,39 @@ import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
 
 const FPS = 30;
 
+// Node has no image decoder for GLTFLoader to hand an embedded image to: this plugin's loadTexture (the
+// loader's hook for textures) gives each texture the image's bytes instead, which the test decodes.
+class ImageBytes {
+    constructor(parser) { this.parser = parser; this.name = 'image_bytes'; }
+
+    async loadTexture(index) {
+        const json = this.parser.json;
+        const image = json.images[json.textures[index].source];
+        const view = await this.parser.getDependency('bufferView', image.bufferView);
+        const texture = new THREE.Texture();
+        texture.userData = { mimeType: image.mimeType, base64: Buffer.from(view).toString('base64') };
+        return texture;
+    }
+}
+
 function load(file) {
     const bytes = readFileSync(file);
     const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-    return new Promise((resolve, reject) => new GLTFLoader().parse(buffer, '', resolve, reject));
+    const loader = new GLTFLoader().register((parser) => new ImageBytes(parser));
+    return new Promise((resolve, reject) => loader.parse(buffer, '', resolve, reject));
+}
+
+function materials(scene) {
+    const out = [];
+    scene.traverse((object) => {
+        if (!object.isMesh) return;
+        const uv = object.geometry.attributes.uv;
+        out.push({
+            material: object.material.name, map: object.material.map ? object.material.map.userData : null,
+            vertexColors: object.material.vertexColors, uv: uv ? Array.from(uv.array) : null,
+        });
+    });
+    return out;
 }
 
 function vertices(scene) {
@@ -42,6 +72,7 @@ async function probe(job) {
     const scene = gltf.scene;
     const result = { posed: {}, bones: {} };
     result.rest = vertices(scene);
+    result.materials = materials(scene);
     scene.traverse((object) => {
         if (object.isBone) {
             const p = new THREE.Vector3().setFromMatrixPosition(object.matrixWorld);

@@ -21,9 +21,12 @@ def cmd_export(args) -> int:
     from pathlib import Path
 
     from ...errors import SkeletonError
+    from ...model.texture import load_textures
     from ...write import check_output_path
 
     model_file = getattr(args, "model", None)
+    if args.texture and not model_file:
+        raise UsageError("--texture textures a game model's meshes: it needs --model")
     if model_file and args.skeleton:
         raise UsageError("export --model writes the model with its own skeleton; leave out --skeleton")
     bvh_skeleton_default(args)
@@ -36,7 +39,8 @@ def cmd_export(args) -> int:
     if Path(args.output).suffix.lower() not in (".glb", ".gltf"):
         raise OutputError(f"expected a .glb (or .gltf) file name, found the extension "
                           f"{Path(args.output).suffix or '(none)'!r}", file=args.output)
-    check_output_path(args.output, "gltf", inputs=[args.motion, args.skeleton or model_file, args.index_map])
+    check_output_path(args.output, "gltf", inputs=[args.motion, args.skeleton or model_file, args.index_map,
+                                                   *(spec.partition("=")[2] for spec in args.texture)])
     motion = load_motion(args.motion, args)
     from ...gltf import model_motion_to_gltf, motion_to_gltf, save_gltf
 
@@ -44,8 +48,9 @@ def cmd_export(args) -> int:
     try:
         if model_file:
             model, skeleton = _model(args)
+            textures = load_textures(args.texture, model.meshes, warn=warn)
             gltf = model_motion_to_gltf(motion, model, skeleton, name=Path(args.motion).stem, warn=warn,
-                                        source=model_file)
+                                        source=model_file, textures=textures)
             vertices = sum(gltf.accessors[p.attributes.POSITION].count for p in gltf.meshes[0].primitives)
             mesh = f", {vertices} vertices in {len(gltf.meshes[0].primitives)} meshes"
         else:
