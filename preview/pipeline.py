@@ -218,15 +218,32 @@ def pose_model(motion: Motion, model, times=None, *, skeleton=None, channels: Ch
     return matrices, positions
 
 
+def textured_parts(model, textures: dict | None) -> list:
+    """The :class:`~preview.render.mesh.TexturedPart` s of ``model``'s meshes whose texture index
+    ``textures`` holds an image for ((H, W, 4) uint8, :func:`preview.model.texture.load_textures`) and that
+    have UVs, over the vertices and triangles :meth:`~preview.skin.Skin.from_meshes` lays out (mesh by mesh)."""
+    from .render.mesh import TexturedPart
+
+    parts, first, corner = [], 0, 0
+    for mesh in model.meshes:
+        n, t = len(mesh.positions), len(mesh.triangles)
+        image = (textures or {}).get(mesh.texture)
+        if image is not None and mesh.uvs is not None and n and t:
+            parts.append(TexturedPart(first, first + n, corner, corner + t, np.asarray(mesh.uvs), image))
+        first, corner = first + n, corner + t
+    return parts
+
+
 def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=None, bones: bool = False,
                    warn: Callable[[str], None] | None = _stderr, source: str | None = None,
                    model_source: str | None = None, pin: dict | None = None,
-                   info: Callable[[str], None] | None = None):
+                   info: Callable[[str], None] | None = None, textures: dict | None = None):
     """A :class:`~preview.mesh_render.MeshRenderer` of ``model`` posed by ``motion`` (a context manager).
 
     ``skeleton`` as for :func:`pose_model`; ``bones``: draw the stick figure
     of that skeleton over the mesh. ``source`` names the motion in errors,
-    ``model_source`` the model; ``pin`` and ``info`` as for :func:`figure_renderer`. Without
+    ``model_source`` the model; ``pin`` and ``info`` as for :func:`figure_renderer`. ``textures``: texture
+    index → (H, W, 4) uint8 image, on the meshes of that index (:func:`textured_parts`). Without
     ``options``, the defaults seen from the model's three-quarter view (:data:`~preview.render.options.MODEL_AZIMUTH`).
     """
     from .follow import decide_follow
@@ -244,7 +261,8 @@ def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=
     options = decide_follow(drawn.positions, options, say=_info(info, warn))
     shown = drawn.positions
     root = shown[:, options.root] if 0 <= options.root < shown.shape[1] else positions[:, 0]
-    return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None, pin=pin)
+    return MeshRenderer(skin, matrices, options, root=root, figure=drawn if bones else None, pin=pin,
+                        textures=textured_parts(model, textures))
 
 
 def _info(info, warn):

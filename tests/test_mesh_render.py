@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_main
+from conftest import assert_one_line_error, run_main
 from preview.mesh_render import MeshRenderer
 from preview.model import read_model
 from preview.mot import write_mot
@@ -192,6 +192,48 @@ def test_the_shadow_of_an_open_mesh_has_no_cracks_at_its_joints():
             inner = under & ~dilate(~under, 1)                   # a pixel in from the outline's edge
             missing = inner & ~dilate(mesh, 1) & ~shadow
             assert inner.sum() > 1000 and missing.sum() == 0, f"frame {frame}: {missing.sum()} pixels"
+
+
+def test_a_texture_is_drawn_on_its_meshes_the_right_way_up():
+    # Top half red, bottom half blue: a triangle facing the camera shows the colour at its UVs' v (down from
+    # the image's top row), the legs (texture 1, none given) keep their vertex colours.
+    model = read_model(creature_model(), file="creature.md")
+    image = np.zeros((8, 8, 4), np.uint8)
+    image[..., 3], image[:4, :, 0], image[4:, :, 2] = 255, 255, 255
+    options = RenderOptions(size=(240, 240), azimuth=45, elevation=25, antialias="none", ground=False)
+    walk = creature_motions()["walk"]
+    with model_renderer(walk, model, [0], options, warn=None) as r:
+        plain = r.render(0)
+    with model_renderer(walk, model, [0], options, warn=None, textures={0: image}) as r:
+        img = r.render(0)
+        body = model.meshes[0]
+        skinned = skin_vertices(r.skin, r.matrices[0])[:len(body.positions)]
+        centres = skinned[body.triangles].mean(axis=1)
+        xy = np.round(pixels_of(centres, r)).astype(int).clip(0, 239)
+        eye = r.view.poses[0][:3, 3]
+    corners = skinned[body.triangles]
+    facing = np.einsum("ij,ij->i", np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]),
+                       eye - centres) > 0
+    v = body.uvs[body.triangles].mean(axis=1)[:, 1] % 1
+    clear = facing & (np.abs(v - 0.5) > 0.1) & (v > 0.1) & (v < 0.9)      # away from the colours' border
+    seen = img[xy[:, 1], xy[:, 0]].astype(int)
+    red, blue = seen[:, 0] > seen[:, 2] + 30, seen[:, 2] > seen[:, 0] + 30
+    right, wrong = (red & (v < 0.5)) | (blue & (v > 0.5)), (red & (v > 0.5)) | (blue & (v < 0.5))
+    assert clear.sum() > 50 and right[clear].mean() > 0.7 and wrong[clear].mean() < 0.2
+    legs = figure_mask(plain) & (np.abs(img.astype(int) - plain).max(axis=2) == 0)
+    assert legs.sum() > 500                     # what the image does not cover is drawn as before
+    before = plain[xy[:, 1], xy[:, 0]].astype(int)
+    assert (np.abs(seen - before).max(axis=1) > 30)[clear].mean() > 0.7     # the body's colours are the image's
+
+
+def test_render_texture_errors_are_one_line_and_write_nothing(tmp_path):
+    md, mot = write_inputs(tmp_path)
+    text = tmp_path / "notes.txt"
+    text.write_text("not an image")
+    out = tmp_path / "walk.gif"
+    assert_one_line_error(run_main(mot, "--model", md, "--texture", f"0={text}", "-o", out), str(text), "image")
+    assert_one_line_error(run_main(mot, "--skeleton", md, "--texture", f"0={text}", "-o", out), "needs --model")
+    assert not out.exists()
 
 
 def test_model_renderer_poses_a_read_model(tmp_path):

@@ -80,6 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
     def output_args(p):
         skeleton_args(p)
         model_args(p)
+        texture_arg(p)
         p.add_argument("-o", "--output", metavar="PATH",
                        help="out.gif, out.apng, out.webp, out.mp4, out.png (one frame), out_%%04d.png, or a "
                             "directory for numbered PNGs; with several motions, the directory for one file each")

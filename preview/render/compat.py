@@ -206,16 +206,16 @@ def vertex_array(primitive) -> int:
     return int(primitive._vaid)
 
 
-def vertex_buffer(primitive, nbytes: int) -> int:
+def vertex_buffer(primitive, nbytes: int, *, textured: bool = False) -> int:
     """The GL name of ``primitive``'s interleaved vertex buffer, checked against what we write.
 
-    pyrender (0.1.45 and pyrender2) puts a primitive's positions, normals and colours, interleaved,
-    in its first buffer object (``_buffers[0]``); if that ever changes this fails loudly instead of
-    drawing garbage.
+    pyrender (0.1.45 and pyrender2) puts a primitive's positions, normals, (``textured``) texture
+    coordinates and colours, interleaved in that order, in its first buffer object (``_buffers[0]``);
+    if that ever changes this fails loudly instead of drawing garbage.
     """
     from OpenGL import GL
     from pyrender.constants import BufFlags
-    expected = BufFlags.POSITION | BufFlags.NORMAL | BufFlags.COLOR_0
+    expected = BufFlags.POSITION | BufFlags.NORMAL | BufFlags.COLOR_0 | (BufFlags.TEXCOORD_0 if textured else 0)
     buffers = getattr(primitive, "_buffers", None)
     if primitive.buf_flags != expected or not buffers:
         raise RenderError("this pyrender lays out vertex buffers differently; cannot update them in place")

@@ -23,7 +23,8 @@ vertex in numpy, drawn with pyrender's flat shader):
   the lowest vertex of any frame. With a stick figure on top, the camera
   also keeps its joints in the picture;
 * colour: :data:`MESH_COLOR` multiplied by the mesh's vertex colours (white
-  where it has none); textures are not drawn. An open mesh (a tube's end, a
+  where it has none); a :class:`TexturedPart` (the meshes of a texture index given an
+  image) is its own primitive, the image times its vertex colours. An open mesh (a tube's end, a
   single-sided plane of hair or cloth) is drawn from both sides, so it shows
   its far side instead of a hole; a back face is lit as its front is. A
   closed one (:attr:`preview.skin.Skin.closed`) never shows a back face, so
@@ -44,7 +45,7 @@ from ..errors import RenderError
 from ..figure import VERTEX, Figure, StickFigure
 from ..skin import Skin, box_corners, skin_vertices, skinned_bounds
 from .base import _material
-from .compat import vertex_buffer
+from .compat import unmipped_texture, vertex_buffer
 from .options import MODEL_AZIMUTH, RenderOptions
 from .stick import FigureRenderer
 from .view import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
@@ -53,6 +54,24 @@ from .view import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
 MESH_COLOR = (0.80, 0.66, 0.50)
 #: Background of the figure-only pass; a figure pixel of exactly this colour would be lost.
 KEY_COLOR = (1.0, 0.0, 1.0)
+#: A textured part's vertex, laid out as pyrender interleaves positions, normals, texture coordinates
+#: and colours in one buffer (so a frame rewrites it in place, as it does the untextured vertices).
+TEXTURED_VERTEX = np.dtype([("position", "<f4", (3,)), ("normal", "<f4", (3,)), ("uv", "<f4", (2,)),
+                            ("color", "<f4", (4,))])
+
+
+@dataclasses.dataclass(frozen=True)
+class TexturedPart:
+    """Vertices ``first:stop`` of a skin and triangles ``corner:corner_stop`` (all on those vertices),
+    drawn with ``image`` ((H, W, 4) uint8 RGBA, display colours, first row the top) over ``uvs``
+    ((stop − first, 2), origin top-left, v down, repeating), times their vertex colours."""
+
+    first: int
+    stop: int
+    corner: int
+    corner_stop: int
+    uvs: np.ndarray
+    image: np.ndarray
 
 
 class MeshRenderer(FigureRenderer):
@@ -71,13 +90,15 @@ class MeshRenderer(FigureRenderer):
     ``two_sided``: draw the triangles' back faces too; default: only for
     a mesh that is not closed. ``pin``: a view recorded before
     (:func:`preview.render.view.view_record`) to draw under instead of the fitted one.
+    ``textures``: :class:`TexturedPart` s drawn with their image times their
+    vertex colours (lit as the rest; not :data:`MESH_COLOR`), each a primitive of its own.
 
     Raises RenderError before any GL work for bad input; use as a context
     manager, or call :meth:`close`.
     """
 
     def __init__(self, skin: Skin, matrices, options: RenderOptions | None = None, *, root=None, figure=None,
-                 two_sided: bool | None = None, pin: dict | None = None):
+                 two_sided: bool | None = None, pin: dict | None = None, textures=()):
         options = options if options is not None else RenderOptions(azimuth=MODEL_AZIMUTH)
         matrices = np.asarray(matrices, dtype=np.float64)
         if matrices.ndim != 4 or matrices.shape[1:] != (skin.joint_count, 4, 4) or len(matrices) == 0:
@@ -86,6 +107,11 @@ class MeshRenderer(FigureRenderer):
         if not np.isfinite(matrices).all():
             raise RenderError("skin matrices contain NaN or infinity")
         self.skin, self.matrices = skin, matrices
+        self.textures = tuple(textures)
+        for part in self.textures:
+            if not (0 <= part.first < part.stop <= skin.vertex_count and len(part.uvs) == part.stop - part.first):
+                raise RenderError(f"a textured part's vertices {part.first}:{part.stop} and {len(part.uvs)} UVs "
+                                  f"do not fit the skin's {skin.vertex_count} vertices")
         self.two_sided = (not skin.closed) if two_sided is None else bool(two_sided)
         self._figure_input = figure = None if figure is None else Figure(*figure)
         frames = len(matrices)
@@ -108,6 +134,8 @@ class MeshRenderer(FigureRenderer):
         pyrender, view, options, skin = self._pyrender, self.view, self.options, self.skin
         self.vertices = v = np.zeros(skin.vertex_count, dtype=VERTEX)
         self._base = _to_linear(np.asarray(MESH_COLOR) * skin.colors)                # (V, 3) linear light
+        for part in self.textures:          # the image carries the colour: the clay tint is left out
+            self._base[part.first:part.stop] = _to_linear(skin.colors[part.first:part.stop])
         v["color"][:, 3] = 1.0
         self._lit = v["color"][:, :3]
         faces = skin.triangles.astype(np.uint32)
@@ -125,9 +153,19 @@ class MeshRenderer(FigureRenderer):
         # bends), so its shadow is drawn from both sides, as the mesh itself is.
         material = _material(pyrender)
         material.doubleSided = self.two_sided
-        primitives = [pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
-                                         indices=faces, material=material)]
-        buffers = [v]
+        textured = np.zeros(len(faces), bool)
+        for part in self.textures:
+            textured[part.corner:part.corner_stop] = True
+        primitives, buffers = [], []
+        if not textured.all():
+            primitives.append(pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
+                                                 indices=faces[~textured], material=material))
+            buffers.append(v)
+        self._parts = []
+        for part in self.textures:
+            primitive, buffer = self._textured_primitive(part, faces)
+            primitives.append(primitive)
+            buffers.append(buffer)
         if self._shadow is not None:
             w = self._shadow
             flat = _material(pyrender)
@@ -144,12 +182,40 @@ class MeshRenderer(FigureRenderer):
         self._vbos = None
         self._overlay = None if self._figure_input is None else _Overlay(self, *self._figure_input)
 
+    def _textured_primitive(self, part: TexturedPart, faces: np.ndarray):
+        """A part's primitive: its own vertex buffer (rewritten each frame from the skin's) and its texture,
+        sampled bilinearly and repeating."""
+        from OpenGL import GL
+
+        pyrender = self._pyrender
+        buffer = np.zeros(part.stop - part.first, dtype=TEXTURED_VERTEX)
+        # pyrender puts the image's first row at t = 1 (it flips the rows for GL), so a UV's v, which runs
+        # down from the top row, is t = 1 − v.
+        buffer["uv"] = np.column_stack([part.uvs[:, 0], 1.0 - np.asarray(part.uvs[:, 1], dtype=np.float64)])
+        self._parts.append((part, buffer))
+        self._copy_part(part, buffer)
+        sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR, wrapS=GL.GL_REPEAT,
+                                   wrapT=GL.GL_REPEAT)
+        material = _material(pyrender)
+        material.doubleSided = self.two_sided
+        material.baseColorTexture = unmipped_texture(pyrender, source=np.ascontiguousarray(part.image),
+                                                     source_channels="RGBA", sampler=sampler)
+        indices = (faces[part.corner:part.corner_stop] - part.first).astype(np.uint32)
+        return pyrender.Primitive(positions=buffer["position"], normals=buffer["normal"], texcoord_0=buffer["uv"],
+                                  color_0=buffer["color"], indices=indices, material=material), buffer
+
+    def _copy_part(self, part: TexturedPart, buffer: np.ndarray):
+        for field in ("position", "normal", "color"):
+            buffer[field] = self.vertices[field][part.first:part.stop]
+
     def _update_mesh(self, frame: int):
         p = skin_vertices(self.skin, self.matrices[frame], out=self._skinned)
         n = self.skin.normals(p)
         self.vertices["position"] = p
         self.vertices["normal"] = n
         shade(n, self._base, self.view.light, out=self._lit)
+        for part, buffer in getattr(self, "_parts", ()):
+            self._copy_part(part, buffer)
         if self._shadow is not None:
             self._shadow["position"][:, 0::2] = p[:, 0::2]
 
@@ -168,7 +234,8 @@ class MeshRenderer(FigureRenderer):
         self._place_camera(frame)
         pixels = self._gl.render(self.scene, self._static_meshes)
         if self._vbos is None:        # the first render put the primitives in the context
-            self._vbos = [vertex_buffer(primitive, floats.nbytes) for primitive, floats in self._uploads]
+            self._vbos = [vertex_buffer(primitive, floats.nbytes, textured=primitive.texcoord_0 is not None)
+                          for primitive, floats in self._uploads]
         if self._overlay is not None:
             self._overlay.draw_over(pixels)
         return pixels, (self._edge_box(frame) if self._smooth else None)

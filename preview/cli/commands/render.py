@@ -41,11 +41,17 @@ def render_file(args) -> str:
         kind = "sheet"
     else:
         kind = output_kind(args.output, args.format)
-    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton, args.index_map, args.model])
+    check_output_path(args.output, kind, inputs=[args.motion, args.skeleton, args.index_map, args.model,
+                                                 *(spec.partition("=")[2] for spec in args.texture)])
     writer_type = writer_class(kind, args.output)
     options = render_options(args)
     motion = load_motion(args.motion, args)
     skeleton, model = load_drawn(args)
+    if args.texture and model is None:
+        raise UsageError("--texture textures a game model's meshes: it needs --model")
+    from ...model.texture import load_textures
+
+    textures = load_textures(args.texture, model.meshes, warn=warn) if args.texture else None
     times = selected_times(motion, args)
     shown = spread(len(times), args.sheet) if args.sheet is not None else None    # a sheet's tiles
     w, h = options.size
@@ -58,14 +64,17 @@ def render_file(args) -> str:
             and encoder.worthwhile(len(times), w, h):
         apart = encoder.EncodingProcess()
     try:
-        return _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart)
+        return _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart,
+                       textures=textures)
     finally:
         if apart is not None:
             apart.abort()              # nothing if it committed; else its temporary files go
 
 
-def _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart) -> str:
-    """render_file's rendering and writing; ``apart``: the encoding process started for it, or None."""
+def _render(args, kind, writer_type, options, motion, skeleton, model, times, shown, apart, *,
+            textures=None) -> str:
+    """render_file's rendering and writing; ``apart``: the encoding process started for it, or None;
+    ``textures``: texture index → image, for the model's meshes."""
     from ... import encoder
     from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
     from ...write import open_writer, write_frames
@@ -78,7 +87,7 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
                                    source=args.motion)
     else:
         renderer = model_renderer(motion, model, times, options, skeleton=skeleton, bones=args.bones, warn=warn,
-                                  source=args.motion, model_source=args.model)
+                                  source=args.motion, model_source=args.model, textures=textures)
         skeleton = model.skeleton if skeleton is None else skeleton
         if args.labels:
             # The mesh renderer holds the skinned mesh's boxes, not joints: the names go at the
