@@ -137,6 +137,29 @@ class _Blob:
         self.gltf.set_binary_blob(b"".join(self.parts))
 
 
+def placement_nodes(placement: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``placement`` (4, 4) affine as matrices of nodes that clients keep whole: ``(placement, None)`` when it
+    is a translation, a turn and a scale along its own axes, else ``(outer, inner)`` with outer · inner =
+    placement, outer a turn and scale (U·Σ, translation kept) and inner a pure turn (Vᵀ).
+
+    Blender's objects and three.js's ``Object3D`` keep a node's matrix as translation, rotation and scale
+    (three.js's ``Matrix4.decompose``): a sheared matrix loses its shear there, but a product of two nodes
+    keeps it, as every parent chain does.
+    """
+    linear = placement[:3, :3]
+    gram = linear.T @ linear
+    if np.abs(gram - np.diag(np.diag(gram))).max() <= 1e-12 * max(float(np.abs(gram).max()), 1e-300):
+        return placement, None
+    u, sigma, vt = np.linalg.svd(linear)
+    if np.linalg.det(vt) < 0:                   # the reflection goes to the outer node's scale
+        vt[2] *= -1
+        sigma = sigma * [1, 1, -1]
+    outer, inner = np.eye(4), np.eye(4)
+    outer[:3, :3], outer[:3, 3] = u * sigma, placement[:3, 3]
+    inner[:3, :3] = vt
+    return outer, inner
+
+
 def check_bind_pose(skeleton) -> np.ndarray:
     """(B, 4, 4) rest world matrices; :class:`SkeletonError` when one cannot be inverted (a zero scale)."""
     from .pose import Pose
@@ -215,13 +238,21 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     roots = [b for b in range(B) if skeleton.parents[b] < 0]
     scene_nodes = list(roots)
     placement = skeleton.world_placement
+    top_placement = None                              # the placement node the rig hangs from (the lower of two)
     if not np.array_equal(placement, np.eye(4)):
         # The rig's placement, up axis and units as one node above the root, so the
         # scene graph gives the same world positions (glTF is Y up, in metres) and
         # reading the file back folds it into the skeleton's placement again.
+        outer, inner = placement_nodes(placement)
         gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=list(roots),
-                                         matrix=[float(x) for x in placement.T.reshape(16)]))
-        scene_nodes = [len(gltf.nodes) - 1]
+                                         matrix=[float(x) for x in outer.T.reshape(16)]))
+        if inner is not None:
+            # Sheared: the turn under the stretch as a node of its own, the rig (and the rest joint) under it.
+            gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement turn", children=list(roots),
+                                             matrix=[float(x) for x in inner.T.reshape(16)]))
+            gltf.nodes[-2].children = [len(gltf.nodes) - 1]
+        scene_nodes = [len(gltf.nodes) - 1 - (inner is not None)]
+        top_placement = len(gltf.nodes) - 1
     if primitives:
         # With a placement node, the vertices and bind matrices are given in that node's frame (the
         # skinned mesh's node stays a scene root, where glTF wants it): a joint's world matrix times its
@@ -239,7 +270,7 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
             if not placed:
                 gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} rest", children=roots))
                 scene_nodes = [len(gltf.nodes) - 1]
-            top = scene_nodes[0]
+            top = top_placement if placed else scene_nodes[0]
             gltf.nodes[top].extras = {**(gltf.nodes[top].extras or {}), "rest_joint": True}   # not a bone
             joint_nodes.append(top)
             binds.append(np.eye(4))

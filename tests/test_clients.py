@@ -65,11 +65,13 @@ def node_packages() -> str:
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     from support.creature import half_weighted_creature
-    from support.rigs import mixamo_rig
+    from support.rigs import mixamo_rig, sheared_rig
 
     out = tmp_path_factory.mktemp("clients")
     rig = out / "mixamo_rig.glb"
     rig.write_bytes(b"".join(mixamo_rig().save_to_bytes()))
+    sheared = out / "sheared_rig.glb"
+    sheared.write_bytes(b"".join(sheared_rig().save_to_bytes()))
     half = half_weighted_creature(out)
     skin = out / "skin.dds"                            # a texture as games keep them: DDS, in BC1 (DXT1) blocks
     Image.fromarray(texture_image()).save(skin, pixel_format="DXT1")
@@ -82,6 +84,7 @@ def files(tmp_path_factory):
                      "--texture", f"0={skin}"),
         "wolf": ("export", WOLF, "--skeleton", ROOT / "assets" / "skeletons" / "wolf.json"),
         "mixamo": ("export", POUNCE, "--skeleton", rig),
+        "sheared": ("export", POUNCE, "--skeleton", sheared),
     }
     paths = {}
     for name, args in made.items():
@@ -90,7 +93,7 @@ def files(tmp_path_factory):
         assert proc.returncode == 0, proc.stderr
     paths["wolf_json"] = out / "wolf.gltf"
     assert run_main(*made["wolf"], "-o", paths["wolf_json"], "-q").returncode == 0
-    paths["mixamo_rig"], paths["half_model"], paths["skin"] = rig, half, skin
+    paths["mixamo_rig"], paths["sheared_rig"], paths["half_model"], paths["skin"] = rig, sheared, half, skin
     return paths
 
 
@@ -147,14 +150,15 @@ def references(files):
         "creature_placed": model_reference(GAME / "creature.md", placement=np.asarray(creature_placement)),
         "wolf": figure_reference(ROOT / "assets" / "skeletons" / "wolf.json", WOLF),
         "mixamo": figure_reference(files["mixamo_rig"], POUNCE),
+        "sheared": figure_reference(files["sheared_rig"], POUNCE),
     }
 
 
-GLTF_CHECKED = ["creature", "half", "creature_placed", "textured", "wolf", "mixamo"]
+GLTF_CHECKED = ["creature", "half", "creature_placed", "textured", "wolf", "mixamo", "sheared"]
 
 
 def frames_of(name: str) -> list[int]:
-    return FIGURE_FRAMES if name in ("wolf", "mixamo") else MODEL_FRAMES
+    return FIGURE_FRAMES if name in ("wolf", "mixamo", "sheared") else MODEL_FRAMES
 
 
 def assert_poses_match(result: dict, reference, name: str, client_name: str):

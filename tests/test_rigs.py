@@ -19,7 +19,7 @@ from preview.mot import Motion
 from preview.pipeline import pose_motion
 from preview.skeleton import NO_INDEX
 from support.gltf_math import trs_matrix
-from support.rigs import mixamo_rig, quat_axis, two_skin_rig
+from support.rigs import mixamo_rig, quat_axis, sheared_rig, two_skin_rig
 
 # ----------------------------------------------------------------------------------------------
 # The scene graph, computed independently (glTF 2.0 specification, "Transformations")
@@ -60,20 +60,6 @@ def z_up_rig() -> pygltflib.GLTF2:
         n(name="Skeleton_torso_joint_2", children=[4], translation=[0, 0.05, 0.3]),                  # 3
         n(name="Skeleton_neck_joint_1", translation=[0, 0, 0.4]),                                     # 4
         n(name="Cesium_Man", mesh=0, skin=0),                                                         # 5
-    ]
-    return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
-                           skins=[pygltflib.Skin(joints=[2, 3, 4])])
-
-
-def sheared_rig() -> pygltflib.GLTF2:
-    """Non-uniform and negative scale above a rotated root joint: the placement is a sheared matrix."""
-    n = pygltflib.Node
-    nodes = [
-        n(name="Stretch", children=[1], scale=[1, 2, 0.5], rotation=quat_axis("y", 30), translation=[1, 0, 0]),
-        n(name="Mirror", children=[2], scale=[-1, 1, 1], rotation=quat_axis("z", 40)),
-        n(name="root", children=[3], rotation=quat_axis("x", 20), translation=[0, 0.2, 0]),
-        n(name="spine", children=[4], translation=[0.1, 0.5, 0], rotation=quat_axis("z", -35)),
-        n(name="head", translation=[0, 0.3, 0.1]),
     ]
     return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
                            skins=[pygltflib.Skin(joints=[2, 3, 4])])

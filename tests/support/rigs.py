@@ -1,6 +1,6 @@
 """glTF rigs shaped like the ones other tools write, built from the specification with pygltflib.
 
-    pygltflib nodes + skins ──two_skin_rig, mixamo_rig──▶ GLTF2 (save it as .glb / .gltf)
+    pygltflib nodes + skins ──two_skin_rig, mixamo_rig, sheared_rig──▶ GLTF2 (save it as .glb / .gltf)
 """
 
 from __future__ import annotations
@@ -48,3 +48,17 @@ def mixamo_rig() -> pygltflib.GLTF2:
     ]
     return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
                            skins=[pygltflib.Skin(name="Armature", joints=[1, 2, 3, 4, 5])])
+
+
+def sheared_rig() -> pygltflib.GLTF2:
+    """Non-uniform and negative scale above a rotated root joint: the placement is a sheared matrix."""
+    n = pygltflib.Node
+    nodes = [
+        n(name="Stretch", children=[1], scale=[1, 2, 0.5], rotation=quat_axis("y", 30), translation=[1, 0, 0]),
+        n(name="Mirror", children=[2], scale=[-1, 1, 1], rotation=quat_axis("z", 40)),
+        n(name="root", children=[3], rotation=quat_axis("x", 20), translation=[0, 0.2, 0]),
+        n(name="spine", children=[4], translation=[0.1, 0.5, 0], rotation=quat_axis("z", -35)),
+        n(name="head", translation=[0, 0.3, 0.1]),
+    ]
+    return pygltflib.GLTF2(nodes=nodes, scenes=[pygltflib.Scene(nodes=[0])], scene=0,
+                           skins=[pygltflib.Skin(joints=[2, 3, 4])])
