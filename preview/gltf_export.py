@@ -16,7 +16,9 @@ What an exported file holds:
   mapping and the undrawn bones again. A skeleton whose ``world_placement`` is not the
   identity (a placement, Z up, units other than metres) gets one more node
   above the root holding it as a ``matrix``, which reading folds back into the
-  placement;
+  placement; the skinned mesh's node stays a scene root, its vertices and bind
+  matrices given in that node's frame (what Blender's importer needs for the
+  right rest pose);
 * **one skinned mesh** of the stick figure (the renderer's joint spheres and
   octahedral bones, in the bind pose), whose skin's joints are those nodes.
   Each vertex follows exactly one joint: a sphere its own joint, a bone's
@@ -112,11 +114,50 @@ class _Blob:
         self.gltf.accessors.append(accessor)
         return len(self.gltf.accessors) - 1
 
+    def image(self, rgba: np.ndarray) -> int:
+        """A PNG of ``rgba`` (H, W, 4) uint8 in the buffer, as a glTF image; its index."""
+        import io
+
+        import pygltflib
+        from PIL import Image
+
+        out = io.BytesIO()
+        Image.fromarray(np.ascontiguousarray(rgba, dtype=np.uint8), "RGBA").save(out, format="PNG")
+        raw = out.getvalue()
+        self.gltf.bufferViews.append(pygltflib.BufferView(buffer=0, byteOffset=self.length, byteLength=len(raw)))
+        self.parts.append(raw + b"\0" * (-len(raw) % 4))
+        self.length += len(raw) + (-len(raw) % 4)
+        self.gltf.images.append(pygltflib.Image(bufferView=len(self.gltf.bufferViews) - 1, mimeType="image/png"))
+        return len(self.gltf.images) - 1
+
     def finish(self) -> None:
         import pygltflib
 
         self.gltf.buffers = [pygltflib.Buffer(byteLength=self.length)]
         self.gltf.set_binary_blob(b"".join(self.parts))
+
+
+def placement_nodes(placement: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """``placement`` (4, 4) affine as matrices of nodes that clients keep whole: ``(placement, None)`` when it
+    is a translation, a turn and a scale along its own axes, else ``(outer, inner)`` with outer · inner =
+    placement, outer a turn and scale (U·Σ, translation kept) and inner a pure turn (Vᵀ).
+
+    Blender's objects and three.js's ``Object3D`` keep a node's matrix as translation, rotation and scale
+    (three.js's ``Matrix4.decompose``): a sheared matrix loses its shear there, but a product of two nodes
+    keeps it, as every parent chain does.
+    """
+    linear = placement[:3, :3]
+    gram = linear.T @ linear
+    if np.abs(gram - np.diag(np.diag(gram))).max() <= 1e-12 * max(float(np.abs(gram).max()), 1e-300):
+        return placement, None
+    u, sigma, vt = np.linalg.svd(linear)
+    if np.linalg.det(vt) < 0:                   # the reflection goes to the outer node's scale
+        vt[2] *= -1
+        sigma = sigma * [1, 1, -1]
+    outer, inner = np.eye(4), np.eye(4)
+    outer[:3, :3], outer[:3, 3] = u * sigma, placement[:3, 3]
+    inner[:3, :3] = vt
+    return outer, inner
 
 
 def check_bind_pose(skeleton) -> np.ndarray:
@@ -159,7 +200,8 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     applied), ``normal`` (V, 3) unit, ``color`` (V, 3) sRGB, ``faces`` (T, 3),
     ``joints`` (V, 4) bone positions (:data:`REST_JOINT`: a node that never
     moves, for vertices that stay at rest), ``weights`` (V, 4) summing to 1,
-    optionally ``uv`` (V, 2) (origin top-left), ``material`` and ``name``
+    optionally ``uv`` (V, 2) (origin top-left), ``image`` (H, W, 4) uint8 RGBA, the texture of its
+    material (embedded as PNG; with ``uv`` only), ``material`` and ``name``
     strings (primitives with the same material share one) and
     ``double_sided`` (whether that material shows back faces).
     ``name``: the animation's name; ``generator``: the asset's generator string.
@@ -196,26 +238,42 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     roots = [b for b in range(B) if skeleton.parents[b] < 0]
     scene_nodes = list(roots)
     placement = skeleton.world_placement
+    top_placement = None                              # the placement node the rig hangs from (the lower of two)
     if not np.array_equal(placement, np.eye(4)):
         # The rig's placement, up axis and units as one node above the root, so the
         # scene graph gives the same world positions (glTF is Y up, in metres) and
         # reading the file back folds it into the skeleton's placement again.
-        gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=roots,
-                                         matrix=[float(x) for x in placement.T.reshape(16)]))
-        scene_nodes = [len(gltf.nodes) - 1]
+        outer, inner = placement_nodes(placement)
+        gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement", children=list(roots),
+                                         matrix=[float(x) for x in outer.T.reshape(16)]))
+        if inner is not None:
+            # Sheared: the turn under the stretch as a node of its own, the rig (and the rest joint) under it.
+            gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} placement turn", children=list(roots),
+                                             matrix=[float(x) for x in inner.T.reshape(16)]))
+            gltf.nodes[-2].children = [len(gltf.nodes) - 1]
+        scene_nodes = [len(gltf.nodes) - 1 - (inner is not None)]
+        top_placement = len(gltf.nodes) - 1
     if primitives:
-        joint_nodes, binds, top = list(range(B)), list(rest_world), roots[0]
+        # With a placement node, the vertices and bind matrices are given in that node's frame (the
+        # skinned mesh's node stays a scene root, where glTF wants it): a joint's world matrix times its
+        # inverse bind still takes a vertex to the same world position, and Blender, which takes the
+        # bind pose as relative to the armature's parent (the placement node), gets the right rest pose
+        # too; world-space binds turned and scaled its rest pose by the placement twice.
+        placed = scene_nodes != roots
+        frame = np.linalg.inv(placement) if placed else np.eye(4)
+        if placed:
+            primitives = [_in_frame(primitive, frame) for primitive in primitives]
+        joint_nodes, binds, top = list(range(B)), list(frame @ rest_world), roots[0]
         if any(np.any(p["joints"] == REST_JOINT) for p in primitives):
             # Vertices that stay at rest follow a node above the whole rig that no channel moves (the
-            # placement node, or an identity node made for them): its joint matrix is the identity.
-            still = placement
-            if scene_nodes == roots:
+            # placement node, or an identity node made for them): bound where it is, it never moves them.
+            if not placed:
                 gltf.nodes.append(pygltflib.Node(name=f"{skeleton.name} rest", children=roots))
-                scene_nodes, still = [len(gltf.nodes) - 1], np.eye(4)
-            top = scene_nodes[0]
+                scene_nodes = [len(gltf.nodes) - 1]
+            top = top_placement if placed else scene_nodes[0]
             gltf.nodes[top].extras = {**(gltf.nodes[top].extras or {}), "rest_joint": True}   # not a bone
             joint_nodes.append(top)
-            binds.append(still)
+            binds.append(np.eye(4))
         materials: dict[str, int] = {}
         built = [_primitive(blob, primitive, materials, gltf, B) for primitive in primitives]
         label = primitives[0].get("name", "mesh") if len(primitives) == 1 else "mesh"
@@ -251,6 +309,15 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     return gltf
 
 
+def _in_frame(primitive: dict, frame: np.ndarray) -> dict:
+    """``primitive`` with its world positions and normals seen from ``frame`` (4, 4), an affine map."""
+    linear = frame[:3, :3]
+    normals = np.asarray(primitive["normal"], dtype=np.float64) @ np.linalg.inv(linear)   # inverse transpose
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return {**primitive, "position": np.asarray(primitive["position"], dtype=np.float64) @ linear.T + frame[:3, 3],
+            "normal": normals}
+
+
 def _primitive(blob: _Blob, primitive: dict, materials: dict, gltf, bones: int):
     """One primitive's accessors, and its material (made once per name)."""
     import pygltflib
@@ -274,10 +341,15 @@ def _primitive(blob: _Blob, primitive: dict, materials: dict, gltf, bones: int):
     material = primitive.get("material", "mesh")
     if material not in materials:
         materials[material] = len(gltf.materials)
-        gltf.materials.append(pygltflib.Material(
-            name=material, doubleSided=bool(primitive.get("double_sided", False)),
-            pbrMetallicRoughness=pygltflib.PbrMetallicRoughness(
-                baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0, roughnessFactor=0.8)))
+        pbr = pygltflib.PbrMetallicRoughness(baseColorFactor=[1.0, 1.0, 1.0, 1.0], metallicFactor=0.0,
+                                             roughnessFactor=0.8)
+        if primitive.get("image") is not None and primitive.get("uv") is not None:
+            # The image multiplies the vertex colours (glTF's base colour is texture × COLOR_0); the default
+            # sampler repeats, as UVs past 0..1 ask.
+            gltf.textures.append(pygltflib.Texture(source=blob.image(primitive["image"])))
+            pbr.baseColorTexture = pygltflib.TextureInfo(index=len(gltf.textures) - 1)
+        gltf.materials.append(pygltflib.Material(name=material, doubleSided=bool(primitive.get("double_sided", False)),
+                                                 pbrMetallicRoughness=pbr))
     return pygltflib.Primitive(attributes=attributes, indices=indices, material=materials[material],
                                mode=pygltflib.TRIANGLES)
 

@@ -6,13 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from conftest import run_main
+from conftest import assert_one_line_error, run_main
 from preview.mesh_render import MeshRenderer
 from preview.model import read_model
 from preview.mot import write_mot
 from preview.pipeline import drawn_figure, model_renderer
 from preview.pose import joint_positions, local_matrices, world_matrices
 from preview.render import RenderOptions
+from preview.render.view import SHADOW_COLOR
 from preview.skin import Skin, posed_skin_matrices, skin_vertices
 from support.creature import creature_model, creature_motions
 from support.projection import perspective, project
@@ -170,6 +171,69 @@ def test_shadow_and_bones_overlay():
     assert shadow.sum() > 100
     assert (mesh_only[shadow].astype(int).sum(axis=1) < no_shadow[shadow].astype(int).sum(axis=1)).all()
     assert (shadow & ~dilate(raster(under, skin.triangles, shadow.shape), 1)).sum() == 0
+
+
+def test_the_shadow_of_an_open_mesh_has_no_cracks_at_its_joints():
+    # The creature's open tubes, bent at their joints by the walk: the upper half of a bent open tube does
+    # not cover its whole outline from above, so a shadow of only the triangles that face up shows hairline
+    # cracks where the tubes bend. Every pixel the flattened mesh covers is shadow, unless the mesh is in front.
+    model = read_model(creature_model(), file="creature.md")
+    options = RenderOptions(size=(320, 320), azimuth=45, elevation=25, antialias="none")
+    with model_renderer(creature_motions()["walk"], model, [0, 7], options, warn=None) as r:
+        assert r.two_sided
+        for frame in (0, 1):
+            img = r.render(frame)
+            skinned = skin_vertices(r.skin, r.matrices[frame])
+            mesh = raster(pixels_of(skinned, r, frame), r.skin.triangles, img.shape[:2])
+            flat = skinned.copy()
+            flat[:, 1] = r.view.ground_y
+            under = raster(pixels_of(flat, r, frame), r.skin.triangles, img.shape[:2])
+            shadow = np.abs(img.astype(int) - np.round(np.asarray(SHADOW_COLOR) * 255)).max(axis=2) <= 2
+            inner = under & ~dilate(~under, 1)                   # a pixel in from the outline's edge
+            missing = inner & ~dilate(mesh, 1) & ~shadow
+            assert inner.sum() > 1000 and missing.sum() == 0, f"frame {frame}: {missing.sum()} pixels"
+
+
+def test_a_texture_is_drawn_on_its_meshes_the_right_way_up():
+    # Top half red, bottom half blue: a triangle facing the camera shows the colour at its UVs' v (down from
+    # the image's top row), the legs (texture 1, none given) keep their vertex colours.
+    model = read_model(creature_model(), file="creature.md")
+    image = np.zeros((8, 8, 4), np.uint8)
+    image[..., 3], image[:4, :, 0], image[4:, :, 2] = 255, 255, 255
+    options = RenderOptions(size=(240, 240), azimuth=45, elevation=25, antialias="none", ground=False)
+    walk = creature_motions()["walk"]
+    with model_renderer(walk, model, [0], options, warn=None) as r:
+        plain = r.render(0)
+    with model_renderer(walk, model, [0], options, warn=None, textures={0: image}) as r:
+        img = r.render(0)
+        body = model.meshes[0]
+        skinned = skin_vertices(r.skin, r.matrices[0])[:len(body.positions)]
+        centres = skinned[body.triangles].mean(axis=1)
+        xy = np.round(pixels_of(centres, r)).astype(int).clip(0, 239)
+        eye = r.view.poses[0][:3, 3]
+    corners = skinned[body.triangles]
+    facing = np.einsum("ij,ij->i", np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]),
+                       eye - centres) > 0
+    v = body.uvs[body.triangles].mean(axis=1)[:, 1] % 1
+    clear = facing & (np.abs(v - 0.5) > 0.1) & (v > 0.1) & (v < 0.9)      # away from the colours' border
+    seen = img[xy[:, 1], xy[:, 0]].astype(int)
+    red, blue = seen[:, 0] > seen[:, 2] + 30, seen[:, 2] > seen[:, 0] + 30
+    right, wrong = (red & (v < 0.5)) | (blue & (v > 0.5)), (red & (v > 0.5)) | (blue & (v < 0.5))
+    assert clear.sum() > 50 and right[clear].mean() > 0.7 and wrong[clear].mean() < 0.2
+    legs = figure_mask(plain) & (np.abs(img.astype(int) - plain).max(axis=2) == 0)
+    assert legs.sum() > 500                     # what the image does not cover is drawn as before
+    before = plain[xy[:, 1], xy[:, 0]].astype(int)
+    assert (np.abs(seen - before).max(axis=1) > 30)[clear].mean() > 0.7     # the body's colours are the image's
+
+
+def test_render_texture_errors_are_one_line_and_write_nothing(tmp_path):
+    md, mot = write_inputs(tmp_path)
+    text = tmp_path / "notes.txt"
+    text.write_text("not an image")
+    out = tmp_path / "walk.gif"
+    assert_one_line_error(run_main(mot, "--model", md, "--texture", f"0={text}", "-o", out), str(text), "image")
+    assert_one_line_error(run_main(mot, "--skeleton", md, "--texture", f"0={text}", "-o", out), "needs --model")
+    assert not out.exists()
 
 
 def test_model_renderer_poses_a_read_model(tmp_path):

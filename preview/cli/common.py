@@ -184,12 +184,15 @@ OPTION_OF = {"azimuth": "--azimuth", "elevation": "--elevation", "distance": "--
 
 def render_options(args):
     """RenderOptions from the command line (camera, size, backend, ground); a number out of range is
-    a UsageError naming its option."""
+    a UsageError naming its option; without --azimuth, a model is seen from its three-quarter view
+    (:func:`preview.render.options.default_azimuth`)."""
     from ..errors import RenderError
     from ..render import RenderOptions
+    from ..render.options import default_azimuth
 
+    azimuth = default_azimuth(bool(getattr(args, "model", None))) if args.azimuth is None else args.azimuth
     try:
-        return RenderOptions(size=parse_size(args.size), azimuth=args.azimuth, elevation=args.elevation,
+        return RenderOptions(size=parse_size(args.size), azimuth=azimuth, elevation=args.elevation,
                              distance=args.distance, zoom=args.zoom, follow=args.follow,
                              backend=args.backend, ground=not args.no_ground,
                              antialias="none" if args.no_antialias else RenderOptions.antialias,

@@ -18,6 +18,7 @@ from .. import __version__
 from ..errors import UsageError
 from ..mot import FPS, GAMES
 from ..render import BACKENDS, RenderOptions
+from ..render.options import MODEL_AZIMUTH
 from ..write import FORMATS
 from .common import PICTURE_OPTIONS, PROG
 
@@ -70,9 +71,16 @@ def build_parser() -> argparse.ArgumentParser:
                             "all entries of an MD are drawn, --entry N draws entry N alone")
         p.add_argument("--bones", action="store_true", help="with --model: draw the stick figure over the mesh")
 
+    def texture_arg(p):
+        p.add_argument("--texture", action="append", default=[], metavar="INDEX=IMAGE",
+                       help="with --model: texture the meshes whose header names texture INDEX with IMAGE (any "
+                            "image Pillow reads: PNG, TGA, DDS, …), multiplied by their vertex colours; "
+                            "repeat for other indices (default: vertex colours alone)")
+
     def output_args(p, batch=True):
         skeleton_args(p)
         model_args(p)
+        texture_arg(p)
         p.add_argument("-o", "--output", metavar="PATH",
                        help="out.gif, out.apng, out.webp, out.mp4, out.png (one frame), out_%%04d.png, or a "
                             "directory for numbered PNGs; with several motions, the directory for one file each")
@@ -103,9 +111,10 @@ def build_parser() -> argparse.ArgumentParser:
         g = p.add_argument_group("picture and camera")
         g.add_argument("--size", default=RenderOptions.size, metavar="WxH",
                        help="picture size in pixels (default {}x{})".format(*RenderOptions.size))
-        g.add_argument("--azimuth", type=float, default=RenderOptions.azimuth, metavar="DEG",
+        g.add_argument("--azimuth", type=float, default=None, metavar="DEG",
                        help="turn the camera about the vertical axis; 0 looks from +Z, 90 from +X "
-                            f"(default {RenderOptions.azimuth:g})")
+                            f"(default {RenderOptions.azimuth:g}, the front; with --model {MODEL_AZIMUTH:g}, "
+                            "a three-quarter view)")
         g.add_argument("--elevation", type=float, default=RenderOptions.elevation, metavar="DEG",
                        help=f"look down from above by this angle (default {RenderOptions.elevation:g})")
         g.add_argument("--distance", type=float, default=RenderOptions.distance, metavar="D",
@@ -234,6 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--model", metavar="FILE",
                    help="write this game model (.md, .mdb, .scr, or ARCHIVE.dat:MEMBER) with its skeleton, its "
                         "meshes skinned, instead of a stick figure")
+    texture_arg(p)
     p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 
