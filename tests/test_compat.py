@@ -77,3 +77,42 @@ def test_gl_errors_are_checked_with_glgeterror_not_a_callback_the_driver_calls()
         if int(OpenGL.__version__.split(".")[0]) >= 4:      # 3.1 has only glGetError; ask 4 how it checks
             from OpenGL import dispatch
             assert dispatch.error_checking_mode() == "get-error"
+
+
+def test_a_shader_cache_keyed_otherwise_is_named_before_any_context(monkeypatch):
+    pyrender = __import__("preview.render", fromlist=["load_pyrender"]).load_pyrender("osmesa")
+
+    def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
+        return None                                       # keyed on nothing the mend can reach
+
+    monkeypatch.setattr(pyrender.shader_program.ShaderProgramCache, "get_program", get_program)
+    with pytest.raises(RenderError, match=r"ShaderProgramCache.get_program has no "
+                                          r"OpenGL.contextdata.getContext\(\) key"):
+        compat.check_classes(pyrender)
+
+
+def test_a_context_that_cannot_start_gives_back_what_was_made(monkeypatch):
+    """A failed init_context still releases the platform object (for EGL: its count of live contexts
+    on the shared display), and the failure is one RenderError naming the backend."""
+    from preview.render import platform
+
+    released = []
+
+    class Unstartable:
+        def init_context(self):
+            raise RuntimeError("no context today")
+
+    class Fake(platform.Platform):
+        name = "osmesa"
+
+        def offscreen(self, width, height):
+            return Unstartable()
+
+        def release(self, made):
+            released.append(made)
+
+    pyrender = platform.load_pyrender("osmesa")
+    monkeypatch.setitem(platform.PLATFORMS, "osmesa", Fake())
+    with pytest.raises(RenderError, match=r"cannot create a osmesa GL context \(RuntimeError: no context today\)"):
+        platform.GLContext(pyrender, "osmesa", 8, 8, multisample=False)
+    assert len(released) == 1 and isinstance(released[0], Unstartable)
