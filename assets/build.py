@@ -23,8 +23,10 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-from preview.mot import CHANNEL_NAMES, Curve, Motion, write_mot  # noqa: E402
-from preview.skeleton import load_skeleton  # noqa: E402
+from preview.mot.layout import CHANNEL_NAMES  # noqa: E402
+from preview.mot.motion import Curve, Motion  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
+from preview.skeletons.loader import load_skeleton  # noqa: E402
 
 
 def smooth_tangents(frames, values, loop: bool):

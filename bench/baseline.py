@@ -23,10 +23,11 @@ import imageio.v3 as iio  # noqa: E402
 import numpy as np  # noqa: E402
 
 from bench.node_renderer import NodeRenderer  # noqa: E402
-from preview.mot import read_mot  # noqa: E402
-from preview.pipeline import drawn_figure, pose_motion  # noqa: E402
-from preview.render import RenderOptions  # noqa: E402
-from preview.skeleton import load_skeleton  # noqa: E402
+from preview.mot.read import read_mot  # noqa: E402
+from preview.posing.posed import pose_motion  # noqa: E402
+from preview.render.motion import drawn_figure  # noqa: E402
+from preview.skeletons.loader import load_skeleton  # noqa: E402
+from preview.view.options import RenderOptions  # noqa: E402
 
 
 def main(argv) -> int:

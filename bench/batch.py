@@ -24,7 +24,8 @@ import numpy as np
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, ROOT)
 
-from preview.mot import read_mot, write_mot  # noqa: E402
+from preview.mot.read import read_mot  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
 
 
 def make_motions(directory: str, count: int) -> list[str]:

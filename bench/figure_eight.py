@@ -6,7 +6,7 @@
 The bundled walk's gait (``assets/build.py``), repeated for eight strides,
 while the hips follow a lemniscate of Gerono 4.4 m wide (about 13 m of
 path) and turn to face the way they go; written with
-:func:`preview.mot.write_mot`. The default camera follows it.
+:func:`preview.mot.write.write_mot`. The default camera follows it.
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ sys.path.insert(0, str(ROOT / "assets"))
 
 import build  # noqa: E402  (assets/build.py: the bundled motions' tables and helpers)
 
-from preview.mot import write_mot  # noqa: E402
-from preview.skeleton import load_skeleton  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
+from preview.skeletons.loader import load_skeleton  # noqa: E402
 
 STRIDES = 8
 LOBE = 2.2          # metres from the crossing to each lobe's far end

@@ -7,11 +7,11 @@
 Each row runs one ``mot-preview`` render of the wolf trot in its own process
 through ``bench/peak.py`` and prints its peak resident memory (VmHWM; ffmpeg
 is a process of its own and not counted), with what
-:meth:`preview.write.Writer.held_bytes` counts for that output before
+:meth:`preview.output.writer.Writer.held_bytes` counts for that output before
 rendering. The streamed kinds (GIF, MP4, WebP, PNG frames) should peak the same for
 both frame counts: they hold frame-sized buffers only. APNG and a
 contact sheet hold their frames (or picture) until the end, so a row that
-would pass :data:`preview.write.MAX_BUFFERED_BYTES` ends in the one-line
+would pass :data:`preview.output.writer.MAX_BUFFERED_BYTES` ends in the one-line
 refusal, before anything is rendered, and costs next to nothing.
 
 Numbers only; nothing asserts. The machine may be shared: memory, unlike
@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from preview.write import WRITERS  # noqa: E402
+from preview.output.registry import WRITERS  # noqa: E402
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"

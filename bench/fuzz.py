@@ -5,7 +5,7 @@
 Seeds are writer-made files of every family (single, quantized, semi, full,
 unknown codes, mixed) in Okami's and God Hand's layouts, the bundled sample
 motions and a few hand-made hostile files; libFuzzer mutates them, steered by coverage of ``preview.mot`` and
-``preview.sample``. Every input goes through ``tests/support/fuzzing.check_all_modes``,
+``preview.posing.sample``. Every input goes through ``tests/support/fuzzing.check_all_modes``,
 the same oracle as ``tests/test_fuzz.py``: a Motion that samples cleanly, or a
 MotFormatError whose offset lies in the file. Anything else is counted as a
 failure, its input saved under ``out/fuzz/``, and the run goes on.
@@ -45,11 +45,12 @@ sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 import atheris  # noqa: E402
 
 with atheris.instrument_imports(include=["preview"]):
-    import preview.mot  # noqa: F401
-    import preview.sample  # noqa: F401
+    pass
 
 from preview.errors import MotFormatError  # noqa: E402
-from preview.mot import TERMINATOR, Motion, write_mot  # noqa: E402
+from preview.mot.layout import TERMINATOR  # noqa: E402
+from preview.mot.motion import Motion  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
 from support.fuzzing import BLOCK_FAMILIES, FAMILY_NAMES, check_all_modes, random_motion  # noqa: E402
 
 FAILURES = ROOT / "out" / "fuzz"

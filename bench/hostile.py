@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT), str(ROOT / "tests")]
 
 from preview.errors import MotFormatError  # noqa: E402
-from preview.mot import read_mot  # noqa: E402
-from preview.sample import sample_channels  # noqa: E402
+from preview.mot.read import read_mot  # noqa: E402
+from preview.posing.sample import sample_channels  # noqa: E402
 from support.fuzzing import BLOCK_FAMILIES, claim_everything, shared_block_file, staircase_file  # noqa: E402
 
 

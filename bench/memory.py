@@ -35,7 +35,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(1, str(ROOT / "tests"))   # support.*
 
-from preview.mot import Curve, Motion, write_mot  # noqa: E402
+from preview.mot.motion import Curve, Motion  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
 from support.chains import chain  # noqa: E402
 
 WOLF = ROOT / "assets/skeletons/wolf.json"

@@ -16,10 +16,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from preview.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
 from preview.render.base import _material, _Renderer  # noqa: E402
 from preview.render.platform import gl_failure  # noqa: E402
-from preview.render.view import _ground_gain, _to_linear  # noqa: E402
+from preview.view.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
+from preview.view.plan import _ground_gain, _to_linear  # noqa: E402
 
 
 class NodeRenderer(_Renderer):

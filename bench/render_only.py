@@ -21,7 +21,8 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))   # support.*
 
 from bench.node_renderer import NodeRenderer  # noqa: E402
-from preview.render import FigureRenderer, RenderOptions  # noqa: E402
+from preview.render.stick import FigureRenderer  # noqa: E402
+from preview.view.options import RenderOptions  # noqa: E402
 from support.synthetic import walker  # noqa: E402
 
 

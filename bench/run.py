@@ -58,10 +58,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from preview.mot import Curve, Motion, read_mot, write_mot  # noqa: E402
-from preview.pipeline import drawn_figure, pose_motion  # noqa: E402
-from preview.sample import sample_channels  # noqa: E402
-from preview.skeleton import load_skeleton  # noqa: E402
+from preview.mot.motion import Curve, Motion  # noqa: E402
+from preview.mot.read import read_mot  # noqa: E402
+from preview.mot.write import write_mot  # noqa: E402
+from preview.posing.posed import pose_motion  # noqa: E402
+from preview.posing.sample import sample_channels  # noqa: E402
+from preview.render.motion import drawn_figure  # noqa: E402
+from preview.skeletons.loader import load_skeleton  # noqa: E402
 
 FAMILIES = ("quantized", "semi", "full", "single")
 
@@ -194,8 +197,9 @@ def main(argv=None) -> int:
     size = (args.size, args.size)
 
     from bench.node_renderer import NodeRenderer
-    from preview.render import FigureRenderer, RenderOptions
-    from preview.write import GifWriter, PngWriter
+    from preview.output.registry import GifWriter, PngWriter
+    from preview.render.stick import FigureRenderer
+    from preview.view.options import RenderOptions
 
     work = Path(tempfile.mkdtemp(prefix="mot-preview-bench-"))
     skeleton_json = make_skeleton(args.bones)

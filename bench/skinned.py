@@ -29,12 +29,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from preview.mesh_render import MeshRenderer  # noqa: E402
-from preview.model import Model, ModelMesh  # noqa: E402
-from preview.pipeline import drawn_figure, figure_renderer, model_skin, pose_model  # noqa: E402
-from preview.pose import Pose  # noqa: E402
-from preview.render import RenderOptions  # noqa: E402
-from preview.skin import skin_vertices  # noqa: E402
+from preview.model.read import Model, ModelMesh  # noqa: E402
+from preview.posing.pose import Pose  # noqa: E402
+from preview.posing.skin import skin_vertices  # noqa: E402
+from preview.render.mesh import MeshRenderer  # noqa: E402
+from preview.render.motion import drawn_figure, figure_renderer, model_skin, pose_model  # noqa: E402
+from preview.view.options import RenderOptions  # noqa: E402
 
 
 def tube_mesh(skeleton, *, rings: int = 6, sides: int = 12, radius_of_length: float = 0.28,
@@ -44,7 +44,7 @@ def tube_mesh(skeleton, *, rings: int = 6, sides: int = 12, radius_of_length: fl
     Returns a dict of ``positions`` (V, 3) float64, ``triangles`` (T, 3)
     int64 (counter-clockwise seen from outside), ``colors`` (V, 4) float32,
     ``joints`` (V, 3) int64 and ``weights`` (V, 3) float32, as
-    ``preview.model.ModelMesh`` holds them (colours white). Per tube: ``rings`` rings of
+    ``preview.model.read.ModelMesh`` holds them (colours white). Per tube: ``rings`` rings of
     ``sides`` vertices (rows ``r · sides + k``), then the centres of its
     two end caps; V = tubes · (rings · sides + 2). Ring r of the tube from
     parent p to child c lies at s = r / (rings − 1) of the way; its weight
@@ -166,7 +166,7 @@ def main(argv=None) -> int:
     sys.path.insert(0, str(ROOT / "bench"))
     from run import make_motion, make_skeleton
 
-    from preview.skeleton import parse_skeleton
+    from preview.skeletons.schema import parse_skeleton
 
     doc = make_skeleton(args.bones)
     frames = args.frames or (120 if args.quick else 600)

@@ -19,7 +19,8 @@ sys.path.insert(1, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 import imageio.v3 as iio  # noqa: E402
 
-from preview.render import FigureRenderer, RenderOptions  # noqa: E402
+from preview.render.stick import FigureRenderer  # noqa: E402
+from preview.view.options import RenderOptions  # noqa: E402
 from support.synthetic import trotter, walker  # noqa: E402
 
 SHEETS = {

@@ -5,7 +5,7 @@ spawned (each importing it again), the two alternated in the same run.
 
 Each run is a whole ``mot-preview`` batch (the bundled motions, copied to
 ``--motions`` files, 10 frames each at 64×64, GIFs) in its own process. The
-"spawn" runs patch :func:`preview.workers._context` to multiprocessing's spawn
+"spawn" runs patch :func:`preview.batch.workers._context` to multiprocessing's spawn
 context, which is what the pool used before. Printed per ``--jobs``: median
 wall time and median CPU time of the whole process tree (the command, the
 forkserver, the workers, the resource tracker: this script makes itself the
@@ -31,9 +31,9 @@ import time
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 PR_SET_CHILD_SUBREAPER = 36
 
-SPAWN = ("import multiprocessing, preview.workers as w; "
+SPAWN = ("import multiprocessing, preview.batch.workers as w; "
          "w._context = lambda backend, preload=(): multiprocessing.get_context('spawn'); ")
-RUN = "import sys; from preview.__main__ import leave; from preview.cli import main; leave(main(sys.argv[1:]))"
+RUN = "import sys; from preview.__main__ import leave; from preview.cli.main import main; leave(main(sys.argv[1:]))"
 
 
 def tree_cpu() -> float:

@@ -26,20 +26,20 @@ if hasattr(signal, "pthread_sigmask") and (
     _held = {signal.SIGINT, signal.SIGTERM, *((signal.SIGHUP,) if hasattr(signal, "SIGHUP") else ())}
     signal.pthread_sigmask(signal.SIG_BLOCK, _held)
     try:
-        from .interrupt import arm as _arm
+        from preview.interrupt import arm as _arm
 
         _arm()
     finally:
         signal.pthread_sigmask(signal.SIG_UNBLOCK, _held)
 
-from .errors import MotFormatError, OutputError, PreviewError, RenderError, SkeletonError, UsageError
+from preview.errors import MotFormatError, OutputError, PreviewError, RenderError, SkeletonError, UsageError
 
 __version__ = "0.1.0"
 
 # numpy is imported on first use, not with the package: ``mot-preview`` arms its signal
 # handler before anything heavy loads (preview.interrupt).
-_LAZY = {"Curve": "mot", "Motion": "mot", "read_mot": "mot", "write_mot": "mot",
-         "Skeleton": "skeleton", "load_skeleton": "skeleton", "parse_skeleton": "skeleton"}
+_LAZY = {"Curve": "mot.motion", "Motion": "mot.motion", "read_mot": "mot.read", "write_mot": "mot.write",
+         "Skeleton": "skeletons.skeleton", "load_skeleton": "skeletons.loader", "parse_skeleton": "skeletons.schema"}
 
 
 def __getattr__(name: str):

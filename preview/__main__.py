@@ -4,11 +4,11 @@ import sys
 
 # First, before the heavy imports: a signal during start-up is noted and raised once the
 # command runs, so an interrupt always means exit 130 (preview.interrupt).
-from .interrupt import SIGNALS, arm
+from preview.interrupt import SIGNALS, arm
 
 arm()
 
-from .cli import main  # noqa: E402
+from preview.cli.main import main  # noqa: E402
 
 
 def run() -> None:

@@ -67,7 +67,7 @@ def run_main(*args, cwd=None) -> subprocess.CompletedProcess:
     opens and closes its own GL context. What only a process shows (start-up,
     signals, a fresh GL state) needs :func:`run_cli`.
     """
-    from preview.cli import main
+    from preview.cli.main import main
 
     out, err = io.StringIO(), io.StringIO()
     old = os.getcwd()

@@ -44,8 +44,8 @@ def test_only_the_failing_frames_are_replaced_and_nothing_is_rendered(failed_che
     def no_rendering(*args, **kwargs):
         raise AssertionError("--accept-failing rendered a frame")
 
-    monkeypatch.setattr("preview.pipeline.render_motion", no_rendering)
-    monkeypatch.setattr("preview.pipeline.render_positions", no_rendering)
+    monkeypatch.setattr("preview.render.motion.render_motion", no_rendering)
+    monkeypatch.setattr("preview.render.motion.render_positions", no_rendering)
     proc = run_main("check", *common, "--report", report, "--accept-failing")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     lines = proc.stdout.splitlines()
@@ -114,8 +114,8 @@ def test_an_archive_members_digest_is_that_of_its_bytes():
     """A failing check of ``ARCHIVE.dat:MEMBER`` records the member's digest, not the archive's (nor a crash)."""
     import hashlib
 
-    from preview.accept import file_digest
-    from preview.archive import read_archive
+    from preview.checks.accept import file_digest
+    from preview.model.archive import read_archive
 
     archive = ASSETS / "game" / "creature.dat"
     data = archive.read_bytes()

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from preview.model import BONE, MD_VERTEX, WEIGHT, MeshTables, read_model, strip_flags, write_container, write_mdb
+from preview.model.layout import BONE, MD_VERTEX, WEIGHT
+from preview.model.read import read_model
+from preview.model.write import MeshTables, strip_flags, write_container, write_mdb
 from support.addon import ImportFailure, addon_import
 from support.gamefiles import RESTART, hand_container, hand_mdb
 
@@ -81,7 +83,7 @@ def test_the_bundled_creature_imports_as_we_read_it():
     uv = np.concatenate([m.uvs for m in model.meshes])
     assert np.ptp(uv[:, 0]) == 1 and np.ptp(uv[:, 1]) == 1                # around and along every tube
     # Bone heads: the implicit root and MDB bone i as Blender bone "i+1", at our rest positions.
-    from preview.pose import Pose
+    from preview.posing.pose import Pose
 
     rest = Pose.rest(model.skeleton).joints()[0]
     for b, name in enumerate(model.skeleton.names):

@@ -1,12 +1,12 @@
-"""Edge smoothing (preview.antialias) on pictures drawn by hand, and its box (preview.camera.screen_box)."""
+"""Edge smoothing (preview.antialias) on pictures drawn by hand, and its box (preview.view.camera.screen_box)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from preview.antialias import edge_pixels, luma, smooth_edges
-from preview.camera import fit_camera, screen_box
+from preview.render.antialias import edge_pixels, luma, smooth_edges
+from preview.view.camera import fit_camera, screen_box
 from support.projection import perspective, project
 
 WHITE, BLACK = (240, 240, 240), (20, 20, 20)
@@ -117,7 +117,7 @@ def test_screen_box_holds_every_projected_point():
 
 
 def test_smoothing_in_a_second_thread_gives_the_same_frames_in_order():
-    from preview.antialias import smooth_frames
+    from preview.render.antialias import smooth_frames
 
     pictures = [half_plane(slope=s, offset=12.5)[0] for s in (0.1, 0.2, 0.3, 0.4, 0.5)]
     boxes = [None, (0, 0, 64, 40), None, (0, 0, 32, 64), None]

@@ -10,7 +10,8 @@ import struct
 import pytest
 
 from conftest import assert_one_line_error, run_cli, run_main
-from preview.archive import (
+from preview.errors import ArchiveError, OutputError
+from preview.model.archive import (
     is_member_spec,
     listing,
     read_archive,
@@ -19,8 +20,8 @@ from preview.archive import (
     unpack,
     write_dat,
 )
-from preview.errors import ArchiveError, OutputError
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 from support.gamefiles import hand_dat
 
 MOT = write_mot(Motion(12, True, [Curve.make(0, "single", "rotation.x", [0], [0.5])]))

@@ -1,4 +1,4 @@
-"""preview.swap.atomic_output: the one way every output reaches its path, whole or not at all."""
+"""preview.output.atomic.atomic_output: the one way every output reaches its path, whole or not at all."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from preview import swap
-from preview.swap import atomic_output
+from preview.output import atomic as swap
+from preview.output.atomic import atomic_output
 
 
 def names(directory) -> list[str]:

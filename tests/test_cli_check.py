@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
-from preview.mot import read_mot, write_mot
+from preview.mot.read import read_mot
+from preview.mot.write import write_mot
 
 MOTION = ROOT / "assets/motions/wolf_idle.mot"
 WOLF = ROOT / "assets/skeletons/wolf.json"

@@ -9,7 +9,7 @@ import pytest
 
 
 def _picture(argv):
-    from preview.cli import build_parser
+    from preview.cli.parser import build_parser
 
     return build_parser().parse_args(argv)
 
@@ -17,7 +17,7 @@ def _picture(argv):
 @pytest.mark.parametrize("argv", [["render", "a.mot", "-o", "a.gif"], ["check", "a.mot", "--golden", "g", "--update"],
                                   ["skeleton", "show", "rig.json", "-o", "rest.png"]])
 def test_the_picture_defaults_are_render_options_objects(argv):
-    from preview.render import RenderOptions
+    from preview.view.options import RenderOptions
 
     args = _picture(argv)
     for name in ("size", "elevation", "distance", "zoom", "follow", "backend"):
@@ -26,9 +26,8 @@ def test_the_picture_defaults_are_render_options_objects(argv):
 
 
 def test_a_model_is_seen_from_three_quarters_and_a_stick_figure_from_the_front():
-    from preview.cli import render_options
-    from preview.render import RenderOptions
-    from preview.render.options import MODEL_AZIMUTH
+    from preview.cli.common import render_options
+    from preview.view.options import MODEL_AZIMUTH, RenderOptions
 
     assert MODEL_AZIMUTH == 45.0 and RenderOptions.azimuth == 0.0
     assert render_options(_picture(["render", "a.mot", "--model", "m.md", "-o", "a.gif"])).azimuth == MODEL_AZIMUTH
@@ -38,8 +37,8 @@ def test_a_model_is_seen_from_three_quarters_and_a_stick_figure_from_the_front()
 
 
 def test_the_options_built_from_the_defaults_are_render_options_defaults():
-    from preview.cli import render_options
-    from preview.render import RenderOptions
+    from preview.cli.common import render_options
+    from preview.view.options import RenderOptions
 
     options = render_options(_picture(["render", "a.mot", "-o", "a.gif"]))
     # every field the command line sets, compared with a RenderOptions made without arguments
@@ -47,9 +46,9 @@ def test_the_options_built_from_the_defaults_are_render_options_defaults():
 
 
 def test_the_backends_are_the_platforms_and_the_frame_rates_the_motions():
-    from preview.cli import SUBCOMMANDS, build_parser
-    from preview.mot import FPS
-    from preview.render import BACKENDS
+    from preview.cli.parser import SUBCOMMANDS, build_parser
+    from preview.mot.layout import FPS
+    from preview.render.platform import BACKENDS
 
     build_parser()
     render = SUBCOMMANDS["render"]
@@ -60,8 +59,9 @@ def test_the_backends_are_the_platforms_and_the_frame_rates_the_motions():
 
 
 def test_the_check_and_encode_defaults_are_the_library_objects():
-    from preview import compare, encode
-    from preview.cli import SUBCOMMANDS, build_parser
+    from preview.checks import compare
+    from preview.cli.parser import SUBCOMMANDS, build_parser
+    from preview.convert import encode
 
     build_parser()
     check, enc = SUBCOMMANDS["check"], SUBCOMMANDS["encode"]
@@ -74,7 +74,7 @@ def test_the_check_and_encode_defaults_are_the_library_objects():
 
 
 def test_a_size_given_on_the_line_is_still_parsed_and_checked():
-    from preview.cli import parse_size, render_options
+    from preview.cli.common import parse_size, render_options
     from preview.errors import UsageError
 
     assert render_options(_picture(["render", "a.mot", "-o", "a.gif", "--size", "64x32"])).size == (64, 32)
@@ -82,14 +82,3 @@ def test_a_size_given_on_the_line_is_still_parsed_and_checked():
         parse_size("8x8")
     with pytest.raises(UsageError, match="outside 16..8192"):
         parse_size((8, 8))                       # a tuple (a Namespace built by a program) is checked too
-
-
-def test_the_render_package_loads_its_renderers_on_first_use():
-    import preview.render as render
-    from preview.render import stick, view
-
-    assert render.FigureRenderer is stick.FigureRenderer
-    assert render._plan is view._plan
-    assert {"FigureRenderer", "shade", "RenderOptions"} <= set(dir(render))
-    with pytest.raises(AttributeError, match="no attribute 'FigureRendrer'"):
-        render.FigureRendrer  # noqa: B018

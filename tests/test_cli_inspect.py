@@ -196,7 +196,7 @@ def test_strict_turns_warnings_into_errors(write_file):
 def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
     # Root can read any file, so simulate the refusal where the file is opened.
     import preview.mot
-    from preview.cli import main
+    from preview.cli.main import main
 
     def refuse(*args, **kwargs):
         raise PermissionError(13, "Permission denied", str(args[0]))
@@ -209,9 +209,9 @@ def test_permission_error_path_in_process(write_file, monkeypatch, capsys):
 
 def test_info_and_dump_do_not_load_the_renderer(write_file):
     # Start-up time of the inspecting commands: no GL, pyrender, trimesh, scikit-image or scipy, although
-    # the parser they build takes its defaults from preview.render, preview.compare and preview.encode.
+    # the parser they build takes its defaults from preview.render, preview.checks.compare and preview.convert.encode.
     path = sample_file(write_file)
-    code = ("import sys; from preview.cli import main; main(['info', sys.argv[1]]); main(['dump', sys.argv[1]]);"
+    code = ("import sys; from preview.cli.main import main; main(['info', sys.argv[1]]); main(['dump', sys.argv[1]]);"
             "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'pyrender', 'trimesh', 'OpenGL', 'skimage',"
             " 'PIL', 'imageio', 'jsonschema', 'scipy'}); print('HEAVY', heavy, file=sys.stderr)")
     import subprocess

@@ -13,9 +13,10 @@ WOLF = ROOT / "assets/skeletons/wolf.json"
 
 
 def test_the_picture_defaults_are_render_options_own():
-    from preview.cli import build_parser, render_options
-    from preview.mot import FPS
-    from preview.render import RenderOptions
+    from preview.cli.common import render_options
+    from preview.cli.parser import build_parser
+    from preview.mot.layout import FPS
+    from preview.view.options import RenderOptions
 
     args = build_parser().parse_args(["render", "a.mot", "-o", "a.gif"])
     defaults = {f.name: f.default for f in dataclasses.fields(RenderOptions)}
@@ -26,8 +27,9 @@ def test_the_picture_defaults_are_render_options_own():
 
 
 def test_the_compare_and_encode_defaults_are_the_library_constants():
-    from preview import compare, encode
-    from preview.cli import build_parser
+    from preview.checks import compare
+    from preview.cli.parser import build_parser
+    from preview.convert import encode
 
     check = build_parser().parse_args(["check", "a.mot", "--golden", "g"])
     assert (check.tolerance, check.max_share, check.min_ssim) == (

@@ -12,7 +12,8 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 from support.images import gif_info
 
 WOLF = ROOT / "assets" / "skeletons" / "wolf.json"

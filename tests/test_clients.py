@@ -26,7 +26,8 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT, run_main
-from preview import load_skeleton, read_mot
+from preview.mot.read import read_mot
+from preview.skeletons.loader import load_skeleton
 
 pytestmark = pytest.mark.slow
 
@@ -105,10 +106,10 @@ def texture_image() -> np.ndarray:
 
 def model_reference(model_file, *, placement=None) -> tuple[np.ndarray, dict[int, np.ndarray], float]:
     """Our own skinning of the creature: (rest (V, 3), {frame: posed (V, 3)}, the figure's size)."""
-    from preview.archive import read_member
-    from preview.model import read_model
-    from preview.pipeline import model_skin, pose_model
-    from preview.skin import skin_vertices
+    from preview.model.archive import read_member
+    from preview.model.read import read_model
+    from preview.posing.skin import skin_vertices
+    from preview.render.motion import model_skin, pose_model
 
     model = read_model(model_file.read_bytes(), file=str(model_file))
     skin = model_skin(model, warn=None)
@@ -122,10 +123,10 @@ def model_reference(model_file, *, placement=None) -> tuple[np.ndarray, dict[int
 
 def figure_reference(skeleton_file, motion_file) -> tuple[np.ndarray, dict, float, dict]:
     """Our stick figure, each vertex carried rigidly by its joint: (rest, {frame: posed}, size, rest joints)."""
-    from preview.gltf import stick_figure_mesh
-    from preview.pipeline import motion_pose
-    from preview.pose import Pose
-    from preview.skin import skin_matrices
+    from preview.convert.gltf import stick_figure_mesh
+    from preview.posing.pose import Pose
+    from preview.posing.posed import motion_pose
+    from preview.posing.skin import skin_matrices
 
     skeleton = load_skeleton(skeleton_file, warn=None)
     motion = read_mot(motion_file.read_bytes())
@@ -282,8 +283,8 @@ def test_blender_textures_the_mesh_with_the_given_image(blender, files):
 
 
 def test_blender_reads_restated_bvh_positions_with_the_bone_lengths_we_read(blender):
-    from preview.encode import encode_bvh_file
-    from preview.pipeline import pose_motion
+    from preview.convert.encode import encode_bvh_file
+    from preview.posing.posed import pose_motion
 
     path, result = blender["bvh"]
     assert result["ok"], result.get("error")
@@ -334,7 +335,7 @@ def test_three_js_places_a_placed_rig_at_its_rest_pose(three, references):
 
 
 def test_three_js_maps_the_given_image_with_the_file_uvs(three, files):
-    from preview.model import read_model
+    from preview.model.read import read_model
     from preview.model.texture import read_texture
 
     meshes = three["textured"]["materials"]

@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from preview.compare import BOX_COLOR, compare_images, compare_sequences, diff_image, verdict_lines, write_report
+from preview.checks.compare import (
+    BOX_COLOR,
+    compare_images,
+    compare_sequences,
+    diff_image,
+    verdict_lines,
+    write_report,
+)
 
 
 def picture(shift=0, colour=(213, 94, 0)):

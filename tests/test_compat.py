@@ -7,8 +7,10 @@ import types
 
 import pytest
 
-from preview import RenderError
-from preview.render import FigureRenderer, RenderOptions, compat
+from preview.errors import RenderError
+from preview.render import compat
+from preview.render.stick import FigureRenderer
+from preview.view.options import RenderOptions
 from support.synthetic import walker
 
 
@@ -39,7 +41,7 @@ def test_a_name_that_moved_is_named_with_what_relies_on_it():
 
 
 def test_loading_a_pyrender_whose_classes_moved_is_one_error(monkeypatch):
-    pyrender = __import__("preview.render", fromlist=["load_pyrender"]).load_pyrender("osmesa")
+    pyrender = __import__("preview.render.platform", fromlist=["load_pyrender"]).load_pyrender("osmesa")
     compat.check_classes(pyrender)                       # the installed one holds
     renamed = type("Renderer", (), {k: v for k, v in vars(pyrender.Renderer).items() if k != "_sorted_mesh_nodes"})
     monkeypatch.setattr(pyrender, "Renderer", renamed)
@@ -80,7 +82,7 @@ def test_gl_errors_are_checked_with_glgeterror_not_a_callback_the_driver_calls()
 
 
 def test_a_shader_cache_keyed_otherwise_is_named_before_any_context(monkeypatch):
-    pyrender = __import__("preview.render", fromlist=["load_pyrender"]).load_pyrender("osmesa")
+    pyrender = __import__("preview.render.platform", fromlist=["load_pyrender"]).load_pyrender("osmesa")
 
     def get_program(self, vertex_shader, fragment_shader, geometry_shader=None, defines=None):
         return None                                       # keyed on nothing the mend can reach

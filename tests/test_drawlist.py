@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from preview.render import FigureRenderer, RenderOptions
 from preview.render.drawlist import DrawList
+from preview.render.stick import FigureRenderer
+from preview.view.options import RenderOptions
 from support.synthetic import walker
 
 SIZE = (96, 80)

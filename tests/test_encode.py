@@ -2,7 +2,7 @@
 
 The expected joint positions come from a forward kinematics written here from the BVH convention
 (local = T(offset + position channels) · R_c1 · R_c2 · R_c3 in the listed channel order, degrees),
-with plain numpy rotation matrices: not preview.pose, not scipy.
+with plain numpy rotation matrices: not preview.posing.pose, not scipy.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from conftest import assert_one_line_error, run_main
-from preview.bvh import parse_bvh, parse_bvh_motion
-from preview.encode import EncodeError, encode_bvh, encode_bvh_file
-from preview.mot import read_mot
-from preview.skeleton import parse_skeleton
+from preview.convert.encode import EncodeError, encode_bvh, encode_bvh_file
+from preview.mot.read import read_mot
+from preview.skeletons.bvh import parse_bvh, parse_bvh_motion
+from preview.skeletons.schema import parse_skeleton
 
 # name, parent, offset, channels (a spread of rotation orders, as exporters write them)
 WALKER = [
@@ -318,7 +318,7 @@ def restated_values(frames: int) -> np.ndarray:
 
 
 def encoded_joints(path, **keywords) -> tuple[dict[str, np.ndarray], list[str]]:
-    from preview.pipeline import pose_motion
+    from preview.posing.posed import pose_motion
 
     said = []
     encoded = encode_bvh_file(path, family="full", warn=said.append, **keywords)

@@ -1,4 +1,4 @@
-"""Smoothing and encoding in a second process (preview.encoder): the output one process writes, the
+"""Smoothing and encoding in a second process (preview.output.process): the output one process writes, the
 child's errors raised in the parent, and nothing left behind however the run stops."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, run_main
-from preview import encoder
 from preview.errors import OutputError
+from preview.output import process as encoder
+from preview.output.registry import open_writer, write_frames
 from preview.render.antialias import smooth_edges
-from preview.write import open_writer, write_frames
 from support.images import read_animation, read_gif, read_video
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
@@ -116,7 +116,7 @@ def test_a_killed_parent_leaves_nothing(tmp_path):
     script = (
         "import os, signal, sys\n"
         "import numpy as np\n"
-        "from preview import encoder\n"
+        "from preview.output import process as encoder\n"
         "p = encoder.EncodingProcess().open(sys.argv[1], 'gif', fps=30, loop=True,\n"
         "                                   palette_frames=[np.zeros((32, 32, 3), np.uint8)])\n"
         "for i in range(5):\n"
@@ -249,7 +249,7 @@ def _state(pid: int) -> str:
 def _is_encoder_of(pid: int, parent: int) -> bool:
     try:
         stat = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
-        return int(stat[1]) == parent and b"preview.encoder" in open(f"/proc/{pid}/cmdline", "rb").read()
+        return int(stat[1]) == parent and b"preview.output.process" in open(f"/proc/{pid}/cmdline", "rb").read()
     except OSError:
         return False
 

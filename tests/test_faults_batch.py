@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT, run_main
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 
@@ -158,11 +159,11 @@ def test_a_batch_that_made_its_directory_and_wrote_nothing_removes_it(tmp_path):
 def test_a_worker_that_dies_is_one_error_and_a_new_one_takes_the_next_job(tmp_path):
     import threading
 
-    from preview.batch import OK
-    from preview.cli import build_parser
+    from preview.batch.jobs import OK
+    from preview.batch.workers import Pool
     from preview.cli.batch import batch_jobs
     from preview.cli.commands.render import render_job
-    from preview.workers import Pool
+    from preview.cli.parser import build_parser
 
     a = long_motion(tmp_path / "a.mot", 3000)
     out = tmp_path / "out"

@@ -94,8 +94,8 @@ def full_open(room):
 
 @pytest.mark.parametrize("room", [0, 10_000, 30_000])
 def test_the_gif_temporary_file_goes_even_when_closing_it_fails_too(tmp_path, monkeypatch, room):
-    from preview import write
     from preview.errors import OutputError
+    from preview.output import registry as write
 
     monkeypatch.setattr(write, "open", full_open(room), raising=False)
     frames = [np.random.default_rng(i).integers(0, 255, (64, 64, 3), dtype=np.uint8) for i in range(8)]
@@ -109,8 +109,9 @@ def test_the_gif_temporary_file_goes_even_when_closing_it_fails_too(tmp_path, mo
 
 
 def test_clean_up_survives_a_failing_unlink(tmp_path, monkeypatch):
-    from preview import oserror, write
+    from preview import oserror
     from preview.errors import OutputError
+    from preview.output import registry as write
 
     def add(self, frame):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
@@ -129,8 +130,8 @@ def test_clean_up_survives_a_failing_unlink(tmp_path, monkeypatch):
 
 
 def test_an_atomic_write_on_a_full_disk_names_the_file(tmp_path, monkeypatch):
-    from preview import write
     from preview.errors import OutputError
+    from preview.output import registry as write
 
     monkeypatch.setattr(write, "open", full_open(10), raising=False)
     target = tmp_path / "bones.json"
@@ -142,7 +143,7 @@ def test_an_atomic_write_on_a_full_disk_names_the_file(tmp_path, monkeypatch):
 
 
 def test_mp4_failure_is_ffmpegs_reason_in_one_line_and_its_log_is_not_printed(tmp_path, capfd):
-    from preview.ffmpeg import failure
+    from preview.output.ffmpeg import failure
 
     class Process:
         class mot_preview_log:

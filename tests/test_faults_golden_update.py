@@ -57,7 +57,7 @@ def test_fewer_frames_remove_the_earlier_ones(earlier_set):
 def test_a_failed_update_leaves_the_earlier_set_byte_for_byte(earlier_set, monkeypatch, failure, exchange):
     from PIL import Image
 
-    from preview import swap
+    from preview.output import atomic as swap
 
     before = snapshot(earlier_set)
     real_save, calls = Image.Image.save, {"n": 0}
@@ -81,7 +81,7 @@ def test_a_failed_update_leaves_the_earlier_set_byte_for_byte(earlier_set, monke
 
 
 def test_an_interrupt_while_swapping_without_the_exchange_puts_the_earlier_set_back(earlier_set, monkeypatch):
-    from preview import swap
+    from preview.output import atomic as swap
 
     before = snapshot(earlier_set)
     real_rename, calls = os.rename, {"n": 0}
@@ -100,7 +100,7 @@ def test_an_interrupt_while_swapping_without_the_exchange_puts_the_earlier_set_b
 
 
 def test_the_exchange_swaps_two_directories(tmp_path):
-    from preview.swap import exchange
+    from preview.output.atomic import exchange
 
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "x").write_text("a")
@@ -140,8 +140,8 @@ def test_an_update_on_a_really_full_disk(tmp_path):
 
 
 def test_save_golden_returns_the_final_paths(tmp_path):
-    from preview.golden import load_frames, load_meta, save_golden
-    from preview.render import RenderOptions
+    from preview.checks.golden import load_frames, load_meta, save_golden
+    from preview.view.options import RenderOptions
 
     frames = [np.full((16, 16, 3), v, np.uint8) for v in (10, 200)]
     paths = save_golden(str(tmp_path / "g"), frames, [0, 1.5], RenderOptions(size=(16, 16)))

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 from support.chains import chain
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
@@ -47,8 +48,8 @@ def test_a_skeleton_that_draws_no_bone_is_one_line(tmp_path):
 
 def test_the_library_refuses_it_too():
     from preview.errors import SkeletonError
-    from preview.pipeline import drawn_figure
-    from preview.skeleton import parse_skeleton
+    from preview.render.motion import drawn_figure
+    from preview.skeletons.schema import parse_skeleton
 
     doc = chain(2)
     for bone in doc["bones"]:
@@ -58,7 +59,7 @@ def test_the_library_refuses_it_too():
 
 
 def test_frames_times_bones_beyond_the_limit_are_refused_before_allocating(tmp_path):
-    from preview.pipeline import MAX_JOINT_FRAMES
+    from preview.posing.posed import MAX_JOINT_FRAMES
 
     bones = 1024
     frames = MAX_JOINT_FRAMES // bones + 1
@@ -75,8 +76,8 @@ def test_frames_times_bones_beyond_the_limit_are_refused_before_allocating(tmp_p
 def test_the_limit_is_checked_before_the_pose_is_allocated(tmp_path):
     import tracemalloc
 
-    from preview.pipeline import PoseError, pose_motion
-    from preview.skeleton import parse_skeleton
+    from preview.posing.posed import PoseError, pose_motion
+    from preview.skeletons.schema import parse_skeleton
 
     skeleton = parse_skeleton(chain(2048))
     motion = Motion(65_535, True, [])
@@ -122,8 +123,8 @@ class _no_numpy_warnings:
 
 
 def test_a_huge_radius_is_clamped_with_a_warning():
-    from preview.pipeline import drawn_figure
-    from preview.skeleton import parse_skeleton
+    from preview.render.motion import drawn_figure
+    from preview.skeletons.schema import parse_skeleton
 
     skeleton = parse_skeleton(chain(3, radius=1e308))
     positions = np.array([[[0, 0, 0], [0, 0.1, 0], [0, 0.2, 0]]], dtype=np.float64)
@@ -200,7 +201,7 @@ def test_broken_golden_json_structure_is_one_line(tmp_path, edit, where):
 
 
 def test_the_bundled_golden_sets_are_valid():
-    from preview.golden import load_meta
+    from preview.checks.golden import load_meta
 
     for directory in sorted((ROOT / "tests/golden").iterdir()):
         load_meta(str(directory))

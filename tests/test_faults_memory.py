@@ -11,21 +11,23 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview.mot import Curve, Motion, read_mot, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.read import read_mot
+from preview.mot.write import write_mot
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 MOTIONS = sorted((ROOT / "assets/motions").glob("*.mot"))
 
 
 def old_json(motion, skeleton, compact):
-    from preview.dump import dump_document
+    from preview.convert.dump import dump_document
 
     doc = dump_document(motion, skeleton, "m.mot")
     return json.dumps(doc, separators=(",", ":") if compact else None, indent=None if compact else 1)
 
 
 def old_csv(motion, skeleton):
-    from preview.dump import dump_document, write_csv
+    from preview.convert.dump import dump_document, write_csv
 
     out = io.StringIO()
     write_csv(dump_document(motion, skeleton, "m.mot"), out)
@@ -44,8 +46,8 @@ def odd_motions():
 @pytest.mark.parametrize("compact", [False, True])
 @pytest.mark.parametrize("with_skeleton", [False, True])
 def test_streamed_dump_prints_exactly_what_the_document_does(compact, with_skeleton):
-    from preview.dumpstream import write_json
-    from preview.skeleton import load_skeleton
+    from preview.convert.dump_stream import write_json
+    from preview.skeletons.loader import load_skeleton
 
     skeleton = load_skeleton(WOLF) if with_skeleton else None
     for motion in odd_motions():
@@ -56,8 +58,8 @@ def test_streamed_dump_prints_exactly_what_the_document_does(compact, with_skele
 
 @pytest.mark.parametrize("with_skeleton", [False, True])
 def test_streamed_csv_prints_exactly_what_the_document_does(with_skeleton, monkeypatch):
-    from preview import dumpstream
-    from preview.skeleton import load_skeleton
+    from preview.convert import dump_stream as dumpstream
+    from preview.skeletons.loader import load_skeleton
 
     monkeypatch.setattr(dumpstream, "CSV_BLOCK", 7)     # several blocks, one cut short
     skeleton = load_skeleton(WOLF) if with_skeleton else None
@@ -96,7 +98,7 @@ def read_mot_bytes(data: bytes) -> Motion:
 
 
 def test_dump_holds_one_channel_not_the_whole_document():
-    from preview.dumpstream import write_json
+    from preview.convert.dump_stream import write_json
 
     motion = claiming_file(48, 2048)
     sink = Sink()
@@ -113,9 +115,9 @@ def test_dump_holds_one_channel_not_the_whole_document():
 
 
 def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
-    from preview import posing
-    from preview.pipeline import pose_motion
-    from preview.skeleton import parse_skeleton
+    from preview.posing import posed as posing
+    from preview.posing.posed import pose_motion
+    from preview.skeletons.schema import parse_skeleton
     from support.chains import chain
 
     skeleton = parse_skeleton(chain(128))
@@ -139,7 +141,7 @@ def test_posing_memory_does_not_grow_with_the_frame_count(monkeypatch):
 
 
 def test_an_apng_that_would_hold_too_much_is_refused_before_rendering(tmp_path):
-    from preview.write import MAX_BUFFERED_BYTES
+    from preview.output.writer import MAX_BUFFERED_BYTES
 
     name, frames = "a.apng", 350
     motion = tmp_path / "m.mot"
@@ -153,7 +155,7 @@ def test_an_apng_that_would_hold_too_much_is_refused_before_rendering(tmp_path):
 
 
 def test_the_gif_palette_is_chosen_from_small_samples():
-    from preview.cli import palette_sample
+    from preview.cli.common import palette_sample
 
     row = np.zeros((8192, 3), np.uint8)
     row[4096:] = (213, 94, 0)
@@ -173,7 +175,7 @@ def test_a_golden_json_listing_frames_that_are_not_there_is_refused_before_rende
     import json
 
     from conftest import ROOT, assert_one_line_error, run_main
-    from preview import pipeline
+    from preview.render import motion as pipeline
 
     wolf, idle = ROOT / "assets/skeletons/wolf.json", ROOT / "assets/motions/wolf_idle.mot"
     golden = tmp_path / "golden"
@@ -193,7 +195,7 @@ def test_a_golden_json_listing_frames_that_are_not_there_is_refused_before_rende
 def test_frames_are_compared_one_at_a_time():
     """compare_sequences takes iterables and reads one expected and one actual frame per step, so a
     check holds two frames however long its golden set is."""
-    from preview.compare import compare_sequences
+    from preview.checks.compare import compare_sequences
 
     order = []
 
@@ -208,7 +210,7 @@ def test_frames_are_compared_one_at_a_time():
 
 
 def test_a_count_mismatch_is_still_found_with_iterables():
-    from preview.compare import compare_sequences
+    from preview.checks.compare import compare_sequences
 
     comparison = compare_sequences(iter([np.zeros((8, 8, 3), np.uint8)] * 3), iter([np.zeros((8, 8, 3), np.uint8)] * 2))
     assert not comparison.passed and comparison.problem == "expected 3 frames, got 2"
@@ -218,7 +220,8 @@ def test_a_model_posed_into_more_skin_matrices_than_the_limit_is_refused_up_fron
     """--model: frames × the model's joints skin matrices (128 bytes each) are counted before any is
     made, and the refusal names the limit (65 535 frames of a 256-joint model took 3.2 GB)."""
     from conftest import ROOT, assert_one_line_error, run_main
-    from preview import posing, skin
+    from preview.posing import posed as posing
+    from preview.posing import skin
 
     creature = ROOT / "assets/game/creature.md"
     monkeypatch.setattr(posing, "MAX_SKIN_MATRICES", 50)
@@ -235,7 +238,7 @@ def test_a_model_posed_into_more_skin_matrices_than_the_limit_is_refused_up_fron
 def test_running_out_of_memory_is_one_line_not_a_traceback(tmp_path, monkeypatch):
     """Under an address-space cap (ulimit -v) numpy's allocation fails with a MemoryError subclass."""
     from conftest import ROOT, assert_one_line_error, run_main
-    from preview import pipeline
+    from preview.render import motion as pipeline
 
     def pose(*args, **kwargs):
         raise MemoryError("Unable to allocate 3.20 GiB for an array with shape (65535, 256, 4, 4)")

@@ -101,7 +101,7 @@ def test_a_model_bone_resting_beyond_any_picture_is_the_models_error_at_its_byte
     import struct
 
     from preview.errors import ModelFormatError
-    from preview.model import read_model
+    from preview.model.read import read_model
     from support.gamefiles import hand_container, hand_mdb
 
     mark = struct.pack("<f", 12345.0)

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 from conftest import ROOT
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 
@@ -159,7 +160,7 @@ def test_a_signal_while_the_handler_itself_loads_is_held_for_it():
               "            os.kill(os.getpid(), signal.SIGTERM)\n"
               "sys.meta_path.insert(0, Hook())\n"
               "import preview\n"
-              "from preview.cli import main\n"
+              "from preview.cli.main import main\n"
               "sys.exit(main(['info', '--help']))\n")
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=60)

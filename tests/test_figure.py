@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from preview.figure import (
+from preview.view.figure import (
     BONE_WAIST,
     VERTEX,
     StickFigure,
@@ -13,7 +13,7 @@ from preview.figure import (
     figure_size,
     sphere_template,
 )
-from preview.ground import ground_grid, ground_y, nice_step
+from preview.view.ground import ground_grid, ground_y, nice_step
 from support.synthetic import walker
 
 

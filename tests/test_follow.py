@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from preview.follow import decide_follow
-from preview.render import RenderOptions, _plan
+from preview.view.follow import decide_follow
+from preview.view.options import RenderOptions
+from preview.view.plan import _plan
 from support.projection import perspective, project
 from support.synthetic import walker
 
@@ -79,9 +80,10 @@ def test_the_bundled_pounce_and_jump_are_followed_and_the_others_stay_put():
     """The pounce and the jump travel farther than the ground the figure covers in any one frame."""
     from pathlib import Path
 
-    from preview.mot import read_mot
-    from preview.pipeline import drawn_figure, pose_motion
-    from preview.skeleton import load_skeleton
+    from preview.mot.read import read_mot
+    from preview.posing.posed import pose_motion
+    from preview.render.motion import drawn_figure
+    from preview.skeletons.loader import load_skeleton
 
     assets = Path(__file__).resolve().parents[1] / "assets"
     for motion in sorted((assets / "motions").glob("*.mot")):
@@ -92,7 +94,7 @@ def test_the_bundled_pounce_and_jump_are_followed_and_the_others_stay_put():
 
 
 def test_cli_options():
-    from preview.cli import build_parser
+    from preview.cli.parser import build_parser
 
     parse = build_parser().parse_args
     assert parse(["render", "a.mot"]).follow is None

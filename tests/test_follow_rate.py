@@ -4,8 +4,9 @@ output frames a second gets the same camera path."""
 import numpy as np
 import pytest
 
-from preview.follow_camera import CATCH_UP_WINDOW, FOLLOW_WINDOW, frames_at
-from preview.render import RenderOptions, _plan
+from preview.view.follow_path import CATCH_UP_WINDOW, FOLLOW_WINDOW, frames_at
+from preview.view.options import RenderOptions
+from preview.view.plan import _plan
 from support.synthetic import walker
 
 

@@ -11,7 +11,9 @@ from PIL import Image
 
 from conftest import ROOT, assert_one_line_error, run_main
 from preview.errors import OutputError
-from preview.write import SheetWriter, even_size, open_writer, output_kind, sheet_layout, write_frames
+from preview.output.mp4 import even_size
+from preview.output.registry import open_writer, output_kind, write_frames
+from preview.output.sheet import SheetWriter, sheet_layout
 from support.images import Boom, failing, moving_square, read_animation, read_video
 
 ASSETS = ROOT / "assets"

@@ -4,8 +4,8 @@ the figure then is in every frame, measured on its projected joints (:func:`supp
 import numpy as np
 import pytest
 
-from preview.camera import should_follow, travel_and_extent
-from preview.render import RenderOptions
+from preview.view.camera import should_follow, travel_and_extent
+from preview.view.options import RenderOptions
 from support.travelling import (
     TRAVELLING,
     picture_spans,
@@ -53,9 +53,10 @@ def test_a_travelling_figure_is_at_least_40_percent_of_the_picture_height_in_eve
 
 def _bundled(name: str):
     from conftest import ROOT
-    from preview.mot import read_mot
-    from preview.pipeline import drawn_figure, pose_motion
-    from preview.skeleton import load_skeleton
+    from preview.mot.read import read_mot
+    from preview.posing.posed import pose_motion
+    from preview.render.motion import drawn_figure
+    from preview.skeletons.loader import load_skeleton
 
     skeleton = load_skeleton(ROOT / "assets" / "skeletons" / f"{name.split('_')[0]}.json")
     return drawn_figure(pose_motion(read_mot(ROOT / "assets" / "motions" / f"{name}.mot"), skeleton, warn=None),

@@ -23,15 +23,10 @@ from hypothesis import strategies as st
 
 from conftest import GH_TERMINATOR, ROOT, TERMINATOR, gh_header, gh_record, header, record
 from preview.errors import MotFormatError
-from preview.mot import (
-    GAMES,
-    Curve,
-    Motion,
-    family_of,
-    quantum,
-    read_mot,
-    write_mot,
-)
+from preview.mot.layout import GAMES, family_of
+from preview.mot.motion import Curve, Motion
+from preview.mot.read import read_mot
+from preview.mot.write import quantum, write_mot
 from support.fuzzing import (
     BLOCK_FAMILIES,
     FAMILY_NAMES,

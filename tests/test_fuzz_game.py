@@ -18,23 +18,14 @@ import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from preview.archive import Archive, read_archive, write_dat
 from preview.errors import ArchiveError, ModelFormatError
-from preview.model import (
-    BONE,
-    MD_VERTEX,
-    SCR_VERTEX,
-    WEIGHT,
-    MeshTables,
-    Model,
-    read_model,
-    read_model_skeleton,
-    strip_flags,
-    write_container,
-    write_mdb,
-)
-from preview.mot import Curve, Motion, write_mot
-from preview.skeleton import parse_skeleton
+from preview.model.archive import Archive, read_archive, write_dat
+from preview.model.layout import BONE, MD_VERTEX, SCR_VERTEX, WEIGHT
+from preview.model.read import Model, read_model, read_model_skeleton
+from preview.model.write import MeshTables, strip_flags, write_container, write_mdb
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
+from preview.skeletons.schema import parse_skeleton
 from support.gamefiles import hand_dat
 
 FUZZ = settings(max_examples=int(os.environ.get("MOT_FUZZ_EXAMPLES", "200")), deadline=None,

@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview.model import read_model
-from preview.mot import Curve, Motion, write_mot
-from preview.skeleton import load_skeleton
+from preview.model.read import read_model
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
+from preview.skeletons.loader import load_skeleton
 from support.creature import creature_archive, creature_model, creature_motions
 from support.gamefiles import hand_container, hand_mdb
 
@@ -103,7 +104,7 @@ def test_entry_with_a_json_skeleton_is_a_warning(game):
 
 
 def test_models_in_an_archive_are_named_after_archive_and_member(game):
-    from preview.model import load_model
+    from preview.model.read import load_model
 
     for spec in (f"{game}/creature.dat:0000.md", f"{game}/creature.dat:0"):
         model = load_model(spec)
@@ -113,7 +114,7 @@ def test_models_in_an_archive_are_named_after_archive_and_member(game):
 
 def test_a_whole_archive_given_as_the_model_or_skeleton_is_its_one_model(game):
     """Where a model is expected, ``creature.dat`` stands for its one MD member, named as the member is."""
-    from preview.model import load_model
+    from preview.model.read import load_model
 
     assert load_model(game / "creature.dat").name == "creature_0000"
     assert load_skeleton(game / "creature.dat").names == load_skeleton(f"{game}/creature.dat:0000.md").names
@@ -200,7 +201,7 @@ def test_render_an_archive_renders_every_motion_named_after_its_members(game):
 
 
 def test_an_archive_without_motions_is_one_line(game):
-    from preview.archive import write_dat
+    from preview.model.archive import write_dat
 
     (game / "models.dat").write_bytes(write_dat([("MD", creature_model())]))
     assert_one_line_error(run_main("render", game / "models.dat", "--skeleton", game / "creature.md",
@@ -243,7 +244,7 @@ def test_creature_triangles_face_outwards():
 
 
 def test_creature_archive_holds_the_model_and_three_motions():
-    from preview.archive import read_archive
+    from preview.model.archive import read_archive
 
     archive = read_archive(creature_archive())
     assert [m.name for m in archive.members] == ["0000.md", "0001.mot", "0002.mot", "0003.mot"]

@@ -5,7 +5,7 @@ import struct
 
 import numpy as np
 
-from preview.write import GifWriter
+from preview.output.registry import GifWriter
 from support.images import read_gif
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from conftest import ROOT, run_main
-from preview.glinfo import gl_info, parse_gl_strings, renderer_key, renderer_note
+from preview.checks.glinfo import gl_info, parse_gl_strings, renderer_key, renderer_note
 
 MOTION = ROOT / "assets/motions/wolf_idle.mot"
 WOLF = ROOT / "assets/skeletons/wolf.json"

@@ -12,8 +12,12 @@ import pytest
 import trimesh
 
 from conftest import ROOT, TERMINATOR, assert_one_line_error, header, run_cli, run_main, single_record
-from preview import SkeletonError, load_skeleton, parse_skeleton, read_mot
-from preview.gltf import continuous_quaternions, motion_to_gltf, save_gltf
+from preview.convert.gltf import motion_to_gltf
+from preview.convert.gltf_document import continuous_quaternions, save_gltf
+from preview.errors import SkeletonError
+from preview.mot.read import read_mot
+from preview.skeletons.loader import load_skeleton
+from preview.skeletons.schema import parse_skeleton
 from support.creature import half_weighted_creature
 from support.gltf_math import trs_matrix
 
@@ -182,7 +186,7 @@ def test_trimesh_loads_the_geometry(exported):
     (geometry,) = scene.geometry.values()
     assert len(geometry.faces) > 100 and len(geometry.vertices) > 100
     skeleton = load_skeleton(skel)
-    from preview.pose import joint_positions, local_matrices, world_matrices
+    from preview.posing.pose import joint_positions, local_matrices, world_matrices
     rest = joint_positions(world_matrices(local_matrices(np.asarray(skeleton.rest)[None]), skeleton.parents))[0]
     lo, hi = geometry.bounds
     assert np.all(rest.min(axis=0) >= lo - 1e-6) and np.all(rest.max(axis=0) <= hi + 1e-6)
@@ -244,7 +248,7 @@ def test_zero_rest_scale_is_refused():
     skeleton = parse_skeleton({"name": "t", "bones": [
         {"name": "root", "parent": None, "translation": [0, 0, 0]},
         {"name": "flat", "parent": "root", "translation": [0, 1, 0], "scale": [1, 0, 1]}]})
-    from preview.mot import Motion
+    from preview.mot.motion import Motion
     with pytest.raises(SkeletonError, match="'flat'.*zero scale"):
         motion_to_gltf(Motion(frame_count=1, loop=False), skeleton)
 
@@ -302,9 +306,9 @@ def gltf_skinned(gltf: pygltflib.GLTF2, t: float | None) -> np.ndarray:
 
 @pytest.mark.parametrize("which", ["creature", "half"])
 def test_a_model_exports_skinned_as_our_renderer_skins_it(tmp_path, which):
-    from preview.model import read_model
-    from preview.pipeline import model_skin, pose_model
-    from preview.skin import skin_vertices
+    from preview.model.read import read_model
+    from preview.posing.skin import skin_vertices
+    from preview.render.motion import model_skin, pose_model
 
     game = ASSETS / "game"
     model_file = game / "creature.md" if which == "creature" else half_weighted_creature(tmp_path)
@@ -318,7 +322,7 @@ def test_a_model_exports_skinned_as_our_renderer_skins_it(tmp_path, which):
     skin = model_skin(model, warn=None)
     size = float(np.ptp(skin.positions, axis=0).max())
     np.testing.assert_allclose(gltf_skinned(gltf, None), skin.positions, atol=1e-6 * size)     # the bind pose
-    from preview.archive import read_member
+    from preview.model.archive import read_member
 
     motion = read_mot(read_member(f"{game}/creature.dat:MOT_1"))
     frames = np.array([0, 7, 13, 33])        # the walk loops in 40 frames, its body in 20: 20 and 40 look like 0

@@ -9,7 +9,8 @@ import struct
 import pygltflib
 import pytest
 
-from preview import SkeletonError, load_skeleton
+from preview.errors import SkeletonError
+from preview.skeletons.loader import load_skeleton
 
 
 def glb(document: dict) -> bytes:

@@ -22,7 +22,10 @@ from conftest import (
     single_record,
 )
 from preview.errors import MotFormatError
-from preview.mot import Curve, Motion, fitting_games, quantum, read_mot, write_mot
+from preview.mot.layout import fitting_games
+from preview.mot.motion import Curve, Motion
+from preview.mot.read import read_mot
+from preview.mot.write import quantum, write_mot
 
 HUMANOID = ROOT / "assets" / "skeletons" / "humanoid.json"
 
@@ -285,9 +288,9 @@ def test_a_godhand_file_built_from_the_tables_dumps_like_its_okami_twin(write_fi
 
 
 def test_a_godhand_file_built_from_the_tables_renders_like_its_okami_twin():
-    from preview.pipeline import render_motion
-    from preview.render import RenderOptions
-    from preview.skeleton import load_skeleton
+    from preview.render.motion import render_motion
+    from preview.skeletons.loader import load_skeleton
+    from preview.view.options import RenderOptions
 
     skeleton = load_skeleton(HUMANOID)
     options = RenderOptions(size=(64, 64))

@@ -20,12 +20,13 @@ import pytest
 from PIL import Image
 
 from conftest import ROOT, run_cli, run_main
-from preview.compare import compare_sequences, verdict_lines, write_report
-from preview.golden import load_frames, load_meta, options_from_settings
-from preview.mot import read_mot
-from preview.pipeline import PosedMotion, figure_renderer
-from preview.render import RenderOptions
-from preview.skeleton import load_skeleton
+from preview.checks.compare import compare_sequences, verdict_lines, write_report
+from preview.checks.golden import load_frames, load_meta, options_from_settings
+from preview.mot.read import read_mot
+from preview.posing.posed import PosedMotion
+from preview.render.motion import figure_renderer
+from preview.skeletons.loader import load_skeleton
+from preview.view.options import RenderOptions
 
 GOLDEN = ROOT / "tests" / "golden"
 RESULTS = ROOT / "test-results" / "golden"

@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview.camera import screen_box
-from preview.findings import moved_bones, moved_words, skeleton_digest, view_changes
-from preview.skeleton import load_skeleton
+from preview.checks.findings import moved_bones, moved_words, skeleton_digest, view_changes
+from preview.skeletons.loader import load_skeleton
+from preview.view.camera import screen_box
 from support.motions import turned
 
 TROT = ROOT / "assets/motions/wolf_trot.mot"
@@ -207,7 +207,7 @@ class Terminal(io.StringIO):
 
 @pytest.mark.parametrize("quiet", [False, True])
 def test_check_shows_a_progress_bar_on_a_terminal_and_none_under_q(tmp_path, quiet):
-    from preview.cli import main
+    from preview.cli.main import main
 
     golden = tmp_path / "golden"
     assert run_main("check", TROT, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "32x32",
@@ -239,8 +239,8 @@ def test_more_joints_than_golden_json_keeps_are_left_out_with_a_warning(tmp_path
 
 @pytest.mark.parametrize("follow", [False, True])
 def test_a_view_comes_back_exactly_from_its_json(follow):
-    from preview.render import RenderOptions, _plan
-    from preview.render.view import pinned_view, view_record
+    from preview.view.options import RenderOptions
+    from preview.view.plan import _plan, pinned_view, view_record
     from support.synthetic import walker
 
     positions, parents, colors = walker(40, 21)

@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from preview.ground import FAR_GROUND_COLOR, GROUND_COLORS, ground_grid, horizon_ring
-from preview.render import FigureRenderer, RenderOptions
+from preview.render.stick import FigureRenderer
+from preview.view.ground import FAR_GROUND_COLOR, GROUND_COLORS, ground_grid, horizon_ring
+from preview.view.options import RenderOptions
 from support.synthetic import walker
 
 SIZE = (96, 96)
@@ -74,7 +75,7 @@ def test_without_the_horizon_floor_the_band_is_there():
 
 
 def test_the_ring_fades_to_its_haze_colour_and_still_fills_exactly_the_checkers_surround():
-    from preview.ground import HAZE_DISTANCE_OF_CHECKER, HAZE_OF_BACKGROUND, haze_color
+    from preview.view.ground import HAZE_DISTANCE_OF_CHECKER, HAZE_OF_BACKGROUND, haze_color
 
     positions, _, _ = walker(10, 21)
     ground = ground_grid(positions, -0.05)

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from preview import interrupt
-from preview.write import write_frames
+from preview.output.registry import write_frames
 
 
 @pytest.fixture

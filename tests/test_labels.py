@@ -5,8 +5,8 @@ import math
 import numpy as np
 
 from conftest import ROOT, run_main
-from preview.camera import fit_camera
-from preview.labels import TEXT, draw_labels, joint_pixels
+from preview.render.labels import TEXT, draw_labels, joint_pixels
+from preview.view.camera import fit_camera
 from support.projection import perspective, project
 
 YFOV = math.radians(35.0)

@@ -4,7 +4,7 @@ mesh's own camera sees them."""
 import numpy as np
 
 from conftest import ROOT, run_main
-from preview.labels import TEXT
+from preview.render.labels import TEXT
 from support.projection import perspective, project
 
 GAME = ROOT / "assets" / "game"
@@ -14,11 +14,12 @@ SIZE = (320, 240)
 def test_names_land_just_right_of_the_projected_joints(tmp_path):
     from PIL import Image
 
-    from preview.archive import read_member
-    from preview.model import load_model
-    from preview.mot import read_mot
-    from preview.pipeline import drawn_figure, model_renderer, pose_motion
-    from preview.render import RenderOptions
+    from preview.model.archive import read_member
+    from preview.model.read import load_model
+    from preview.mot.read import read_mot
+    from preview.posing.posed import pose_motion
+    from preview.render.motion import drawn_figure, model_renderer
+    from preview.view.options import RenderOptions
 
     still = ["render", f"{GAME}/creature.dat:0001.mot", "--model", f"{GAME}/creature.dat:0000.md",
              "--size", f"{SIZE[0]}x{SIZE[1]}", "--start", "6", "--end", "6", "--azimuth", "30", "-q"]

@@ -109,14 +109,14 @@ def test_imports_form_a_dag():
 def test_no_library_module_imports_the_command_line():
     """Only the two entry points (``python -m preview`` and the pytest plugin) reach into preview.cli."""
     library = {a for a, b in package_edges() if b.startswith("preview.cli") and not a.startswith("preview.cli")}
-    assert library <= {"preview.__main__", "preview.pytest_plugin"}, library
+    assert library <= {"preview.__main__", "preview.checks.pytest_plugin"}, library
 
 
 def test_the_command_line_is_found_as_python_resolves_it():
     edges = package_edges()
     assert ("preview.cli.main", "preview.cli.parser") in edges              # from .parser import …
-    assert ("preview.cli.commands.inspect", "preview.dumpstream") in edges  # lazy: from ... import dumpstream
-    assert ("preview.cli.batch", "preview.batch") in edges                  # from ..batch import …
+    assert ("preview.cli.commands.inspect", "preview.convert.dump_stream") in edges  # lazy: from ... import dumpstream
+    assert ("preview.cli.batch", "preview.batch.jobs") in edges                  # from ..batch import …
 
 
 @pytest.mark.parametrize("source, expected", [
@@ -158,21 +158,13 @@ def test_no_skeleton_format_imports_the_loader():
                "preview.model.bones", "preview.model.read", "preview.model.write"}
     assert formats <= set(modules())
     assert {(a, b) for a, b in edges if a in formats and b in loaders} == set()
-    # the leaf: it reads files through preview.bounded, which itself imports only the errors
-    assert {b for a, b in edges if a == "preview.skeletons.limits"} == {"preview.errors", "preview.bounded"}
-    assert {b for a, b in edges if a == "preview.bounded"} == {"preview.errors"}
+    # the leaf: it reads files through preview.inputs.bounded, which itself imports only the errors
+    assert {b for a, b in edges if a == "preview.skeletons.limits"} == {"preview.errors", "preview.inputs.bounded"}
+    assert {b for a, b in edges if a == "preview.inputs.bounded"} == {"preview.errors"}
 
 
 def test_the_gltf_export_imports_nothing_above_the_pose():
     edges = package_edges()
-    above = {"preview", "preview.pipeline", "preview.cli", "preview.figure", "preview.render",
+    above = {"preview", "preview.render.motion", "preview.cli", "preview.view.figure", "preview.render",
              "preview.skeleton", "preview.skeletons.loader"}
-    assert {b for a, b in edges if a == "preview.gltf_export"} & above == set()
-
-
-def test_only_the_render_package_imports_its_modules():
-    """Outside callers go through ``preview.render`` (and the old ``preview.mesh_render`` /
-    ``preview.antialias`` names); the GL platform module is the renderers' own."""
-    edges = package_edges()
-    outside = {(a, b) for a, b in edges if b == "preview.render.platform" and not a.startswith("preview.render")}
-    assert outside == set()
+    assert {b for a, b in edges if a == "preview.convert.gltf_document"} & above == set()

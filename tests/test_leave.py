@@ -5,7 +5,8 @@ import subprocess
 import sys
 
 from conftest import ROOT, run_cli, run_main
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 
 IDLE = ROOT / "assets/motions/wolf_idle.mot"
 

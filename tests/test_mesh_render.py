@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from conftest import assert_one_line_error, run_main
-from preview.mesh_render import MeshRenderer
-from preview.model import read_model
-from preview.mot import write_mot
-from preview.pipeline import drawn_figure, model_renderer
-from preview.pose import joint_positions, local_matrices, world_matrices
-from preview.render import RenderOptions
-from preview.render.view import SHADOW_COLOR
-from preview.skin import Skin, posed_skin_matrices, skin_vertices
+from preview.model.read import read_model
+from preview.mot.write import write_mot
+from preview.posing.pose import joint_positions, local_matrices, world_matrices
+from preview.posing.skin import Skin, posed_skin_matrices, skin_vertices
+from preview.render.mesh import MeshRenderer
+from preview.render.motion import drawn_figure, model_renderer
+from preview.view.options import RenderOptions
+from preview.view.plan import SHADOW_COLOR
 from support.creature import creature_model, creature_motions
 from support.projection import perspective, project
 
@@ -328,7 +328,7 @@ def test_a_closed_mesh_looks_the_same_with_its_back_faces_culled():
 
 @pytest.mark.parametrize("bad", [np.zeros((2, 3, 4, 4)), np.full((1, 21, 4, 4), np.nan)])
 def test_bad_matrices_are_refused_before_any_gl(bad):
-    from preview import RenderError
+    from preview.errors import RenderError
 
     _, skin, _ = creature_skin()
     with pytest.raises(RenderError):

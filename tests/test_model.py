@@ -9,17 +9,10 @@ import numpy as np
 import pytest
 
 from preview.errors import ModelFormatError, UsageError
-from preview.model import (
-    BONE,
-    MD_VERTEX,
-    WEIGHT,
-    MeshTables,
-    read_model,
-    rest_positions,
-    strip_flags,
-    write_container,
-    write_mdb,
-)
+from preview.model.bones import rest_positions
+from preview.model.layout import BONE, MD_VERTEX, WEIGHT
+from preview.model.read import read_model
+from preview.model.write import MeshTables, strip_flags, write_container, write_mdb
 from support.gamefiles import RESTART, hand_container, hand_mdb
 
 BONES = [(0.0, 1.0, 0.0, -1), (0.3, 0.5, 0.0, 0), (-0.3, 0.5, 0.0, 0), (0.0, 0.0, 0.4, 2)]

@@ -7,7 +7,7 @@ import warnings
 import pytest
 
 from preview.errors import ModelFormatError
-from preview.model import read_model
+from preview.model.read import read_model
 from support.gamefiles import hand_container, hand_mdb
 
 SIGNALLING_NAN = struct.pack("<I", 0x7F800001)     # exponent all ones, quiet bit clear, payload 1

@@ -9,7 +9,10 @@ import pytest
 
 from conftest import TERMINATOR, header, record, single_record
 from preview.errors import MotFormatError
-from preview.mot import Curve, Motion, float_to_pghalf, pghalf_to_float, quantum, read_mot, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.pghalf import float_to_pghalf, pghalf_to_float
+from preview.mot.read import read_mot
+from preview.mot.write import quantum, write_mot
 
 # --------------------------------------------------------------------------
 # pghalf
@@ -391,7 +394,7 @@ def test_bundled_roots_rest_at_the_origin_so_both_root_readings_agree(name):
     """The add-on adds a root position curve to the root's rest position; we replace it.
     With the root at the origin and unscaled, unrotated, the two give the same pose."""
     from conftest import ROOT
-    from preview.skeleton import load_skeleton
+    from preview.skeletons.loader import load_skeleton
 
     skeleton = load_skeleton(ROOT / "assets" / "skeletons" / f"{name}.json")
     (root,) = np.flatnonzero(skeleton.indices == -1)

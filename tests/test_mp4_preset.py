@@ -5,7 +5,7 @@ import re
 
 import numpy as np
 
-from preview.mp4 import Mp4Writer
+from preview.output.mp4 import Mp4Writer
 
 
 def test_the_stream_is_encoded_with_the_veryfast_preset(tmp_path):

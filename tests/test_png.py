@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from preview.png import encode_png
+from preview.output.png import encode_png
 
 
 def chunks(data: bytes):
@@ -56,7 +56,7 @@ def test_refuses_what_is_not_rgb8():
 def test_the_deflate_is_isal_where_it_is_installed():
     """isal is a dependency: the fast deflate must be the one in use (the zlib fallback is for
     platforms without its wheel), and its stream is one zlib decompresses."""
-    from preview import png
+    from preview.output import png
 
     assert png.deflate.__module__.startswith("isal")
     pixels = np.random.default_rng(3).integers(0, 4, (40, 50, 3), dtype=np.uint8) * 60

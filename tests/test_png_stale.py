@@ -7,8 +7,8 @@ import os
 import numpy as np
 import pytest
 
-from preview import encoder
-from preview.write import open_writer, write_frames
+from preview.output import process as encoder
+from preview.output.registry import open_writer, write_frames
 
 
 def frames(n, value=0):

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from preview.pose import euler_xyz_matrices, joint_positions, local_matrices, pose_channels, world_matrices
-from preview.skeleton import parse_skeleton
+from preview.posing.pose import euler_xyz_matrices, joint_positions, local_matrices, pose_channels, world_matrices
+from preview.skeletons.schema import parse_skeleton
 
 Q = math.pi / 2  # a quarter turn
 

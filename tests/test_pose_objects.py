@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from preview.figure import Figure, as_figure
-from preview.pipeline import drawn_figure
-from preview.pose import Pose
+from preview.posing.pose import Pose
+from preview.render.motion import drawn_figure
 from preview.skeletons.schema import parse_skeleton
+from preview.view.figure import Figure, as_figure
 
 
 def arm(frames=3):

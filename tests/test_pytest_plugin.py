@@ -23,9 +23,7 @@ def loaded_once():
     import hypothesis.internal.observability  # noqa: F401
     import skimage.metrics  # noqa: F401
 
-    import preview.cli  # noqa: F401
-    import preview.pipeline  # noqa: F401
-    from preview.render import FigureRenderer, load_pyrender  # noqa: F401  (the renderer's modules load lazily)
+    from preview.render.platform import load_pyrender
 
     load_pyrender("osmesa")
 
@@ -41,7 +39,7 @@ def readme_example() -> tuple[str, str, list[str]]:
 
 
 def test_the_plugin_is_registered_for_pytest():
-    assert "preview.pytest_plugin" in {e.value for e in entry_points(group="pytest11")}
+    assert "preview.checks.pytest_plugin" in {e.value for e in entry_points(group="pytest11")}
 
 
 def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pytester):

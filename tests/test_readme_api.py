@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 from support.rigs import two_skin_rig
 
 FRAMES = 12

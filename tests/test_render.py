@@ -14,10 +14,12 @@ import numpy as np
 import pytest
 
 from bench.node_renderer import NodeRenderer  # the benchmark's baseline, a cross-check of the pictures
-from preview import RenderError
-from preview import render as render_module
-from preview.render import FigureRenderer, RenderOptions, load_pyrender
+from preview.errors import RenderError
 from preview.render import base as render_base
+from preview.render.platform import load_pyrender
+from preview.render.stick import FigureRenderer
+from preview.view import plan as render_module
+from preview.view.options import RenderOptions
 from support.rendering import render_frames
 from support.synthetic import walker
 
@@ -272,7 +274,8 @@ def test_missing_osmesa_says_what_to_install():
             real_init(self, name, *args, **kwargs)
         ctypes.CDLL.__init__ = no_osmesa
         from preview import RenderError
-        from preview.render import FigureRenderer, RenderOptions
+        from preview.render.stick import FigureRenderer
+        from preview.view.options import RenderOptions
         from support.synthetic import walker
         try:
             FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32)))
@@ -290,7 +293,8 @@ def test_missing_osmesa_says_what_to_install():
 def test_a_foreign_pyopengl_platform_variable_is_overridden():
     result = run_python("""
         import os
-        from preview.render import FigureRenderer, RenderOptions
+        from preview.render.stick import FigureRenderer
+        from preview.view.options import RenderOptions
         from support.synthetic import walker
         with FigureRenderer(*walker(2, 21), options=RenderOptions(size=(32, 32))) as r:
             print(os.environ["PYOPENGL_PLATFORM"], r.render(1).shape)
@@ -305,11 +309,12 @@ def test_egl_backend_draws_the_same_picture(tmp_path):
     result = run_python(f"""
         import numpy as np
         from preview import RenderError
-        from preview.render import FigureRenderer, RenderOptions
+        from preview.render.stick import FigureRenderer
+        from preview.view.options import RenderOptions
         from support.synthetic import walker
         _, parents, colors = walker(1, 21)
         positions = np.load({str(tmp_path / "positions.npy")!r})
-        from preview.render import loaded_backend
+        from preview.render.platform import loaded_backend
         options = RenderOptions(size=(96, 96), backend="egl")
         try:
             with FigureRenderer(positions, parents, colors, options=options) as r:

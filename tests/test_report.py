@@ -91,7 +91,7 @@ def test_junit_needs_a_check_and_a_writable_place(tmp_path):
 
 
 def test_an_abbreviated_picture_option_is_refused(tmp_path, capsys):
-    from preview.cli import main
+    from preview.cli.main import main
 
     idle = ASSETS / "motions" / "wolf_idle.mot"
     golden = tmp_path / "golden"
@@ -107,7 +107,7 @@ def test_an_abbreviated_picture_option_is_refused(tmp_path, capsys):
 
 
 def test_a_picture_option_that_reaches_the_namespace_is_refused_whatever_its_spelling():
-    from preview.cli import build_parser, refuse_picture_options
+    from preview.cli.parser import build_parser, refuse_picture_options
     from preview.errors import UsageError
 
     args = build_parser().parse_args(["check", "a.mot", "--golden", "g"])

@@ -10,7 +10,7 @@ import pytest
 
 
 def test_a_single_report_records_the_golden_set_and_shard_it_is_given(tmp_path):
-    from preview.report import write_single_report
+    from preview.checks.report import write_single_report
 
     junit = tmp_path / "verdict.xml"
     run = write_single_report("walk.mot", False, "1/3 frames differ", report_dir=str(tmp_path / "r"),
@@ -23,8 +23,8 @@ def test_a_single_report_records_the_golden_set_and_shard_it_is_given(tmp_path):
 
 
 def test_a_batch_report_without_shard_or_junit_records_neither(tmp_path):
-    from preview.batch import OK, JobResult
-    from preview.report import write_batch_report
+    from preview.batch.jobs import OK, JobResult
+    from preview.checks.report import write_batch_report
 
     report = tmp_path / "r"
     jobs = [SimpleNamespace(report=str(report / "a"), golden="g/a"), SimpleNamespace(report=str(report / "b"),
@@ -43,6 +43,6 @@ def test_the_command_line_says_where_in_one_place():
     args = argparse.Namespace(report="check-report", golden="g", junit=None, shard="1/2")
     assert report_place(args) == {"report_dir": "check-report", "golden": "g", "junit": None, "shard": "1/2"}
     with pytest.raises(TypeError):                      # the library no longer takes the Namespace
-        from preview.report import write_single_report
+        from preview.checks.report import write_single_report
 
         write_single_report(args, True, "ok")

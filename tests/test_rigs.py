@@ -1,7 +1,7 @@
 """Rigs as other tools write them: glTF scene graphs above the skin, several skins, Z-up and centimetre rigs.
 
 Every expected position comes from an independent scene-graph product computed here (plain numpy over the
-glTF node tree, quaternions turned into matrices by the textbook formula), never from preview.pose.
+glTF node tree, quaternions turned into matrices by the textbook formula), never from preview.posing.pose.
 """
 
 from __future__ import annotations
@@ -13,11 +13,12 @@ import pygltflib
 import pytest
 
 from conftest import ROOT, TERMINATOR, assert_one_line_error, header, run_main
-from preview import load_skeleton, parse_skeleton
-from preview.gltf import motion_to_gltf
-from preview.mot import Motion
-from preview.pipeline import pose_motion
-from preview.skeleton import NO_INDEX
+from preview.convert.gltf import motion_to_gltf
+from preview.mot.motion import Motion
+from preview.posing.posed import pose_motion
+from preview.skeletons.limits import NO_INDEX
+from preview.skeletons.loader import load_skeleton
+from preview.skeletons.schema import parse_skeleton
 from support.gltf_math import trs_matrix
 from support.rigs import mixamo_rig, quat_axis, sheared_rig, two_skin_rig
 
@@ -321,7 +322,7 @@ def test_sides_of_nameless_bones_come_from_mirror_pairs(tmp_path):
     assert [sides[f"node{i}"] for i in (4, 5, 7, 8)] == ["left", "left", "right", "right"]
     assert [sides[f"node{i}"] for i in (1, 2, 3)] == ["centre"] * 3              # on the plane, or unpaired
     assert x[skeleton.names.index("node4")] > 0                 # facing +Z (the toes point there): left is +X
-    from preview.skeleton import SIDE_COLORS
+    from preview.skeletons.skeleton import SIDE_COLORS
     assert tuple(skeleton.colors[skeleton.names.index("node8")]) == SIDE_COLORS["right"]
     again = parse_skeleton(skeleton.to_json())
     assert again.sides == skeleton.sides

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
-from preview.mot import Curve, Motion, write_mot
+from preview.mot.motion import Curve, Motion
+from preview.mot.write import write_mot
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
@@ -97,8 +98,8 @@ def test_interrupt_leaves_earlier_output_and_no_temporary_file(tmp_path, sig, st
 
 
 def test_full_disk_midway_is_one_line_and_leaves_nothing_behind(tmp_path, monkeypatch, capsys):
-    from preview import write
-    from preview.cli import main
+    from preview.cli.main import main
+    from preview.output import registry as write
 
     calls = {"n": 0}
     original = write.GifWriter.add
@@ -120,9 +121,9 @@ def test_full_disk_midway_is_one_line_and_leaves_nothing_behind(tmp_path, monkey
 
 
 def test_a_render_failure_midway_leaves_nothing_behind(tmp_path, monkeypatch, capsys):
-    from preview.cli import main
+    from preview.cli.main import main
     from preview.errors import RenderError
-    from preview.render import FigureRenderer
+    from preview.render.stick import FigureRenderer
 
     original = FigureRenderer._draw       # the GL step of render() and frames()
 

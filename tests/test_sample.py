@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from preview.mot import Curve, Motion
-from preview.sample import frame_times, hermite, sample_channels, sample_curve
+from preview.mot.motion import Curve, Motion
+from preview.posing.sample import frame_times, hermite, sample_channels, sample_curve
 
 
 def direct(t, p0, m1_0, p1, m0_1):

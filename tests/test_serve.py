@@ -16,7 +16,7 @@ from PIL import Image
 from test_report import CHROMIUM, chromium
 
 from preview.errors import UsageError
-from preview.serve import LatestPage
+from preview.watch.serve import LatestPage
 
 
 def picture(path, width, height, colour):

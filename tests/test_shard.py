@@ -9,8 +9,8 @@ import xml.etree.ElementTree as ET
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_cli, run_main
+from preview.batch.shard import parse_shard, shard_motions
 from preview.errors import UsageError
-from preview.shard import parse_shard, shard_motions
 from support.motions import turned_neck
 
 ASSETS = ROOT / "assets"
@@ -101,7 +101,7 @@ def test_a_shard_renders_only_its_motions_laid_out_as_a_batch(tmp_path):
 
 
 def test_a_bad_shard_stops_the_command_before_any_work(tmp_path, capsys):
-    from preview.cli import main
+    from preview.cli.main import main
 
     trot = ASSETS / "motions" / "wolf_trot.mot"
     with pytest.raises(SystemExit) as exit_:

@@ -14,19 +14,14 @@ import numpy as np
 import pytest
 
 from preview.errors import SkeletonError
-from preview.pose import joint_positions, local_matrices, world_matrices
-from preview.skeleton import (
-    MAX_BONES,
-    MAX_FILE_BYTES,
-    NO_INDEX,
-    SIDE_COLORS,
-    guess_side,
-    load_skeleton,
-    parse_skeleton,
-)
+from preview.posing.pose import joint_positions, local_matrices, world_matrices
+from preview.skeletons.limits import MAX_BONES, MAX_FILE_BYTES, NO_INDEX
+from preview.skeletons.loader import load_skeleton
+from preview.skeletons.schema import parse_skeleton
+from preview.skeletons.skeleton import SIDE_COLORS, guess_side
 
 ROOT = Path(__file__).resolve().parent.parent
-SCHEMA = ROOT / "preview" / "skeleton.schema.json"
+SCHEMA = ROOT / "preview" / "skeletons" / "skeleton.schema.json"
 ASSETS = ROOT / "assets" / "skeletons"
 
 EXAMPLE = """{"name": "wolf",

@@ -11,9 +11,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from conftest import TERMINATOR, assert_one_line_error, header, run_main, single_record
-from preview import SkeletonError, load_skeleton
-from preview.bvh import parse_bvh
-from preview.skeleton import NO_INDEX
+from preview.errors import SkeletonError
+from preview.skeletons.bvh import parse_bvh
+from preview.skeletons.limits import NO_INDEX
+from preview.skeletons.loader import load_skeleton
 
 # A hand-written hierarchy in the layout motion-capture tools write, with a name that has
 # spaces, a brace at the end of a line, blank lines, CRLF line ends and a MOTION section.
@@ -346,7 +347,7 @@ def test_a_rig_likely_in_the_wrong_units_or_axis_gets_a_hint(tmp_path):
     load_skeleton(lying, warn=said.append)
     assert len(said) == 1 and "lies along the ground (0.05 high, 1.7 along Z)" in said[0] and "--up z" in said[0]
     said.clear()
-    from preview.pose import Pose
+    from preview.posing.pose import Pose
 
     upright = Pose.rest(load_skeleton(lying, up="z", warn=said.append)).joints()[0]
     assert said == [] and math.isclose(np.ptp(upright[:, 1]), 1.7)

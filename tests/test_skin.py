@@ -5,11 +5,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from preview.model import read_model
-from preview.pipeline import motion_pose
-from preview.pose import local_matrices, world_matrices
-from preview.skeleton import parse_skeleton
-from preview.skin import (
+from preview.model.read import read_model
+from preview.posing.pose import local_matrices, world_matrices
+from preview.posing.posed import motion_pose
+from preview.posing.skin import (
     ROOT,
     Skin,
     bind_matrices,
@@ -21,6 +20,7 @@ from preview.skin import (
     skinned_bounds,
     vertex_normals,
 )
+from preview.skeletons.schema import parse_skeleton
 from support.creature import creature_model, creature_motions
 
 
@@ -30,7 +30,7 @@ def creature():
 
 
 def mesh(positions, triangles=((0, 1, 2),), joints=None, weights=None, colors=None):
-    """A mesh with the attributes preview.model.ModelMesh has."""
+    """A mesh with the attributes preview.model.read.ModelMesh has."""
     return SimpleNamespace(positions=np.asarray(positions, float), triangles=np.asarray(triangles),
                            colors=colors, joints=None if joints is None else np.asarray(joints),
                            weights=None if weights is None else np.asarray(weights, float), texture=0)
@@ -199,7 +199,7 @@ def test_vertex_normals_of_many_frames_at_once():
 
 
 def test_bounds_are_the_extremes_of_every_frame(monkeypatch):
-    import preview.skin as skin_module
+    import preview.posing.skin as skin_module
 
     rng = np.random.default_rng(4)
     J, V, F = 5, 40, 9

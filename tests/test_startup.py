@@ -14,7 +14,7 @@ TROT = ROOT / "assets/motions/wolf_trot.mot"
 def test_a_render_without_a_terminal_imports_no_progress_bar_no_multiprocessing_and_no_server(tmp_path):
     # tqdm only for a bar that shows, multiprocessing only for an output worth a second process,
     # http.server only for watch --serve; none of them is imported by pyrender, trimesh or numpy.
-    code = ("import sys; from preview.cli import main; code = main(sys.argv[1:]);"
+    code = ("import sys; from preview.cli.main import main; code = main(sys.argv[1:]);"
             "unused = sorted({m.split('.')[0] for m in sys.modules} & {'tqdm', 'multiprocessing', 'http'});"
             "print('UNUSED', unused, code, file=sys.stderr)")
     proc = subprocess.run([sys.executable, "-c", code, str(TROT), "--skeleton", str(WOLF), "-o",

@@ -4,7 +4,7 @@ The reference below is the planning as it was done on the whole (F, B, 3) array
 (camera fit and follow over every joint, clip planes from every joint's depth,
 floor under the lowest sphere, radii from median bone lengths), kept here as an
 independent computation; the library now reads the joints only through
-``preview.summary`` and ``preview.camera.Reach``.
+``preview.view.summary`` and ``preview.view.camera.Reach``.
 """
 
 import math
@@ -14,16 +14,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from preview import camera as cam
-from preview import follow_camera as fc
-from preview import load_skeleton, read_mot
-from preview.figure import Figure, JointFrames, figure_size
-from preview.ground import ground_grid, horizon_ring
-from preview.mot import Curve, Motion
-from preview.pipeline import PosedMotion, _drawn_bones, checked_poses, drawn_figure, pose_motion
-from preview.render import RenderOptions, _plan
-from preview.render.view import HORIZON_CHECKER_MARGIN, _horizon_reach, view_summary
-from preview.summary import summarise
+from preview.mot.motion import Curve, Motion
+from preview.mot.read import read_mot
+from preview.posing.posed import PosedMotion, checked_poses, pose_motion
+from preview.render.motion import _drawn_bones, drawn_figure
+from preview.skeletons.loader import load_skeleton
+from preview.view import camera as cam
+from preview.view import follow_path as fc
+from preview.view.figure import Figure, JointFrames, figure_size
+from preview.view.ground import ground_grid, horizon_ring
+from preview.view.options import RenderOptions
+from preview.view.plan import HORIZON_CHECKER_MARGIN, _horizon_reach, _plan, view_summary
+from preview.view.summary import summarise
 from support.chains import chain as chain_file
 from support.projection import clip_planes
 from support.synthetic import walker
@@ -215,7 +217,7 @@ def test_median_bone_lengths_survive_chunking_when_lengths_change():
 def test_median_bone_lengths_of_a_motion_beyond_the_budget_come_from_a_sample(monkeypatch):
     """Past the budget every other kept frame goes: a rigid bone keeps its length to rounding, a
     stretching one gets the median of evenly spaced frames."""
-    monkeypatch.setattr("preview.summary.LENGTHS_BUDGET", 100)
+    monkeypatch.setattr("preview.view.summary.LENGTHS_BUDGET", 100)
     frames = 1000
     t = np.arange(frames)
     positions = np.zeros((frames, 3, 3))
@@ -271,7 +273,7 @@ def test_planning_memory_is_flat_in_the_frame_count(monkeypatch):
     """400 and then 1 600 frames of a 129-bone chain, posed 100 frames at a time: the 1 200 frames more
     would be 3.5 MiB of joints (3 096 bytes a frame); the peak grows only by the O(F) reductions
     (about 150 bytes a frame)."""
-    monkeypatch.setattr("preview.summary.LENGTHS_BUDGET", 2**14)     # as a long motion meets the real one
+    monkeypatch.setattr("preview.view.summary.LENGTHS_BUDGET", 2**14)     # as a long motion meets the real one
     bones = 129
     small, large = planning_peak(400, bones, 100), planning_peak(1600, bones, 100)
     assert large - small < 0.25 * 1200 * bones * 24, f"{(large - small) / 2**20:.1f} MiB more"
@@ -280,7 +282,7 @@ def test_planning_memory_is_flat_in_the_frame_count(monkeypatch):
 def test_a_renderer_fed_chunk_by_chunk_draws_the_pictures_of_the_whole_array():
     """The stick-figure renderer reading a PosedMotion 5 frames at a time (palette-style jumps included)
     draws exactly what it draws from the joints held whole."""
-    from preview.pipeline import figure_renderer
+    from preview.render.motion import figure_renderer
 
     motion, skeleton = asset("wolf_trot.mot", "wolf.json")
     times = np.arange(0, 24, 1.5)

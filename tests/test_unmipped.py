@@ -4,9 +4,10 @@ pictures as pyrender's mipmapped upload, without the mipmap levels."""
 import numpy as np
 import pytest
 
-from preview.render import FigureRenderer, RenderOptions
 from preview.render import base as render_base
 from preview.render.compat import texture_id, unmipped_texture
+from preview.render.stick import FigureRenderer
+from preview.view.options import RenderOptions
 from support.synthetic import walker
 
 

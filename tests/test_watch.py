@@ -17,7 +17,7 @@ import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
 from preview.errors import MotFormatError
-from preview.watch import file_events, located, settle, signatures, still_for, watch_inputs
+from preview.watch.loop import file_events, located, settle, signatures, still_for, watch_inputs
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
@@ -181,7 +181,7 @@ def test_a_failure_on_a_file_the_writer_finishes_meanwhile_is_not_reported(tmp_p
 
 
 def test_a_failure_on_a_file_that_stays_broken_is_reported_after_the_hold(tmp_path, monkeypatch):
-    import preview.watch
+    import preview.watch.loop
 
     inputs = inputs_of(tmp_path, a_mot=b"cut")
     motion = tmp_path / "a.mot"
@@ -191,7 +191,7 @@ def test_a_failure_on_a_file_that_stays_broken_is_reported_after_the_hold(tmp_pa
         waits.append(quiet_s)
         return settle(files, quiet_s)
 
-    monkeypatch.setattr(preview.watch, "settle", settle_recorded)
+    monkeypatch.setattr(preview.watch.loop, "settle", settle_recorded)
     seen = []
     watch_inputs(inputs, lambda: broken(motion), seen.append, settle_s=0, hold_s=0.2, events=iter([set()]))
     assert [r.ok for r in seen] == [False]
@@ -225,7 +225,7 @@ def test_file_events_name_the_watched_files_replaced_or_rewritten_and_nothing_el
 def watch_main(tmp_path, monkeypatch, *args, changes=()):
     """``mot-preview watch ARGS`` in this process, its file events the callables ``changes`` (each
     changes the files, then is one event), then the watch ends."""
-    import preview.watch
+    import preview.watch.loop
 
     def events(files):
         yield set()
@@ -233,7 +233,7 @@ def watch_main(tmp_path, monkeypatch, *args, changes=()):
             change()
             yield {"changed"}
 
-    monkeypatch.setattr(preview.watch, "file_events", events)
+    monkeypatch.setattr(preview.watch.loop, "file_events", events)
     return run_main("watch", *args, cwd=tmp_path)
 
 
@@ -288,7 +288,8 @@ def test_a_directory_removed_under_the_watch_is_said(tmp_path, monkeypatch):
 
 
 def test_a_render_s_warnings_are_said_once_while_they_stay_the_same(tmp_path, monkeypatch):
-    from preview.mot import Curve, Motion, write_mot
+    from preview.mot.motion import Curve, Motion
+    from preview.mot.write import write_mot
 
     def stray(keys):              # a curve for bone 99, which the wolf lacks: a warning each render
         return write_mot(Motion(keys, True, [Curve.make(99, "full", "rotation.y", list(range(keys)), [0] * keys)]))
@@ -305,7 +306,7 @@ def test_a_render_s_warnings_are_said_once_while_they_stay_the_same(tmp_path, mo
 
 
 def test_a_large_output_finds_its_encoding_process_started_and_none_is_left(tmp_path, monkeypatch):
-    from preview import encoder
+    from preview.output import process as encoder
 
     monkeypatch.setattr(encoder, "MIN_PIXELS", 1)             # every output worth a second process
     made = []

@@ -9,7 +9,7 @@ import struct
 import pytest
 
 from preview.errors import OutputError
-from preview.webp import end_last_frame_at
+from preview.output.webp import end_last_frame_at
 
 
 def chunk(fourcc: bytes, payload: bytes) -> bytes:
@@ -79,8 +79,8 @@ def test_an_ffmpeg_that_cannot_start_is_one_error_naming_the_output_and_leaves_n
     """imageio-ffmpeg raises RuntimeError when it finds no ffmpeg binary; both ffmpeg kinds say so."""
     import numpy as np
 
-    from preview import ffmpeg
-    from preview.write import open_writer, write_frames
+    from preview.output import ffmpeg
+    from preview.output.registry import open_writer, write_frames
 
     def missing(*args, **kwargs):
         raise RuntimeError("No ffmpeg exe could be found. Install ffmpeg on your system.")

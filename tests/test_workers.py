@@ -23,7 +23,7 @@ def run(pool, jobs) -> list[list[str]]:
 
 
 def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_for_another():
-    from preview import workers
+    from preview.batch import workers
 
     first = workers._server_backend or "osmesa"      # this process's server, or the one about to start
     other = "egl" if first == "osmesa" else "osmesa"
@@ -44,7 +44,7 @@ def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_fo
 def test_the_server_outlives_the_signals_a_group_gets():
     """Ctrl-C or a cancelled CI job signals the whole group, the forkserver too. It must go on until
     the batch's own process is done: the batch learns of its workers' ends through it."""
-    from preview import workers
+    from preview.batch import workers
 
     backend = workers._server_backend or "osmesa"
     with workers.Pool(1, backend) as pool:
@@ -58,7 +58,7 @@ def test_the_server_outlives_the_signals_a_group_gets():
 
 def test_a_worker_has_the_environment_of_its_start_not_of_the_servers(monkeypatch):
     """As a spawned worker would: a variable set (or removed) after the server started is seen so."""
-    from preview import workers
+    from preview.batch import workers
 
     backend = workers._server_backend or "osmesa"
     with workers.Pool(1, backend) as pool:       # the server is started by now
@@ -74,7 +74,7 @@ def test_a_worker_has_the_environment_of_its_start_not_of_the_servers(monkeypatc
 def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawned(monkeypatch, caplog):
     from multiprocessing import forkserver
 
-    from preview import workers
+    from preview.batch import workers
 
     backend = workers._server_backend or "osmesa"
 
@@ -115,7 +115,8 @@ def test_workers_and_their_server_start_with_the_stop_signals_blocked_and_unbloc
     that process has its handler (or ignores it): never a KeyboardInterrupt traceback from its start-up."""
     import contextlib
 
-    from preview import interrupt, workers
+    from preview import interrupt
+    from preview.batch import workers
     from support.workerprobe import blocked_signals
 
     seen, real = [], workers._server_environment

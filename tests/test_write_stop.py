@@ -8,7 +8,7 @@ import threading
 import numpy as np
 import pytest
 
-from preview import write
+from preview.output import registry as write
 
 
 class LosesTheEnd(queue.Queue):

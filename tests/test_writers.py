@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from conftest import ROOT, assert_one_line_error, run_main
-from preview import write
 from preview.errors import OutputError
-from preview.write import WRITERS, Writer, check_output_fits, open_writer, write_frames
+from preview.output import registry as write
+from preview.output import writer as writer_contract
+from preview.output.registry import WRITERS, check_output_fits, open_writer, write_frames
+from preview.output.writer import Writer
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
@@ -109,7 +111,7 @@ def test_an_odd_size_is_noted_only_for_mp4():
 
 def test_a_huge_contact_sheet_is_refused_before_rendering(tmp_path):
     # 16 tiles of 8192²: a 32 800 × 32 900 picture, 4 GiB as a Pillow image.
-    assert WRITERS["sheet"].held_bytes(8192, 8192, 16) > write.MAX_BUFFERED_BYTES
+    assert WRITERS["sheet"].held_bytes(8192, 8192, 16) > writer_contract.MAX_BUFFERED_BYTES
     proc = run_main(TROT, "--skeleton", WOLF, "-o", tmp_path / "s.png", "--sheet", "16", "--size", "8192x8192",
                     "-q")
     assert_one_line_error(proc, "s.png", "contact sheet of 16 tiles of 8192×8192", "GiB", "--sheet")
@@ -119,7 +121,7 @@ def test_a_huge_contact_sheet_is_refused_before_rendering(tmp_path):
 MEASURE = """
 import sys
 import numpy as np
-from preview.write import open_writer, WRITERS
+from preview.output.registry import open_writer, WRITERS
 
 kind, size, n, target = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), sys.argv[4]
 

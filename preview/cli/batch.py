@@ -1,4 +1,4 @@
-"""Several motions in one command, as the command line runs them (preview.batch holds the jobs).
+"""Several motions in one command, as the command line runs them (preview.batch.jobs holds the jobs).
 
     motions ──job_arguments──▶ one job each ──run_job (here, or --jobs N workers)──▶ one summary line each
 
@@ -11,14 +11,14 @@ import argparse
 import os
 import sys
 
-from ..batch import ERROR, FAIL, OK, JobResult, job_arguments, run_job
-from ..errors import UsageError
-from .common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
-from .parser import refuse_picture_options
+from preview.batch.jobs import ERROR, FAIL, OK, JobResult, job_arguments, run_job
+from preview.cli.common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
+from preview.cli.parser import refuse_picture_options
+from preview.errors import UsageError
 
 
 def batch_jobs(args: argparse.Namespace, work) -> list[argparse.Namespace]:
-    """:func:`preview.batch.job_arguments`, each job told what to do: ``work``, a module-level function
+    """:func:`preview.batch.jobs.job_arguments`, each job told what to do: ``work``, a module-level function
     of one job's arguments returning its :class:`JobResult` (a worker process finds it by name)."""
     jobs = job_arguments(args)
     for job in jobs:
@@ -43,7 +43,7 @@ def run_batch(args: argparse.Namespace, work) -> int:
     made = args.command == "render" and not os.path.isdir(args.output)
     jobs = batch_jobs(args, work)
     if getattr(args, "shard", None):
-        from ..shard import shard_jobs
+        from preview.batch.shard import shard_jobs
 
         jobs = shard_jobs(jobs, args.shard)
     try:
@@ -68,8 +68,8 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
             results.append(run_job(job))
             print(results[-1].line(), flush=True)
     else:
-        from .. import interrupt
-        from ..workers import Pool
+        from preview import interrupt
+        from preview.batch.workers import Pool
 
         done: dict[int, JobResult] = {}
         pool = Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,))
@@ -90,7 +90,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
             results.append(done[len(results)])
             print(results[-1].line(), flush=True)
     if args.command == "check" and not args.update:
-        from ..report import write_batch_report
+        from preview.checks.report import write_batch_report
 
         write_batch_report(jobs, results, **report_place(args))
     counts = {status: sum(r.status == status for r in results) for status in (OK, FAIL, ERROR)}

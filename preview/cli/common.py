@@ -12,11 +12,12 @@ import sys
 
 import numpy as np
 
-from ..errors import MotFormatError, PreviewError, UsageError
-from ..log import logger
-from ..log import warn as log_warn
-from ..mot import Motion, read_mot
-from ..oserror import describe, one_line
+from preview.errors import MotFormatError, PreviewError, UsageError
+from preview.log import logger
+from preview.log import warn as log_warn
+from preview.mot.motion import Motion
+from preview.mot.read import read_mot
+from preview.oserror import describe, one_line
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -110,10 +111,10 @@ def load_motion(path: str, args) -> Motion:
     A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it, but not limited to
     the 254 curves a file holds;
     ``ARCHIVE.dat:MEMBER`` is read out of the archive."""
-    from ..archive import is_archive_path, is_member_spec, read_member
+    from preview.model.archive import is_archive_path, is_member_spec, read_member
 
     if path.lower().endswith(".bvh"):
-        from ..encode import encode_bvh_file
+        from preview.convert.encode import encode_bvh_file
 
         return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
                                positions=getattr(args, "bvh_positions", None), written=False).motion
@@ -142,8 +143,8 @@ def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, ent
 
     ``drawn``: for a picture, so at least one bone must be drawn.
     """
-    from ..errors import SkeletonError
-    from ..skeleton import is_game_model_name, load_skeleton
+    from preview.errors import SkeletonError
+    from preview.skeletons.loader import is_game_model_name, load_skeleton
 
     if entry is _FROM_ARGS:
         entry = getattr(args, "entry", None)
@@ -161,7 +162,7 @@ def parse_size(text) -> tuple[int, int]:
     """``"640x480"`` → (640, 480); checked against the renderer's limits before anything is allocated.
 
     A ``(width, height)`` tuple (the parser's default is RenderOptions.size itself) is checked the same way."""
-    from ..render import check_size
+    from preview.view.options import check_size
 
     if isinstance(text, tuple):
         w, h = text
@@ -185,10 +186,9 @@ OPTION_OF = {"azimuth": "--azimuth", "elevation": "--elevation", "distance": "--
 def render_options(args):
     """RenderOptions from the command line (camera, size, backend, ground); a number out of range is
     a UsageError naming its option; without --azimuth, a model is seen from its three-quarter view
-    (:func:`preview.render.options.default_azimuth`)."""
-    from ..errors import RenderError
-    from ..render import RenderOptions
-    from ..render.options import default_azimuth
+    (:func:`preview.view.options.default_azimuth`)."""
+    from preview.errors import RenderError
+    from preview.view.options import RenderOptions, default_azimuth
 
     azimuth = default_azimuth(bool(getattr(args, "model", None))) if args.azimuth is None else args.azimuth
     try:
@@ -208,8 +208,8 @@ def selected_times(motion: Motion, args):
     """The motion frames the output shows, from --start/--end/--fps/--speed; each checked for range,
     and a --start or --end outside the motion's frames 0..N-1 is refused (a single pose is held: any
     frame shows it)."""
-    from ..mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
-    from ..sample import frame_times
+    from preview.mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
+    from preview.posing.sample import frame_times
 
     frames = (-MAX_FRAMES, MAX_FRAMES)
     for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE),
@@ -257,7 +257,7 @@ def archive_model_default(args, *, as_skeleton: bool = False) -> str:
     adds."""
     if args.skeleton or getattr(args, "model", None):
         return ""
-    from ..archive import is_archive_path, is_member_spec, model_spec, split_member_spec
+    from preview.model.archive import is_archive_path, is_member_spec, model_spec, split_member_spec
 
     def archive_of(motion: str) -> str | None:
         return motion if is_archive_path(motion) else split_member_spec(motion)[0] if is_member_spec(motion) else None
@@ -299,13 +299,13 @@ def load_drawn(args):
         return load_skeleton_arg(args.skeleton, args.index_map, args, drawn=True), None
     from dataclasses import replace
 
-    from ..model import load_model
+    from preview.model.read import load_model
 
     model = load_model(args.model, entry=entry, ps2=getattr(args, "ps2", False))
     for line in model.warnings:
         warn(f"{args.model}: {line}")
     if args.skeleton:
-        from ..skeleton import is_game_model_name
+        from preview.skeletons.loader import is_game_model_name
 
         # --entry picks the model's entry; it picks the skeleton's only when that is a game model too.
         game = is_game_model_name(args.skeleton)
@@ -342,9 +342,9 @@ def parse_frames(text: str) -> list[float]:
 
 
 def check_file_beside(path: str, made: str, kind: str, inputs=()) -> None:
-    """:func:`preview.write.check_output_path` for a file (``--junit``) that may lie directly in ``made``,
+    """:func:`preview.output.registry.check_output_path` for a file (``--junit``) that may lie directly in ``made``,
     a directory the command makes before it writes the file (``--report``, ``report merge -o``)."""
-    from ..write import check_output_path
+    from preview.output.registry import check_output_path
 
     inside = os.path.abspath(os.path.dirname(os.path.abspath(path))) == os.path.abspath(made)
     if inside and not os.path.isdir(made):
@@ -355,14 +355,14 @@ def check_file_beside(path: str, made: str, kind: str, inputs=()) -> None:
 
 def report_place(args) -> dict:
     """Where a check's run report goes and what it records, from the command line: the keywords of
-    preview.report's write_single_report and write_batch_report."""
+    preview.checks.report's write_single_report and write_batch_report."""
     return {"report_dir": args.report, "golden": args.golden, "junit": getattr(args, "junit", None),
             "shard": getattr(args, "shard", None)}
 
 
 def load_archive_arg(path: str):
     """An archive a command was given, its tolerated problems said as warnings."""
-    from ..archive import load_archive
+    from preview.model.archive import load_archive
 
     archive = load_archive(path)
     for line in archive.warnings:

@@ -12,11 +12,11 @@ import difflib
 import os
 import sys
 
-from ..errors import PreviewError
-from ..oserror import one_line
-from .commands import archive, check, encode, export, inspect, render, report, skeleton, watch
-from .common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, failure_line, printing_warnings
-from .parser import SUBCOMMANDS, build_parser
+from preview.cli.commands import archive, check, encode, export, inspect, render, report, skeleton, watch
+from preview.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, failure_line, printing_warnings
+from preview.cli.parser import SUBCOMMANDS, build_parser
+from preview.errors import PreviewError
+from preview.oserror import one_line
 
 #: The parser's ``func`` names → the functions that run them.
 COMMANDS = {f.__name__: f for f in (
@@ -57,7 +57,7 @@ def unrecognized(parser: argparse.ArgumentParser, extras: list[str]) -> None:
 
 
 def main(argv=None) -> int:
-    from .. import interrupt
+    from preview import interrupt
 
     argv = list(sys.argv[1:] if argv is None else argv)
     # SIGTERM (a CI job cancelled, `kill`) cleans up like Ctrl-C does, at any moment (preview.interrupt).

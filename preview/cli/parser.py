@@ -3,10 +3,10 @@
 Only options and their help live here; a sub-command names its function by
 ``func`` (a key of :data:`preview.cli.main.COMMANDS`), so this module imports no
 command. Every default is the library's own object, taken from its one home:
-the picture's from :class:`preview.render.RenderOptions` (a light module: no GL
+the picture's from :class:`preview.view.options.RenderOptions` (a light module: no GL
 until a frame is drawn), the backends from preview.render, the comparison's from
-preview.compare, the output rate from preview.mot.FPS, the encoder's from
-preview.encode.
+preview.checks.compare, the output rate from preview.mot.layout.FPS, the encoder's from
+preview.convert.encode.
 """
 
 from __future__ import annotations
@@ -14,13 +14,13 @@ from __future__ import annotations
 import argparse
 import os
 
-from .. import __version__
-from ..errors import UsageError
-from ..mot import FPS, GAMES
-from ..render import BACKENDS, RenderOptions
-from ..render.options import MODEL_AZIMUTH
-from ..write import FORMATS
-from .common import PICTURE_OPTIONS, PROG
+from preview import __version__
+from preview.cli.common import PICTURE_OPTIONS, PROG
+from preview.errors import UsageError
+from preview.mot.layout import FPS, GAMES
+from preview.output.registry import FORMATS
+from preview.render.platform import BACKENDS
+from preview.view.options import MODEL_AZIMUTH, RenderOptions
 
 SUBCOMMANDS = {}
 
@@ -101,7 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     def jobs_arg(p):
         p.add_argument("--jobs", type=int, default=1, metavar="N",
                        help="with several motions, work on N of them at once, each in its own process (default 1)")
-        from ..shard import shard_argument
+        from preview.batch.shard import shard_argument
 
         p.add_argument("--shard", metavar="K/N", type=shard_argument,
                        help="work only on shard K of N of the motions (round-robin over their sorted file stems), "
@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
         bvh_positions_arg(p)
 
     def bvh_positions_arg(p):
-        from ..encode import POSITION_MODES
+        from preview.convert.encode import POSITION_MODES
 
         p.add_argument("--bvh-positions", choices=POSITION_MODES,
                        help="a .bvh motion's position channels: added to the joint's OFFSET (as three.js reads "
@@ -170,8 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     motion_args(p, several=True)
     output_args(p)
 
-    from ..serve import DEFAULT_PORT
-    from ..watch import SETTLE_S
+    from preview.watch.loop import SETTLE_S
+    from preview.watch.serve import DEFAULT_PORT
     p = command("watch", "cmd_watch", "render a motion, then again whenever the motion, the skeleton or the model "
                                     "changes (a process that stays: no start-up after the first)")
     motion_args(p)
@@ -205,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--accept-failing", action="store_true",
                    help="after reviewing the last report: copy its failing frames' actual pictures into the "
                         "golden sets, without rendering anything")
-    from ..compare import DEFAULT_MAX_SHARE, DEFAULT_MIN_SSIM, DEFAULT_TOLERANCE
+    from preview.checks.compare import DEFAULT_MAX_SHARE, DEFAULT_MIN_SSIM, DEFAULT_TOLERANCE
     p.add_argument("--tolerance", type=int, default=DEFAULT_TOLERANCE, metavar="LEVELS",
                    help=f"per-channel difference (0-255) that still counts as equal (default {DEFAULT_TOLERANCE})")
     p.add_argument("--max-share", type=float, default=DEFAULT_MAX_SHARE, metavar="FRACTION",
@@ -247,7 +247,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", metavar="PATH", help="out.glb (binary glTF; .gltf writes JSON)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary line")
 
-    from ..encode import DEFAULT_MAX_ERROR, FAMILIES
+    from preview.convert.encode import DEFAULT_MAX_ERROR, FAMILIES
     p = command("encode", "cmd_encode", "turn a BVH's motion into a .mot (and the index map beside it)")
     p.add_argument("input", help="the .bvh file (hierarchy and MOTION section)")
     p.add_argument("-o", "--output", required=True, metavar="OUT.mot",

@@ -14,12 +14,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import ModelFormatError, UsageError
-from ..skeletons.limits import MAX_REST
-from ..skeletons.schema import parse_skeleton
-from ..skeletons.skeleton import Skeleton
-from .bones import skeleton_document
-from .layout import (
+from preview.errors import ModelFormatError, UsageError
+from preview.model.bones import skeleton_document
+from preview.model.layout import (
     BONE,
     COLOR,
     COLOR_SCALE,
@@ -44,6 +41,9 @@ from .layout import (
     WEIGHT_SCALE,
     known_part,
 )
+from preview.skeletons.limits import MAX_REST
+from preview.skeletons.schema import parse_skeleton
+from preview.skeletons.skeleton import Skeleton
 
 # Tables of one file may point at the same bytes; nothing forbids it, but a
 # hostile file of 65 535 mesh offsets all naming one large mesh would decode it
@@ -73,7 +73,7 @@ class ModelMesh:
     ``names`` order, not raw MDB indices), −1 for an unused slot.
     ``weights``: (V, 3) float32 as stored, 0 where ``joints`` is −1; skinning
     divides them by their sum and leaves a vertex whose weights are all zero
-    at rest (:func:`preview.skin.normalized_weights`).
+    at rest (:func:`preview.posing.skin.normalized_weights`).
     ``texture``: the mesh header's texture index (informational; not drawn).
     ``uvs``: (V, 2) float32 texture coordinates (u, v), the image's top-left
     corner (0, 0) and v running down it, as glTF has them; None when the
@@ -171,8 +171,15 @@ def load_model_skeleton(spec: str, *, entry: int | None = None, warn: Callable[[
 def read_model_bytes(spec) -> tuple[bytes, str]:
     """The bytes of a model file or archive member and the name it gives the model (the file's stem,
     ``<archive stem>_<member stem>`` for a member); an unreadable file is a ModelFormatError.
-    A whole archive stands for its one model member (:func:`preview.archive.model_member`)."""
-    from ..archive import is_archive_path, is_member_spec, load_archive, model_member, open_member, split_member_spec
+    A whole archive stands for its one model member (:func:`preview.model.archive.model_member`)."""
+    from preview.model.archive import (
+        is_archive_path,
+        is_member_spec,
+        load_archive,
+        model_member,
+        open_member,
+        split_member_spec,
+    )
 
     name = os.fspath(spec)
     if is_archive_path(name):
@@ -182,7 +189,7 @@ def read_model_bytes(spec) -> tuple[bytes, str]:
     if is_member_spec(name):
         member, data = open_member(name)
         return data, f"{_stem(split_member_spec(name)[0])}_{_stem(member.name)}"
-    from ..bounded import read_bounded
+    from preview.inputs.bounded import read_bounded
 
     data = read_bounded(name, MAX_FILE_BYTES, ModelFormatError,
                         lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; is this a model file?")

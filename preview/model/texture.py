@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..bounded import read_bounded
-from ..errors import TextureError
+from preview.errors import TextureError
+from preview.inputs.bounded import read_bounded
 
 #: The largest texture file read (bytes): an uncompressed 8192 x 8192 RGBA image and its header.
 MAX_TEXTURE_BYTES = 8192 * 8192 * 4 + (1 << 20)
@@ -57,7 +57,7 @@ def read_texture(path: str) -> np.ndarray:
 
 def load_textures(specs, meshes, warn=None) -> dict[int, np.ndarray]:
     """The images of ``specs`` (``"INDEX=IMAGE"`` each) by texture index, read, for ``meshes`` (the model's
-    :class:`~preview.model.ModelMesh` list). ``warn`` hears of an image no mesh will show: an index no mesh
+    :class:`~preview.model.read.ModelMesh` list). ``warn`` hears of an image no mesh will show: an index no mesh
     header names, a mesh naming it that has no UVs. :class:`TextureError` for a bad spec, an index given
     twice, or an image that cannot be read."""
     out: dict[int, np.ndarray] = {}

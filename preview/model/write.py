@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .layout import (
+from preview.model.layout import (
     BONE,
     COLOR,
     CONTAINER_HEADER,

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .layout import CHANNEL_NAMES, DEFAULT_GAME, MAGIC, NO_FLAGS, _game, family_of
+from preview.mot.layout import CHANNEL_NAMES, DEFAULT_GAME, MAGIC, NO_FLAGS, _game, family_of
 
 
 @dataclass(eq=False)

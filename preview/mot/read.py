@@ -7,10 +7,21 @@ import os
 
 import numpy as np
 
-from ..errors import MotFormatError
-from .layout import _PARAMS, GAMES, HEADER, MAGIC, TERMINATOR_CODE, Family, Game, _game, fitting_games, guess_game
-from .motion import Curve, Motion
-from .pghalf import pghalf_to_float
+from preview.errors import MotFormatError
+from preview.mot.layout import (
+    _PARAMS,
+    GAMES,
+    HEADER,
+    MAGIC,
+    TERMINATOR_CODE,
+    Family,
+    Game,
+    _game,
+    fitting_games,
+    guess_game,
+)
+from preview.mot.motion import Curve, Motion
+from preview.mot.pghalf import pghalf_to_float
 
 # Records may share a data block [guess: nothing in the spec forbids it].
 # Records with the same offset, family and key count get one decode: their
@@ -85,7 +96,7 @@ class _Reader:
         head = np.frombuffer(buf, HEADER, count=1)[0]
         magic = bytes(head["magic"]).ljust(4, b"\0")
         if magic != MAGIC and not self.any_magic:
-            from ..sniff import looks_like
+            from preview.inputs.sniff import looks_like
 
             kind = looks_like(self.buf)
             if kind is not None and "model" in kind:

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .layout import _PARAMS, DEFAULT_GAME, GAMES, HEADER, MAGIC, Family, _game, family_of
-from .motion import Curve, Motion
-from .pghalf import _pghalf_round, pghalf_to_float
+from preview.mot.layout import _PARAMS, DEFAULT_GAME, GAMES, HEADER, MAGIC, Family, _game, family_of
+from preview.mot.motion import Curve, Motion
+from preview.mot.pghalf import _pghalf_round, pghalf_to_float
 
 # The writer starts every data block at a multiple of this by default [guess:
 # the game's own files have not been seen; 16 is what the PlatinumGames kin

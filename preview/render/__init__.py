@@ -18,7 +18,7 @@ How a frame is drawn (:class:`FigureRenderer`, the fast path):
 
 * the whole figure (joints, bones, shadow) is one pyrender primitive and the
   ground another. A frame rewrites the figure's vertex buffer in place with
-  ``glBufferSubData`` from :class:`preview.figure.StickFigure`'s preallocated
+  ``glBufferSubData`` from :class:`preview.view.figure.StickFigure`'s preallocated
   vertex array: no GL object is made after the first frame, and what pyrender
   does per frame is per primitive, so it does not grow with the bone count;
 * lighting (one directional key light from the camera side plus ambient) is
@@ -43,48 +43,3 @@ Where PyOpenGL's context key misses pyrender's shader-program cache (3.1.x
 under OSMesa), :func:`preview.render.compat.mend_shader_cache` mends it when a
 context is made; without it memory grows without bound.
 """
-
-# Light: the options (no GL) and the platforms (ctypes; pyrender only when load_pyrender is called),
-# so that the command line takes its defaults from RenderOptions without loading the renderer.
-from .compat import program_count  # noqa: F401
-from .options import ANTIALIAS, MAX_SIDE, MIN_SIDE, RenderOptions, antialias_mode, check_size  # noqa: F401
-from .platform import (  # noqa: F401
-    BACKENDS,
-    EGL,
-    INSTALL_HINT,
-    LIBRARIES,
-    PLATFORMS,
-    GLContext,
-    OSMesa,
-    Platform,
-    gl_failure,
-    load_pyrender,
-    loaded_backend,
-)
-
-#: Names loaded on first use (PEP 562): view imports the figure, and with it trimesh, which costs
-#: every command (``info`` too) most of a second; only drawing needs them.
-_LAZY = {
-    "base": ("_material", "_primitive", "_Renderer", "_scene"),
-    "stick": ("FigureRenderer",),
-    "view": ("AMBIENT", "GAMMA", "HORIZON_CHECKER_MARGIN", "KEY_LIGHT", "KEY_LIGHT_ABOVE", "KEY_LIGHT_LEFT",
-             "SHADOW_COLOR", "_ground_gain", "_horizon_reach", "_plan", "_shadow_lift", "_to_linear", "_View",
-             "key_light_axes", "shade"),
-}
-_HOME = {name: module for module, names in _LAZY.items() for name in names}
-
-
-def __getattr__(name: str):
-    home = _HOME.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    # Written out (not importlib) so that tests/test_layout.py sees these edges of the import graph.
-    from . import base, stick, view
-
-    value = getattr({"base": base, "stick": stick, "view": view}[home], name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_HOME))

@@ -18,10 +18,10 @@ What a subclass provides (:class:`_Renderer` calls them in this order):
   may be overridden to overlap work between frames (the stick figure's does);
 * ``_stop()``: free the context; called once, by :meth:`_Renderer.close`.
 
-The figure comes as a :class:`~preview.figure.Figure` (or its four arrays);
-its positions may be a :class:`~preview.figure.JointSource`, read one chunk
+The figure comes as a :class:`~preview.view.figure.Figure` (or its four arrays);
+its positions may be a :class:`~preview.view.figure.JointSource`, read one chunk
 of frames at a time (``self.positions[frame]`` is a
-:class:`~preview.figure.JointFrames` then), so a renderer holds O(F) numbers
+:class:`~preview.view.figure.JointFrames` then), so a renderer holds O(F) numbers
 of a long motion, not its joints. The constructor plans the view before any GL work (bad input is a
 RenderError with no context made), then starts, builds and draws frame 0 so
 that uploads and shader compilation happen before the first real frame; any
@@ -35,12 +35,12 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from ..errors import RenderError
-from ..figure import as_figure, frames_of
-from .compat import program_count, unmipped_texture
-from .options import RenderOptions
-from .platform import load_pyrender
-from .view import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes, pinned_view
+from preview.errors import RenderError
+from preview.render.compat import program_count, unmipped_texture
+from preview.render.platform import load_pyrender
+from preview.view.figure import as_figure, frames_of
+from preview.view.options import RenderOptions
+from preview.view.plan import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes, pinned_view
 
 
 def _material(pyrender):

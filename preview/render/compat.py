@@ -27,7 +27,7 @@ import types
 
 import numpy as np
 
-from ..errors import RenderError
+from preview.errors import RenderError
 
 #: Versions every touch below was checked against.
 CHECKED = "pyrender2 0.2.2 with PyOpenGL 3.1.10 and 4.0.0"

@@ -46,7 +46,7 @@ import ctypes
 
 import numpy as np
 
-from . import compat
+from preview.render import compat
 
 # What a uniform is set with, as pyrender's ShaderProgram.set_uniform chooses it.
 _MAT4, _VEC, _FLOAT, _INT = "mat4", "vec", "float", "int"

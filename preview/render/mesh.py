@@ -2,13 +2,13 @@
 
     Skin + skin matrices (F, J, 4, 4) ──MeshRenderer.render(frame)──▶ pixels (H, W, 3) uint8
 
-A model's meshes are drawn the way :class:`preview.render.FigureRenderer`
+A model's meshes are drawn the way :class:`preview.render.stick.FigureRenderer`
 draws the stick figure, and share its GL context, camera fitting, ground,
 shadow and lighting (one directional key light plus ambient, computed per
 vertex in numpy, drawn with pyrender's flat shader):
 
 * all meshes are one pyrender primitive; a frame skins the vertices on the
-  CPU (:func:`preview.skin.skin_vertices`), recomputes their normals from the
+  CPU (:func:`preview.posing.skin.skin_vertices`), recomputes their normals from the
   skinned triangles, lights them, and rewrites the primitive's vertex buffer
   in place with ``glBufferSubData``. Copies of one point (triangle strips
   store a point once per strip) share a normal, so strips show no seams.
@@ -27,7 +27,7 @@ vertex in numpy, drawn with pyrender's flat shader):
   image) is its own primitive, the image times its vertex colours. An open mesh (a tube's end, a
   single-sided plane of hair or cloth) is drawn from both sides, so it shows
   its far side instead of a hole; a back face is lit as its front is. A
-  closed one (:attr:`preview.skin.Skin.closed`) never shows a back face, so
+  closed one (:attr:`preview.posing.skin.Skin.closed`) never shows a back face, so
   back faces are culled: the same picture, about a fifth faster on llvmpipe;
 * with a stick figure given (``--bones``), it is drawn over the mesh as an
   X-ray: a second pass draws only the figure over a key colour, and its
@@ -41,14 +41,14 @@ import dataclasses
 
 import numpy as np
 
-from ..errors import RenderError
-from ..figure import VERTEX, Figure, StickFigure
-from ..skin import Skin, box_corners, skin_vertices, skinned_bounds
-from .base import _material
-from .compat import unmipped_texture, vertex_buffer
-from .options import MODEL_AZIMUTH, RenderOptions
-from .stick import FigureRenderer
-from .view import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
+from preview.errors import RenderError
+from preview.posing.skin import Skin, box_corners, skin_vertices, skinned_bounds
+from preview.render.base import _material
+from preview.render.compat import unmipped_texture, vertex_buffer
+from preview.render.stick import FigureRenderer
+from preview.view.figure import VERTEX, Figure, StickFigure
+from preview.view.options import MODEL_AZIMUTH, RenderOptions
+from preview.view.plan import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
 
 #: Display RGB of a mesh: a light clay, distinct from the floor and the background.
 MESH_COLOR = (0.80, 0.66, 0.50)
@@ -77,19 +77,19 @@ class TexturedPart:
 class MeshRenderer(FigureRenderer):
     """Renders a skinned mesh frame by frame, with one GL context and one scene.
 
-    ``skin``: a :class:`preview.skin.Skin` (V vertices, model units, Y up).
+    ``skin``: a :class:`preview.posing.skin.Skin` (V vertices, model units, Y up).
     ``matrices``: (F, J, 4, 4) skin matrices of its J joints per frame
-    (:func:`preview.skin.posed_skin_matrices`). ``options``:
-    :class:`~preview.render.RenderOptions` (default: seen from
-    :data:`~preview.render.options.MODEL_AZIMUTH`); ``follow`` tracks ``root``.
+    (:func:`preview.posing.skin.posed_skin_matrices`). ``options``:
+    :class:`~preview.view.options.RenderOptions` (default: seen from
+    :data:`~preview.view.options.MODEL_AZIMUTH`); ``follow`` tracks ``root``.
     ``root``: (F, 3) the point a following camera tracks (the skeleton's
     root joint); default the middle of each frame's box.
-    ``figure``: a :class:`~preview.figure.Figure` (positions (F, D, 3),
+    ``figure``: a :class:`~preview.view.figure.Figure` (positions (F, D, 3),
     parents, colours, radii) to draw over the mesh (as
-    :func:`preview.pipeline.drawn_figure` gives it), or None.
+    :func:`preview.render.motion.drawn_figure` gives it), or None.
     ``two_sided``: draw the triangles' back faces too; default: only for
     a mesh that is not closed. ``pin``: a view recorded before
-    (:func:`preview.render.view.view_record`) to draw under instead of the fitted one.
+    (:func:`preview.view.plan.view_record`) to draw under instead of the fitted one.
     ``textures``: :class:`TexturedPart` s drawn with their image times their
     vertex colours (lit as the rest; not :data:`MESH_COLOR`), each a primitive of its own.
 

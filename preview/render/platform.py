@@ -26,9 +26,9 @@ import types
 
 import numpy as np
 
-from ..errors import RenderError
-from . import compat
-from .drawlist import DrawList
+from preview.errors import RenderError
+from preview.render import compat
+from preview.render.drawlist import DrawList
 
 
 class Platform:

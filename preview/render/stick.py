@@ -11,23 +11,23 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from .. import camera as cam
-from ..figure import StickFigure
-from .antialias import smooth_edges, smooth_frames
-from .base import _primitive, _Renderer
-from .compat import vertex_buffer
-from .options import antialias_mode
-from .platform import GLContext
-from .view import SHADOW_COLOR, _shadow_lift, _to_linear, shade
+from preview.render.antialias import smooth_edges, smooth_frames
+from preview.render.base import _primitive, _Renderer
+from preview.render.compat import vertex_buffer
+from preview.render.platform import GLContext
+from preview.view import camera as cam
+from preview.view.figure import StickFigure
+from preview.view.options import antialias_mode
+from preview.view.plan import SHADOW_COLOR, _shadow_lift, _to_linear, shade
 
 
 class FigureRenderer(_Renderer):
     """Renders one motion's stick figure frame by frame, with one GL context and one scene.
 
-    ``FigureRenderer(figure, options=…)`` with a :class:`~preview.figure.Figure`, or
+    ``FigureRenderer(figure, options=…)`` with a :class:`~preview.view.figure.Figure`, or
     ``FigureRenderer(positions, parents, colors, radii, options)``:
     ``positions``: (F, B, 3) world joint positions, metres, Y up (or a
-    :class:`~preview.figure.JointSource`, read a chunk at a time). ``parents``:
+    :class:`~preview.view.figure.JointSource`, read a chunk at a time). ``parents``:
     (B,) int, -1 for roots, parents before children. ``colors``: (B, 3) in
     0..1 per bone (joint b and the bone from its parent to b). ``radii``:
     (B,) joint radii in metres, NaN for the default (scaled to the figure).
@@ -88,7 +88,7 @@ class FigureRenderer(_Renderer):
 
     def drawn(self, indices: Iterable[int] | None = None) -> Iterator[tuple[np.ndarray, tuple | None]]:
         """Pictures of ``indices`` (default: every frame, in order) as GL drew them, each with the box
-        its edges can be in, for :func:`smooth_edges` to smooth elsewhere (:mod:`preview.encoder`);
+        its edges can be in, for :func:`smooth_edges` to smooth elsewhere (:mod:`preview.output.process`);
         the box is None when this renderer does not smooth. Each picture is a new array."""
         for frame in range(self.frame_count) if indices is None else indices:
             yield self._draw(frame)

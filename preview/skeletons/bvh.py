@@ -1,7 +1,7 @@
 """BVH (Biovision hierarchy) files: the rest-pose bone hierarchy, as a skeleton file, and its motion.
 
     .bvh text ──parse_bvh──▶ skeleton file dict ──skeleton.parse_skeleton──▶ Skeleton
-    .bvh text ──parse_bvh_motion──▶ (skeleton file dict, BvhMotion)   (for preview.encode)
+    .bvh text ──parse_bvh_motion──▶ (skeleton file dict, BvhMotion)   (for preview.convert.encode)
 
 The ``HIERARCHY`` section: each ``ROOT``/``JOINT``'s ``OFFSET`` becomes its
 rest translation (in the file's units, often centimetres), with no rest
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SkeletonError
+from preview.errors import SkeletonError
 
 #: The channel names BVH defines (case as written by most tools; compared case-insensitively).
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
@@ -60,7 +60,7 @@ FRAME_TIME_RANGE = (1e-4, 60.0)
 
 def _read_text(path) -> tuple[str, str, str]:
     """(file name, text, skeleton name) of a ``.bvh``, limited to ``skeleton.MAX_FILE_BYTES``."""
-    from .limits import read_limited
+    from preview.skeletons.limits import read_limited
 
     name = os.fspath(path)
     data = read_limited(name)
@@ -214,7 +214,7 @@ def _is_number(token: str) -> bool:
 def _parse(text: str, file, name: str, warn):
     """(skeleton file dict, channels [(bone, channel)], (the MOTION line's rest, the statements after it)
     or None when there is no MOTION, the last line read)."""
-    from .limits import MAX_BONES
+    from preview.skeletons.limits import MAX_BONES
 
     def fail(message: str, line: int | None):
         raise SkeletonError(message, file=file, path=None if line is None else f"line {line}")

@@ -2,7 +2,7 @@
 
     .glb / .gltf / .vrm ──read_gltf_skeleton──▶ skeleton file dict (``schema.parse_skeleton`` makes it a Skeleton)
 
-The export side is :mod:`preview.gltf_export`; the two share nothing but the format.
+The export side is :mod:`preview.convert.gltf_document`; the two share nothing but the format.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..errors import SkeletonError
+from preview.errors import SkeletonError
 
 
 def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], None] | None = None,
@@ -28,7 +28,7 @@ def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], N
     """
     import pygltflib
 
-    from .limits import read_limited
+    from preview.skeletons.limits import read_limited
 
     name = os.fspath(path)
     data = read_limited(name)
@@ -82,7 +82,7 @@ def _json_part(data: bytes):
 def check_limits(data: bytes, file: str) -> None:
     """Refuse, before decoding, a glTF whose JSON lists more than :data:`MAX_ENTRIES` of anything
     or a buffer of more than :data:`MAX_BUFFER_BYTES`: SkeletonError at the JSON path."""
-    from .limits import MAX_BONES
+    from preview.skeletons.limits import MAX_BONES
 
     document = _json_part(data)
     if not isinstance(document, dict):
@@ -198,7 +198,7 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
     there is no skin, bones left without a ``.mot`` index, nameless or
     repeated node names.
     """
-    from .limits import MAX_BONES, parents_first
+    from preview.skeletons.limits import MAX_BONES, parents_first
 
     def fail(message: str, where: str | None = None):
         raise SkeletonError(message, file=file, path=where)

@@ -14,7 +14,7 @@ from heapq import heappop, heappush
 
 import numpy as np
 
-from ..errors import SkeletonError
+from preview.errors import SkeletonError
 
 # Stored in `Skeleton.indices` for a bone no .mot curve addresses. The .mot
 # field is a signed byte, so -128 fits next to real indices in an int8 column,
@@ -40,7 +40,7 @@ MAX_REST = 1e9
 
 def read_limited(name: str) -> bytes:
     """A file's bytes, refusing one larger than :data:`MAX_FILE_BYTES`; SkeletonError if unreadable."""
-    from ..bounded import read_bounded
+    from preview.inputs.bounded import read_bounded
 
     return read_bounded(name, MAX_FILE_BYTES, SkeletonError,
                         lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; a skeleton file is a few "

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import os
 
-from ..errors import SkeletonError
-from .limits import read_limited
-from .schema import _decode_json, load_index_map, parse_skeleton, with_index_map
-from .skeleton import Skeleton, misread_hints, with_view
+from preview.errors import SkeletonError
+from preview.skeletons.limits import read_limited
+from preview.skeletons.schema import _decode_json, load_index_map, parse_skeleton, with_index_map
+from preview.skeletons.skeleton import Skeleton, misread_hints, with_view
 
 
 def _read_json(name: str, **_) -> dict:
@@ -22,19 +22,19 @@ def _read_json(name: str, **_) -> dict:
 
 
 def _read_model(name: str, *, entry=None, warn=None, **_) -> dict:
-    from ..model import load_model_skeleton
+    from preview.model.read import load_model_skeleton
 
     return load_model_skeleton(name, entry=entry, warn=warn)
 
 
 def _read_bvh(name: str, *, warn=None, **_) -> dict:
-    from .bvh import read_bvh
+    from preview.skeletons.bvh import read_bvh
 
     return read_bvh(name, warn=warn)
 
 
 def _read_gltf(name: str, *, skin=None, root=None, warn=None, **_) -> dict:
-    from .gltf import read_gltf_skeleton
+    from preview.skeletons.gltf import read_gltf_skeleton
 
     return read_gltf_skeleton(name, skin=skin, root=root, warn=warn)
 
@@ -66,10 +66,10 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
                   scale: float | None = None, warn=None, root: str | None = None) -> Skeleton:
     """Read and check a skeleton: our JSON format, or a BVH or glTF file's bone hierarchy.
 
-    The kind follows the extension: ``.bvh`` (:func:`preview.bvh.read_bvh`),
-    ``.glb``/``.gltf``/``.vrm`` (:func:`preview.gltf.read_gltf_skeleton`), a game
+    The kind follows the extension: ``.bvh`` (:func:`preview.skeletons.bvh.read_bvh`),
+    ``.glb``/``.gltf``/``.vrm`` (:func:`preview.skeletons.gltf.read_gltf_skeleton`), a game
     model ``.md``/``.mdb``/``.scr`` or an archive member ``ARCHIVE.dat:MEMBER``
-    (:func:`preview.model.load_model_skeleton`; ``entry`` picks a container's
+    (:func:`preview.model.read.load_model_skeleton`; ``entry`` picks a container's
     entry), anything else UTF-8 JSON in the format of ``skeleton.schema.json``.
     Files are limited to :data:`MAX_FILE_BYTES`. ``warn`` hears what a reader tolerated.
 
@@ -91,7 +91,7 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
     """
     name = os.fspath(path)
     if warn is None:
-        from ..pipeline import _stderr as warn
+        from preview.posing.posed import _stderr as warn
     if skin is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":
         raise SkeletonError(f"--skin {skin}: only a glTF file has skins", file=name)
     if root is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":
@@ -107,7 +107,7 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
     if kind in ("BVH", "glTF"):      # another tool's rig: its units and axes are where imports go wrong
         import numpy as np
 
-        from ..pose import Pose
+        from preview.posing.pose import Pose
 
         with np.errstate(all="ignore"):          # numbers too large to draw are refused later, in words
             rest = Pose.rest(skeleton).joints()[0]

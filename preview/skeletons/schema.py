@@ -21,9 +21,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..errors import SkeletonError
-from .limits import MAX_BONES, MAX_REST, NO_INDEX, parents_first, read_limited
-from .skeleton import NAMELESS, REST_FIELDS, SIDE_COLORS, UP_AXES, Skeleton, _frozen, guess_side, mirror_sides
+from preview.errors import SkeletonError
+from preview.skeletons.limits import MAX_BONES, MAX_REST, NO_INDEX, parents_first, read_limited
+from preview.skeletons.skeleton import (
+    NAMELESS,
+    REST_FIELDS,
+    SIDE_COLORS,
+    UP_AXES,
+    Skeleton,
+    _frozen,
+    guess_side,
+    mirror_sides,
+)
 
 if TYPE_CHECKING:
     import jsonschema
@@ -115,7 +124,7 @@ def closest_name(name: str, names: list[str]) -> str | None:
 
 def _decode_json(data: bytes, file: str):
     """Bytes -> plain JSON values, every failure a SkeletonError with a line and column."""
-    from ..sniff import looks_like
+    from preview.inputs.sniff import looks_like
 
     kind = looks_like(data)
     if kind is not None and kind != "a JSON file":
@@ -227,7 +236,7 @@ def parse_skeleton(obj, *, file: str | None = None) -> Skeleton:
     nameless = [k for k, i in enumerate(order) if not bones[i].get("side") and NAMELESS.fullmatch(names[k])]
     if len(nameless) > 1:
         # Nothing in these names tells a side: the rest pose does, for bones that mirror each other.
-        from ..pose import Pose
+        from preview.posing.pose import Pose
 
         up = UP_AXES.get(obj.get("up", "y"), np.eye(4)) @ (np.eye(4) if placement is None else placement)
         rest_world = Pose(rest[order][None], parents, up).joints()[0]
@@ -316,7 +325,7 @@ def _validator() -> jsonschema.Draft202012Validator:
     # and commands that never read a skeleton should not pay for it.
     import jsonschema
 
-    text = (importlib.resources.files("preview") / "skeleton.schema.json").read_text("utf-8")
+    text = (importlib.resources.files(__package__) / "skeleton.schema.json").read_text("utf-8")
     schema = json.loads(text)
     return jsonschema.Draft202012Validator(_inline_refs(schema, schema["$defs"]))
 

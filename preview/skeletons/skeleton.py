@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SkeletonError
-from .limits import NO_INDEX
+from preview.errors import SkeletonError
+from preview.skeletons.limits import NO_INDEX
 
 # Okabe–Ito blue and vermillion, the pair most commonly told apart under all
 # three colour-vision deficiencies; centre is a neutral grey, distinct from

@@ -6,7 +6,7 @@
 No real game file can be shipped, so the tests, the bundled ``assets/game/``
 files and the README's walk-through use this one, built byte by byte with the
 project's writers (:mod:`preview.model`, :mod:`preview.mot`,
-:mod:`preview.archive`). It is a four-legged lizard, 0.5 model units high at
+:mod:`preview.model.archive`). It is a four-legged lizard, 0.5 model units high at
 the hips, facing +Z, its left side at +X as in the game's models: 20 bones,
 a tube of triangle strips along every bone (about 600 vertices in two
 meshes), each vertex weighted to one to three bones, coloured by part
@@ -20,8 +20,9 @@ import math
 
 import numpy as np
 
-from preview.model import BONE, MD_VERTEX, UV, UV_SCALE, WEIGHT, MeshTables, strip_flags, write_container, write_mdb
-from preview.mot import Curve, Motion
+from preview.model.layout import BONE, MD_VERTEX, UV, UV_SCALE, WEIGHT
+from preview.model.write import MeshTables, strip_flags, write_container, write_mdb
+from preview.mot.motion import Curve, Motion
 
 # bone, parent (-1: the implicit root), offset from the parent (model units), tube radius
 BONES = [
@@ -57,7 +58,7 @@ COLORS = {"body": (70, 110, 60), "belly": (120, 120, 90), "left": (40, 80, 125),
 
 
 def creature_bones() -> np.ndarray:
-    """The bone table (20,) :data:`preview.model.BONE`: offsets from the parent, game axes."""
+    """The bone table (20,) :data:`preview.model.layout.BONE`: offsets from the parent, game axes."""
     table = np.zeros(len(BONES), BONE)
     for i, (_, parent, offset, _) in enumerate(BONES):
         table[i] = (*offset, parent)
@@ -197,8 +198,8 @@ def creature_motions() -> dict[str, Motion]:
 def creature_archive() -> bytes:
     """A ``.dat`` holding the creature's MD (``0000.md``) and its three motions (``0001.mot`` walk,
     ``0002.mot`` look, ``0003.mot`` wag)."""
-    from preview.archive import write_dat
-    from preview.mot import write_mot
+    from preview.model.archive import write_dat
+    from preview.mot.write import write_mot
 
     motions = creature_motions()
     return write_dat([("MD", creature_model())] + [("MOT", write_mot(motions[k])) for k in ("walk", "look", "wag")])

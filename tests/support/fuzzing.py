@@ -17,8 +17,9 @@ import numpy as np
 
 from conftest import TERMINATOR, header, record
 from preview.errors import MotFormatError
-from preview.mot import FAMILY_BY_NAME, GAMES, MAGIC, Curve, Motion, family_of, fitting_games
-from preview.sample import sample_channels
+from preview.mot.layout import FAMILY_BY_NAME, GAMES, MAGIC, family_of, fitting_games
+from preview.mot.motion import Curve, Motion
+from preview.posing.sample import sample_channels
 
 # Sampling every frame of a 65535-frame motion would make one input cost
 # seconds; the promise under test does not depend on how many frames.
@@ -101,7 +102,7 @@ def check_outcome(data: bytes, *, any_magic: bool = False, strict: bool = False,
     ``Motion.warnings``, so a numpy RuntimeWarning on the way is noise on
     the user's terminal, not a report.
     """
-    from preview.mot import read_mot
+    from preview.mot.read import read_mot
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from preview.mot import read_mot, write_mot
+from preview.mot.read import read_mot
+from preview.mot.write import write_mot
 
 
 def turned_neck(source, target, degrees=25, bone=4, keys=slice(None)):

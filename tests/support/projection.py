@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from preview.camera import depths, planes_from_depths
+from preview.view.camera import depths, planes_from_depths
 
 
 def perspective(yfov: float, aspect: float, znear: float, zfar: float) -> np.ndarray:

@@ -9,7 +9,8 @@ from collections.abc import Iterable, Iterator
 
 import numpy as np
 
-from preview.render import FigureRenderer, RenderOptions
+from preview.render.stick import FigureRenderer
+from preview.view.options import RenderOptions
 
 
 def render_frames(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None,

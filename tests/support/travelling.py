@@ -6,7 +6,7 @@
 
 import numpy as np
 
-from preview.render import _plan
+from preview.view.plan import _plan
 from support.projection import perspective, project
 from support.synthetic import walker
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import os
 
-from preview.batch import OK, JobResult
+from preview.batch.jobs import OK, JobResult
 
 
 def what_the_worker_had_loaded(args) -> JobResult:
     """Which GL platform PyOpenGL had loaded before this job (None: none yet), then whether the
     job's own backend loads, and the worker's pid and parent pid."""
-    from preview.render import load_pyrender, loaded_backend
+    from preview.render.platform import load_pyrender, loaded_backend
 
     before = loaded_backend()
     load_pyrender(args.backend)

@@ -1,14 +1,14 @@
-"""``check … --accept-failing``: a check report ──preview.accept──▶ its failing frames into the golden sets."""
+"""``check … --accept-failing``: a check report ──preview.checks.accept──▶ its failing frames into the golden sets."""
 
 from __future__ import annotations
 
 import os
 import sys
 
-from ...accept import accept_failing
-from ...errors import PreviewError
-from ...report import ERROR, FAIL, OK, ReportError, read_run
-from ..common import EXIT_OK, EXIT_USAGE, PROG
+from preview.checks.accept import accept_failing
+from preview.checks.report import ERROR, FAIL, OK, ReportError, read_run
+from preview.cli.common import EXIT_OK, EXIT_USAGE, PROG
+from preview.errors import PreviewError
 
 
 def accept_command(args) -> int:
@@ -20,7 +20,7 @@ def accept_command(args) -> int:
     by_motion = {os.path.realpath(e["motion"]): e for e in run["motions"]}
     motions = args.motions
     if getattr(args, "shard", None):
-        from ...shard import shard_motions
+        from preview.batch.shard import shard_motions
 
         motions = shard_motions(motions, args.shard)
     errors = 0
@@ -29,7 +29,7 @@ def accept_command(args) -> int:
         golden = os.path.join(args.golden, Path(motion).stem) if batch else args.golden
         try:
             if getattr(args, "golden_per_renderer", False):
-                from ...glinfo import renderer_golden_dir
+                from preview.checks.glinfo import renderer_golden_dir
 
                 golden = renderer_golden_dir(golden)
             if entry is None:

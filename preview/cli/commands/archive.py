@@ -1,15 +1,15 @@
-"""``list`` and ``unpack``: a .dat ──preview.archive──▶ a listing, or its members on disk."""
+"""``list`` and ``unpack``: a .dat ──preview.model.archive──▶ a listing, or its members on disk."""
 
 from __future__ import annotations
 
 import json
 import sys
 
-from ..common import EXIT_OK, PROG, load_archive_arg, warn
+from preview.cli.common import EXIT_OK, PROG, load_archive_arg, warn
 
 
 def cmd_list(args) -> int:
-    from ...archive import listing
+    from preview.model.archive import listing
 
     archive = load_archive_arg(args.archive)
     rows = listing(archive, warn=warn)
@@ -30,7 +30,7 @@ def cmd_list(args) -> int:
 
 
 def cmd_unpack(args) -> int:
-    from ...archive import unpack
+    from preview.model.archive import unpack
 
     archive = load_archive_arg(args.archive)
     paths = unpack(archive, args.output)

@@ -9,9 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...batch import FAIL, OK, JobResult
-from ...errors import UsageError
-from ..common import (
+from preview.batch.jobs import FAIL, OK, JobResult
+from preview.cli.common import (
     EXIT_MISMATCH,
     EXIT_OK,
     archive_model_default,
@@ -26,7 +25,8 @@ from ..common import (
     selected_times,
     warn,
 )
-from ..parser import refuse_picture_options
+from preview.cli.parser import refuse_picture_options
+from preview.errors import UsageError
 
 
 def check_file(args) -> tuple[bool, list[str], str]:
@@ -41,13 +41,13 @@ def check_file(args) -> tuple[bool, list[str], str]:
     it; a view the motion would be fitted with now that differs is a
     finding of its own. ``--refit`` draws under the view fitted now.
     """
-    from ...accept import check_details
-    from ...compare import compare_sequences, verdict_lines, write_failure_pictures, write_report
-    from ...findings import moved_bones, moved_words, skeleton_digest, view_changes
-    from ...glinfo import gl_info, renderer_golden_dir, renderer_note
-    from ...golden import check_frames_present, iter_frames, load_meta, options_from_settings, save_golden
-    from ...render.view import view_record
-    from ...report import clear_motion_report
+    from preview.checks.accept import check_details
+    from preview.checks.compare import compare_sequences, verdict_lines, write_failure_pictures, write_report
+    from preview.checks.findings import moved_bones, moved_words, skeleton_digest, view_changes
+    from preview.checks.glinfo import gl_info, renderer_golden_dir, renderer_note
+    from preview.checks.golden import check_frames_present, iter_frames, load_meta, options_from_settings, save_golden
+    from preview.checks.report import clear_motion_report
+    from preview.view.plan import view_record
 
     if not args.update:
         clear_motion_report(args.report)   # nothing of an earlier run may pass for this one's
@@ -146,13 +146,13 @@ def check_file(args) -> tuple[bool, list[str], str]:
 
 
 #: Joint positions (frames × bones) golden.json keeps for naming the bones that moved: about 8 MB of it,
-#: half of what a golden.json may be (preview.golden.MAX_META_BYTES).
+#: half of what a golden.json may be (preview.checks.golden.MAX_META_BYTES).
 MAX_RECORDED_JOINTS = 100_000
 
 
 def skeleton_note(meta: dict, skeleton, given: str | None) -> str | None:
     """A note when the skeleton drawn now is not, by content, the one the golden set was made with."""
-    from ...findings import skeleton_digest
+    from preview.checks.findings import skeleton_digest
 
     made = meta.get("skeleton_sha256")
     if not isinstance(made, str) or made == skeleton_digest(skeleton):
@@ -181,7 +181,7 @@ class Drawn:
     motion now (the same unless pinned), and the drawn bones' joints at each frame."""
 
     frames: list[np.ndarray]     # or a generator of them (check_frames keep=False)
-    view: object                 # preview.render.view._View drawn under
+    view: object                 # preview.view.plan._View drawn under
     fitted: object               # the _View fitted to the motion now
     skeleton: object             # the Skeleton that was posed
     names: list[str]             # (D,) the drawn bones
@@ -195,7 +195,8 @@ def check_frames(args, motion, skeleton, model, times, options, *, pin: dict | N
     under the recorded view ``pin`` when given; with a progress bar on a terminal unless -q. The
     frames are a list, or with ``keep=False`` a generator that renders each as it is asked for
     (close it to let the GL context go)."""
-    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
+    from preview.posing.posed import PosedMotion, pose_motion
+    from preview.render.motion import drawn_figure, figure_renderer, model_renderer
 
     # The drawn bones' joints first: nothing below may fail once a renderer holds a GL context.
     posed = skeleton if skeleton is not None else model.skeleton
@@ -241,7 +242,7 @@ def apply_model_settings(args, meta: dict) -> None:
             raise UsageError(f"{where} was made from the stick figure, without --model; leave --model out or "
                              f"give --update")
         return
-    from ...golden import GoldenError
+    from preview.checks.golden import GoldenError
 
     if not isinstance(recorded, dict) or not isinstance(recorded.get("bones", False), bool):
         raise GoldenError('expected {"file": name, "entry": number or null, "bones": true or false}', file=where,
@@ -256,7 +257,7 @@ def apply_model_settings(args, meta: dict) -> None:
 
 def check_report_options(args) -> None:
     """Refuse, before anything is rendered, report options that do not go together or cannot be written."""
-    from ..common import check_file_beside
+    from preview.cli.common import check_file_beside
 
     if args.update and args.accept_failing:
         raise UsageError("--update rewrites whole golden sets and --accept-failing only failing frames; give one")
@@ -273,15 +274,15 @@ def cmd_check(args) -> int:
     if not args.skeleton and not args.model:
         raise UsageError("check needs --skeleton FILE or --model FILE" + hint)
     check_report_options(args)
-    from ...batch import expand_archives
+    from preview.batch.jobs import expand_archives
 
     args.motions, from_archive = expand_archives(args.motions)
     if args.accept_failing:
-        from .accept import accept_command
+        from preview.cli.commands.accept import accept_command
 
         return accept_command(args)
     if len(args.motions) > 1 or from_archive or args.shard:
-        from ..batch import run_batch
+        from preview.cli.batch import run_batch
 
         return run_batch(args, check_job)
     args.motion = args.motions[0]
@@ -290,7 +291,7 @@ def cmd_check(args) -> int:
     for line in lines:
         print(line)
     if not args.update:
-        from ...report import write_single_report
+        from preview.checks.report import write_single_report
 
         write_single_report(args.motion, passed, summary, **report_place(args), seconds=time.perf_counter() - start)
     return EXIT_OK if passed else EXIT_MISMATCH

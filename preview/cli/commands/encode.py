@@ -1,4 +1,4 @@
-"""``encode``: a BVH ──preview.encode──▶ .mot and its index map."""
+"""``encode``: a BVH ──preview.convert.encode──▶ .mot and its index map."""
 
 from __future__ import annotations
 
@@ -6,14 +6,14 @@ import json
 import math
 import sys
 
-from ...errors import OutputError, UsageError
-from ...mot import FPS
-from ..common import EXIT_OK, PROG, warn
+from preview.cli.common import EXIT_OK, PROG, warn
+from preview.errors import OutputError, UsageError
+from preview.mot.layout import FPS
 
 
 def cmd_encode(args) -> int:
-    from ...encode import encode_bvh_file
-    from ...write import check_output_path, write_bytes_atomically
+    from preview.convert.encode import encode_bvh_file
+    from preview.output.registry import check_output_path, write_bytes_atomically
 
     if not args.input.lower().endswith(".bvh"):
         raise UsageError(f"encode reads a BVH motion (.bvh), found {args.input!r}")

@@ -1,12 +1,10 @@
-"""``export``: Motion + skeleton (or a game model) ──preview.gltf──▶ .glb."""
+"""``export``: Motion + skeleton (or a game model) ──preview.convert.gltf──▶ .glb."""
 
 from __future__ import annotations
 
 import sys
 
-from ...errors import OutputError, UsageError
-from ...mot import FPS
-from ..common import (
+from preview.cli.common import (
     EXIT_OK,
     PROG,
     archive_model_default,
@@ -15,14 +13,16 @@ from ..common import (
     load_skeleton_arg,
     warn,
 )
+from preview.errors import OutputError, UsageError
+from preview.mot.layout import FPS
 
 
 def cmd_export(args) -> int:
     from pathlib import Path
 
-    from ...errors import SkeletonError
-    from ...model.texture import load_textures
-    from ...write import check_output_path
+    from preview.errors import SkeletonError
+    from preview.model.texture import load_textures
+    from preview.output.registry import check_output_path
 
     model_file = getattr(args, "model", None)
     if args.texture and not model_file:
@@ -42,7 +42,8 @@ def cmd_export(args) -> int:
     check_output_path(args.output, "gltf", inputs=[args.motion, args.skeleton or model_file, args.index_map,
                                                    *(spec.partition("=")[2] for spec in args.texture)])
     motion = load_motion(args.motion, args)
-    from ...gltf import model_motion_to_gltf, motion_to_gltf, save_gltf
+    from preview.convert.gltf import model_motion_to_gltf, motion_to_gltf
+    from preview.convert.gltf_document import save_gltf
 
     mesh = ""
     try:
@@ -70,7 +71,7 @@ def cmd_export(args) -> int:
 def _model(args):
     """The ``--model`` read whole (``--entry`` picks an entry), and its skeleton with ``--index-map``, ``--up``
     and ``--scale``."""
-    from ...model import load_model
+    from preview.model.read import load_model
 
     model = load_model(args.model, entry=getattr(args, "entry", None))
     for line in model.warnings:

@@ -5,9 +5,9 @@ from __future__ import annotations
 import json
 import sys
 
-from ...dump import curve_table
-from ...mot import FPS, GAMES
-from ..common import EXIT_OK, bvh_skeleton_default, load_motion, load_skeleton_arg, warn
+from preview.cli.common import EXIT_OK, bvh_skeleton_default, load_motion, load_skeleton_arg, warn
+from preview.convert.dump import curve_table
+from preview.mot.layout import FPS, GAMES
 
 
 def cmd_info(args) -> int:
@@ -51,7 +51,7 @@ def cmd_dump(args) -> int:
     bvh_skeleton_default(args)                 # a BVH's joints come with it, as render and export pose it
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map, args) if args.skeleton else None
-    from ... import dumpstream
+    from preview.convert import dump_stream as dumpstream
 
     # Streamed: the same bytes as dump_document through json.dump / write_csv, one channel at a time.
     if args.csv:

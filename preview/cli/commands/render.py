@@ -5,9 +5,8 @@ from __future__ import annotations
 import os
 import sys
 
-from ...batch import OK, JobResult
-from ...errors import OutputError, UsageError
-from ..common import (
+from preview.batch.jobs import OK, JobResult
+from preview.cli.common import (
     EXIT_OK,
     PROG,
     archive_model_default,
@@ -22,6 +21,7 @@ from ..common import (
     spread,
     warn,
 )
+from preview.errors import OutputError, UsageError
 
 #: A GIF whose frames take no more than this (bytes, as drawn) is drawn once, held whole: the
 #: frames its palette is chosen from are not drawn again, and the palette is chosen while the
@@ -35,11 +35,11 @@ def render_file(args, *, encoding=None) -> str:
     Everything is checked before any rendering: the output path and format,
     the picture options, the motion and the skeleton. ``encoding``: what makes
     the second process a large output is encoded in (default
-    :class:`preview.encoder.EncodingProcess`; ``watch`` hands over one started
+    :class:`preview.output.process.EncodingProcess`; ``watch`` hands over one started
     before it was needed).
     """
-    from ... import encoder
-    from ...write import check_output_fits, check_output_path, output_kind, writer_class
+    from preview.output import process as encoder
+    from preview.output.registry import check_output_fits, check_output_path, output_kind, writer_class
 
     if args.sheet is not None:
         if args.format:
@@ -57,7 +57,7 @@ def render_file(args, *, encoding=None) -> str:
     skeleton, model = load_drawn(args)
     if args.texture and model is None:
         raise UsageError("--texture textures a game model's meshes: it needs --model")
-    from ...model.texture import load_textures
+    from preview.model.texture import load_textures
 
     textures = load_textures(args.texture, model.meshes, warn=warn) if args.texture else None
     times = selected_times(motion, args)
@@ -66,7 +66,7 @@ def render_file(args, *, encoding=None) -> str:
     # Frames the output cannot hold, or cannot keep in memory (APNG, a sheet): refused up front.
     check_output_fits(kind, w, h, len(times) if shown is None else len(shown), args.output)
     # A large streamed output is smoothed and encoded in a second process, started now so that
-    # it imports while this one loads the renderer (preview.encoder).
+    # it imports while this one loads the renderer (preview.output.process).
     apart = None
     if shown is None and not args.labels and not writer_type.held_bytes_per_pixel \
             and encoder.worthwhile(len(times), w, h):
@@ -83,9 +83,10 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
             textures=None) -> str:
     """render_file's rendering and writing; ``apart``: the encoding process started for it, or None;
     ``textures``: texture index → image, for the model's meshes."""
-    from ... import encoder
-    from ...pipeline import PosedMotion, drawn_figure, figure_renderer, model_renderer, pose_motion
-    from ...write import open_writer, write_frames
+    from preview.output import process as encoder
+    from preview.output.registry import open_writer, write_frames
+    from preview.posing.posed import PosedMotion, pose_motion
+    from preview.render.motion import drawn_figure, figure_renderer, model_renderer
 
     w, h = options.size
     label_joints = None                                     # the stick figure's own joints
@@ -111,7 +112,7 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
         def frames(indices=None):
             if not args.labels:
                 return renderer.frames(indices)
-            from ...labels import drawn_names, labelled
+            from preview.render.labels import drawn_names, labelled
             return labelled(renderer.frames(indices), renderer, drawn_names(skeleton), indices, label_joints)
 
         palette_frames, held = None, None
@@ -176,11 +177,11 @@ def cmd_render(args) -> int:
                          "or a directory)")
     if args.sheet is not None and args.sheet < 1:
         raise UsageError(f"--sheet {args.sheet}: expected at least 1 frame")
-    from ...batch import expand_archives
+    from preview.batch.jobs import expand_archives
 
     args.motions, from_archive = expand_archives(args.motions)
     if len(args.motions) > 1 or from_archive or args.shard:
-        from ..batch import run_batch
+        from preview.cli.batch import run_batch
 
         return run_batch(args, render_job)
     args.motion = args.motions[0]

@@ -1,12 +1,12 @@
-"""``report merge``: check reports ──preview.report──▶ one report (and JUnit)."""
+"""``report merge``: check reports ──preview.checks.report──▶ one report (and JUnit)."""
 
 from __future__ import annotations
 
 import os
 import sys
 
-from ...errors import OutputError, UsageError
-from ..common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, check_file_beside
+from preview.cli.common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, check_file_beside
+from preview.errors import OutputError, UsageError
 
 
 def cmd_report(args) -> int:
@@ -14,8 +14,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_report_merge(args) -> int:
-    from ...report import ERROR, FAIL, OK, merge_reports
-    from ...write import check_output_path
+    from preview.checks.report import ERROR, FAIL, OK, merge_reports
+    from preview.output.registry import check_output_path
 
     if os.path.exists(args.output) and not os.path.isdir(args.output):
         raise OutputError("exists and is not a directory; expected the merged report's directory", file=args.output)

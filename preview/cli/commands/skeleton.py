@@ -7,10 +7,11 @@ import sys
 
 import numpy as np
 
-from ...dump import skeleton_text
-from ...errors import OutputError, UsageError
-from ...mot import FPS, Motion
-from ..common import EXIT_OK, PROG, load_skeleton_arg, render_options, warn
+from preview.cli.common import EXIT_OK, PROG, load_skeleton_arg, render_options, warn
+from preview.convert.dump import skeleton_text
+from preview.errors import OutputError, UsageError
+from preview.mot.layout import FPS
+from preview.mot.motion import Motion
 
 
 def cmd_skeleton(args) -> int:
@@ -18,8 +19,8 @@ def cmd_skeleton(args) -> int:
 
 
 def cmd_skeleton_show(args) -> int:
-    from ...pipeline import render_motion
-    from ...write import check_output_path, open_writer, output_kind, write_frames
+    from preview.output.registry import check_output_path, open_writer, output_kind, write_frames
+    from preview.render.motion import render_motion
 
     if output_kind(args.output) != "png":
         raise OutputError("skeleton show draws one picture; expected a file name ending in .png", file=args.output)
@@ -36,8 +37,8 @@ def cmd_skeleton_show(args) -> int:
 
 
 def cmd_skeleton_convert(args) -> int:
-    from ...skeleton import parse_skeleton
-    from ...write import check_output_path, write_bytes_atomically
+    from preview.output.registry import check_output_path, write_bytes_atomically
+    from preview.skeletons.schema import parse_skeleton
 
     check_output_path(args.output, "json", inputs=[args.input, args.index_map])
     skeleton = load_skeleton_arg(args.input, args.index_map, args)

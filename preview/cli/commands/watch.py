@@ -1,7 +1,7 @@
-"""``watch``: render, then render again whenever an input changes (preview.watch), one line each.
+"""``watch``: render, then render again whenever an input changes (preview.watch.loop), one line each.
 
-    argv ──▶ the render's arguments ──preview.watch: watch_inputs──▶ render_file, again and again
-         ──▶ a line per render on stderr (and, with --serve, the page of preview.serve)
+    argv ──▶ the render's arguments ──preview.watch.loop: watch_inputs──▶ render_file, again and again
+         ──▶ a line per render on stderr (and, with --serve, the page of preview.watch.serve)
 """
 
 from __future__ import annotations
@@ -10,14 +10,21 @@ import os
 import signal
 import sys
 
-from ...errors import UsageError
-from ..common import EXIT_OK, PROG, archive_model_default, bvh_skeleton_default, failure_line, holding_warnings
-from .render import render_file
+from preview.cli.commands.render import render_file
+from preview.cli.common import (
+    EXIT_OK,
+    PROG,
+    archive_model_default,
+    bvh_skeleton_default,
+    failure_line,
+    holding_warnings,
+)
+from preview.errors import UsageError
 
 
 def watched_inputs(args) -> dict[str, str]:
     """What a render of ``args`` reads: the name shown for each input → the file read for it."""
-    from ...watch import watched_file
+    from preview.watch.loop import watched_file
 
     named = [args.motion, args.skeleton, args.model, args.index_map]
     return {name: watched_file(name) for name in dict.fromkeys(n for n in named if n)}
@@ -70,7 +77,7 @@ class Lines:
 
 
 class SpareEncoder:
-    """Hands a render the encoding process a large output needs (:mod:`preview.encoder`), started
+    """Hands a render the encoding process a large output needs (:mod:`preview.output.process`), started
     before it was asked for: once a render has wanted one, the next is started as soon as the
     render is over, so its imports (about 0.3 s) are done while the watch waits for a change.
     :meth:`close` stops the one left unused."""
@@ -80,7 +87,7 @@ class SpareEncoder:
         self._spare = None
 
     def __call__(self):
-        from ... import encoder
+        from preview.output import process as encoder
 
         self.wanted = True
         process, self._spare = self._spare or encoder.EncodingProcess(), None
@@ -88,7 +95,7 @@ class SpareEncoder:
 
     def refill(self) -> None:
         if self.wanted and self._spare is None:
-            from ... import encoder
+            from preview.output import process as encoder
 
             self._spare = encoder.EncodingProcess()
 
@@ -103,10 +110,10 @@ def _names(names) -> str:
 
 
 def cmd_watch(args) -> int:
-    from ... import interrupt
-    from ...archive import is_archive_path
-    from ...watch import watch_inputs
-    from ...write import check_output_path, output_kind
+    from preview import interrupt
+    from preview.model.archive import is_archive_path
+    from preview.output.registry import check_output_path, output_kind
+    from preview.watch.loop import watch_inputs
 
     if is_archive_path(args.motion):
         raise UsageError(f"{args.motion} is a .dat archive; watch shows one motion: name it, ARCHIVE.dat:MEMBER "
@@ -128,7 +135,7 @@ def cmd_watch(args) -> int:
 
     page = None
     if args.serve is not None:
-        from ...serve import LatestPage
+        from preview.watch.serve import LatestPage
 
         page = LatestPage(args.output, kind, args.serve)
         print(f"{PROG}: showing {args.output} at {page.url}", file=sys.stderr)

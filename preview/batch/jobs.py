@@ -1,0 +1,160 @@
+"""Several motions in one command: ``render a.mot b.mot -o out/`` and ``check a.mot b.mot --golden DIR``.
+
+    motions ──job_arguments──▶ one job each ──run_job (in this process, or --jobs N worker processes)──▶ JobResult
+
+The jobs and their results live here; the command line's runner
+(:mod:`preview.cli.batch`) gives each job its ``work`` and prints the lines.
+
+Each motion is a job of its own: a broken file, a failed check or even a bug
+in one job is reported on that job's line and the others carry on. Worker
+processes (:mod:`preview.batch.workers`) are never forked from the parent, whose
+GL state (OSMesa/EGL contexts are not fork-safe) a child would inherit, but
+from a clean forkserver.
+
+Summary lines go to stdout, one per motion and in the order given::
+
+    a.mot: ok (wrote out/a.gif: 25 frames, 480×480, 0.83 s, loops)
+    b.mot: FAIL (3/5 frames within tolerance; report in check-report/b)
+    c.mot: error: byte 24: quantized key data truncated: …
+
+The command exits 2 if any job had an error, else 1 if any check failed, else 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from preview.errors import PreviewError, UsageError
+
+OK, FAIL, ERROR = "ok", "FAIL", "error"
+
+
+@dataclass
+class JobResult:
+    """What one motion's job came to: ``status`` ok / FAIL / error and the text after it."""
+
+    motion: str
+    status: str
+    text: str
+    seconds: float = 0.0         # how long the job took
+    golden: str | None = None    # the golden set a check used (its renderer's folder with --golden-per-renderer)
+
+    def line(self) -> str:
+        from preview.oserror import one_line
+
+        if self.status == ERROR:
+            return one_line(f"{self.motion}: error: {self.text}")
+        return one_line(f"{self.motion}: {self.status} ({self.text})")
+
+
+def batch_outputs(motions: list[str], output: str, kind: str) -> list[str]:
+    """The file each motion writes in directory ``output``: ``<output>/<stem><extension of kind>``.
+
+    ``kind``: an output kind of :data:`preview.output.registry.WRITERS` (``"sheet"``: a
+    ``.png``). Raises :class:`UsageError` when two motions share a stem.
+    """
+    from preview.output.registry import writer_class
+
+    extension = writer_class(kind, output).extension
+    return [os.path.join(output, stem + extension) for stem in _stems(motions)]
+
+
+def expand_archives(motions: list[str]) -> tuple[list[str], bool]:
+    """Motions with each ``.dat`` archive replaced by its motions (``ARCHIVE.dat:0001.mot`` …).
+
+    Returns the motions and whether any archive was expanded (its motions are
+    a batch even when there is one). Raises for an archive without motions.
+    """
+    from preview.model.archive import is_archive_path, load_archive, motion_specs
+
+    out, expanded = [], False
+    for motion in motions:
+        if not is_archive_path(motion):
+            out.append(motion)
+            continue
+        specs = motion_specs(motion, load_archive(motion))
+        if not specs:
+            raise UsageError(f"{motion}: the archive holds no motions (MOT members); see mot-preview list {motion}")
+        out += specs
+        expanded = True
+    return out, expanded
+
+
+def _stems(motions: list[str]) -> list[str]:
+    from preview.model.archive import is_member_spec
+
+    seen: dict[str, str] = {}
+    stems = []
+    for motion in motions:
+        stem = Path(motion.rpartition(":")[2] if is_member_spec(motion) else motion).stem
+        if stem in seen:
+            raise UsageError(f"{seen[stem]} and {motion} would both write {stem!r}; give motions with "
+                             "different file names")
+        seen[stem] = motion
+        stems.append(stem)
+    return stems
+
+
+def prepare_output_directory(output: str) -> None:
+    """Make sure ``output`` is (or can become) the directory of a batch's files; create it."""
+    if os.path.isdir(output):
+        return
+    if os.path.exists(output) or (Path(output).suffix and not output.endswith(os.sep)):
+        raise UsageError(f"-o {output}: several motions write one file each; expected a directory")
+    from preview.output.registry import make_output_directory
+
+    make_output_directory(output)
+
+
+def run_job(args: argparse.Namespace) -> JobResult:
+    """One motion of a batch (``args.motion`` and its output / golden set already set). Never raises
+    for a problem of that motion: it becomes an error result.
+
+    ``args.work`` does the job and returns its :class:`JobResult` (the command line sets it: a
+    module-level function, so a worker process finds it by name)."""
+    import dataclasses
+    import time
+
+    from preview import interrupt
+
+    interrupt.resume()        # a signal that came once the last job's output was written stops this one
+    start = time.perf_counter()
+    try:
+        return dataclasses.replace(args.work(args), seconds=time.perf_counter() - start)
+    except PreviewError as exc:
+        parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
+        return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))
+    except OSError as exc:  # a write that failed midway: name what was being written, not the .mot
+        from preview.oserror import describe
+
+        written = args.output if args.command == "render" else args.golden
+        return JobResult(args.motion, ERROR, f"{exc.filename or written}: {describe(exc)}")
+    except Exception as exc:  # a bug; it must not stop the other motions
+        return JobResult(args.motion, ERROR, f"internal error: {type(exc).__name__}: {exc}")
+
+
+def job_arguments(args: argparse.Namespace) -> list[argparse.Namespace]:
+    """One argument set per motion: its output file, or its golden set and report directory."""
+    jobs = []
+    if args.command == "render":
+        from preview.output.registry import output_kind
+
+        kind = "sheet" if args.sheet is not None else output_kind("batch", args.format or "gif")
+        prepare_output_directory(args.output)
+        outputs = batch_outputs(args.motions, args.output, kind)
+        for motion, output in zip(args.motions, outputs):
+            job = argparse.Namespace(**vars(args))
+            job.motion, job.output, job.quiet = motion, output, True
+            job.format = None if kind == "sheet" else kind
+            jobs.append(job)
+        return jobs
+    for motion, stem in zip(args.motions, _stems(args.motions)):
+        job = argparse.Namespace(**vars(args))
+        job.motion, job.quiet = motion, True              # no progress bar per motion in a batch
+        job.golden = os.path.join(args.golden, stem)
+        job.report = os.path.join(args.report, stem)
+        jobs.append(job)
+    return jobs

@@ -1,0 +1,286 @@
+"""Worker processes for ``--jobs N``, started and stopped under our control.
+
+    jobs ──one at a time over a pipe──▶ N worker processes ──JobResult──▶ the parent
+
+The parent starts N workers, each holding one end of a
+:func:`multiprocessing.Pipe`, and hands each a job whenever it is free. Only
+pipes are used, no queues or locks (nor tqdm's lock): those are semaphores that
+multiprocessing's resource tracker reports as leaked, in several lines, when a
+worker is stopped.
+
+How workers start: never forked from the parent (a forked child would inherit
+its GL state and threads) but from multiprocessing's "forkserver", a clean
+process that has imported :mod:`preview.batch.preload` (numpy, trimesh, pyrender for
+the batch's backend: about a second of imports) and made no GL context. A
+worker is then ready in milliseconds, where a "spawn" worker imports it all
+again. Where there is no forkserver (Windows), or the process's server was
+started for another backend, workers are spawned.
+
+How a batch stops:
+
+* **the parent is interrupted** (Ctrl-C, SIGTERM, SIGHUP): it sends SIGTERM to every
+  worker (again every :data:`RESEND_S` seconds while it runs), waits
+  :data:`STOP_WAIT_S` for them and kills what is left, then
+  raises KeyboardInterrupt. A worker handles SIGTERM like the command does
+  (:mod:`preview.interrupt`): the job's writer removes its temporary file,
+  an earlier output stays as it was;
+* **the parent dies** (SIGKILL, a crash): each worker has asked the kernel
+  for SIGTERM when the process that forked it goes (Linux
+  ``prctl(PR_SET_PDEATHSIG)``), and a watchdog thread waits for the parent's
+  end (other systems, and the moment before the ``prctl``), then sends
+  SIGTERM every :data:`WATCH_S` seconds until the job stops;
+* **the whole group is signalled** (Ctrl-C in a terminal, a CI job
+  cancelled): each process stops by itself as above. The forkserver ignores
+  SIGINT, SIGTERM and SIGHUP (:mod:`preview.batch.preload`) and ends when the parent does:
+  the parent learns of its workers' ends through it, and waits for them.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import multiprocessing
+import multiprocessing.connection
+import os
+import signal
+import sys
+import threading
+import time
+
+#: Seconds the parent waits for interrupted workers before it kills them.
+STOP_WAIT_S = 10.0
+#: How often the parent sends SIGTERM again to a worker that has not stopped yet (seconds).
+RESEND_S = 3.0
+#: How often a worker's watchdog sends SIGTERM again after its parent went, until the job stops (seconds).
+WATCH_S = 0.5
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    """SIGTERM to this process when the parent is gone: the kernel's promise where there is one,
+    and a watchdog thread everywhere.
+
+    The kernel's promise is for the process that forked this one: the parent
+    itself for a spawned worker, the forkserver otherwise, which ends when the
+    parent does. The watchdog waits on multiprocessing's sentinel for the
+    parent (a pipe whose writing end only the parent holds: it reads end of
+    file once the parent has exited, reaped or not)."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+        except (OSError, AttributeError):
+            pass
+
+    sentinel = multiprocessing.parent_process().sentinel
+
+    def watch():
+        from preview import interrupt
+
+        multiprocessing.connection.wait([sentinel])
+        # Until the interrupt has been raised (a signal held during an import is sent again by
+        # preview.interrupt itself), but not after: one more while the job cleans up would cut its
+        # clean-up short and leave its temporary file. As a last resort, after STOP_WAIT_S, go.
+        deadline = time.monotonic() + STOP_WAIT_S
+        while time.monotonic() < deadline:
+            if not interrupt.raised():
+                os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(WATCH_S)
+        os._exit(130)
+
+    threading.Thread(target=watch, name="mot-preview-parent-watch", daemon=True).start()
+
+
+def worker_main(conn, environment: dict[str, str] | None = None) -> None:
+    """A worker's life: jobs from ``conn`` until None (or the pipe closes), a JobResult back for each.
+
+    ``environment``: the parent's, as it was when this worker was started (a forked worker has
+    the forkserver's, which is the parent's when the server started; a spawned one has it anyway).
+    """
+    from preview import interrupt
+    from preview.batch.jobs import run_job
+
+    interrupt.arm()
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupt.SIGNALS)     # started blocked (_stop_signals_blocked)
+    if environment is not None:
+        os.environ.clear()
+        os.environ.update(environment)
+    try:
+        interrupt.deliver()
+        _die_with_parent()
+        # tqdm makes a multiprocessing lock (a semaphore) for its bars unless given one; a worker
+        # draws no bar, and a semaphore of a stopped worker is what the resource tracker reports.
+        from tqdm import tqdm
+
+        tqdm.set_lock(threading.RLock())
+        while True:
+            try:
+                job = conn.recv()
+            except EOFError:
+                return
+            if job is None:
+                return
+            conn.send(run_job(job))
+            interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
+    except KeyboardInterrupt:
+        sys.exit(130)    # quietly: the writer has removed its temporary file on the way out
+    except BrokenPipeError:
+        sys.exit(130)    # the parent went away
+    finally:
+        conn.close()
+
+
+#: The backend this process's forkserver was started for (None: not started by a Pool). A process
+#: has one forkserver, and its imports are fixed when it starts.
+_server_backend: str | None = None
+
+
+def _context(backend: str, preload: tuple[str, ...]):
+    """The forkserver context where there is one and it was not started for another backend, else spawn.
+    ``preload``: more modules for a server that has yet to start to import (the jobs' work)."""
+    global _server_backend
+    if "forkserver" not in multiprocessing.get_all_start_methods() or _server_backend not in (None, backend):
+        return multiprocessing.get_context("spawn")
+    context = multiprocessing.get_context("forkserver")
+    if _server_backend is None:
+        context.set_forkserver_preload(["preview.batch.preload", *preload])
+        _server_backend = backend
+    return context
+
+
+@contextlib.contextmanager
+def _server_environment(context):
+    """While a process starts (the first start starts the forkserver): the environment's
+    ``PYOPENGL_PLATFORM`` names the backend :mod:`preview.batch.preload` imports pyrender for."""
+    if context.get_start_method() != "forkserver":
+        yield
+        return
+    before = os.environ.get("PYOPENGL_PLATFORM")
+    os.environ["PYOPENGL_PLATFORM"] = _server_backend
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ["PYOPENGL_PLATFORM"]
+        else:
+            os.environ["PYOPENGL_PLATFORM"] = before
+
+
+@contextlib.contextmanager
+def _stop_signals_blocked():
+    """While a process starts: SIGINT, SIGTERM and SIGHUP blocked, so that what starts (the forkserver,
+    a spawned worker, and the workers forked from the server) inherits them blocked: the kernel
+    holds a group's signal until that process ignores it (:mod:`preview.batch.preload`) or has its handler
+    (:func:`worker_main`), instead of a KeyboardInterrupt traceback from its start-up. Here, a
+    signal that came meanwhile is delivered when the block ends."""
+    from preview.interrupt import SIGNALS
+
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
+
+class Pool:
+    """N worker processes; :meth:`run` yields ``(index, JobResult or None)`` as jobs finish (None: the
+    worker died on it). Use as a context manager: leaving it stops every worker.
+
+    ``backend``: the GL platform the jobs render with (the forkserver imports pyrender for it);
+    ``preload``: modules the jobs need besides :mod:`preview.batch.preload`, such as their work's."""
+
+    def __init__(self, workers: int, backend: str = "osmesa", preload: tuple[str, ...] = ()):
+        self.context = _context(backend, preload)
+        self.size = workers
+        self.workers: dict = {}          # connection → (process, job index or None)
+        #: Results busy workers had sent but :meth:`run` had not yielded when the pool stopped
+        #: (job index → JobResult): those jobs are done, their outputs written.
+        self.handed_back: dict = {}
+
+    def _start(self):
+        while True:
+            parent_end, child_end = self.context.Pipe()
+            try:
+                with _stop_signals_blocked(), _server_environment(self.context):
+                    process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)),
+                                                   daemon=True, name="mot-preview-worker")
+                    process.start()
+                break
+            except (OSError, EOFError) as exc:   # no temporary directory for its socket, a server gone
+                parent_end.close()
+                child_end.close()
+                if self.context.get_start_method() != "forkserver":
+                    raise
+                from preview.log import warn
+
+                warn(f"cannot start a worker from the forkserver ({type(exc).__name__}: {exc}); "
+                     "starting each worker as a new Python instead")
+                self.context = multiprocessing.get_context("spawn")
+        child_end.close()
+        self.workers[parent_end] = (process, None)
+        return parent_end
+
+    def run(self, jobs: list):
+        waiting = list(range(len(jobs)))[::-1]
+        for _ in range(min(self.size, len(jobs))):
+            self._start()
+        for conn in list(self.workers):
+            self._give(conn, jobs, waiting)
+        while any(index is not None for _, index in self.workers.values()):
+            for conn in multiprocessing.connection.wait([c for c, (_, i) in self.workers.items() if i is not None]):
+                process, index = self.workers[conn]
+                try:
+                    result = conn.recv()
+                except (EOFError, OSError):
+                    result = None
+                    conn.close()
+                    process.join()
+                    del self.workers[conn]
+                    if waiting:
+                        conn = self._start()
+                if conn in self.workers:
+                    self.workers[conn] = (self.workers[conn][0], None)
+                    self._give(conn, jobs, waiting)
+                yield index, result
+
+    def _give(self, conn, jobs, waiting):
+        if not waiting:
+            return
+        index = waiting.pop()
+        process, _ = self.workers[conn]
+        conn.send(jobs[index])
+        self.workers[conn] = (process, index)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, kind, value, traceback):
+        self.stop(interrupted=kind is not None)
+
+    def stop(self, interrupted: bool) -> None:
+        """Finish: idle workers are told to go; with ``interrupted``, busy ones get SIGTERM."""
+        for conn, (process, _) in list(self.workers.items()):
+            try:
+                if interrupted and process.is_alive():
+                    os.kill(process.pid, signal.SIGTERM)
+                else:
+                    conn.send(None)
+            except (OSError, ValueError):
+                pass
+        deadline = time.monotonic() + STOP_WAIT_S
+        while time.monotonic() < deadline and any(p.is_alive() for p, _ in self.workers.values()):
+            for process, _ in self.workers.values():
+                process.join(min(RESEND_S, max(0.0, deadline - time.monotonic())))
+                if interrupted and process.is_alive():
+                    # Again: a SIGTERM that lands in a __del__ is dropped (preview.interrupt.REPEAT_S).
+                    os.kill(process.pid, signal.SIGTERM)
+        for conn, (process, index) in list(self.workers.items()):
+            if process.is_alive():
+                process.kill()
+            process.join()
+            try:
+                if index is not None and conn.poll():
+                    self.handed_back[index] = conn.recv()
+            except (EOFError, OSError):
+                pass
+            conn.close()
+        self.workers.clear()

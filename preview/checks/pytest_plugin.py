@@ -1,0 +1,209 @@
+"""A pytest plugin: golden-image checks of motions as ordinary tests (entry point ``pytest11``).
+
+    test ──mot_golden("walk.mot", skeleton="bones.json")──▶ `mot-preview check` against <golden dir>/<name>/
+         ──mismatch──▶ the test fails; its report lies under <results dir>/<test>/, a page for all in index.html
+
+The fixture runs exactly what ``mot-preview check`` runs (the same parser,
+the same :func:`preview.cli.commands.check.check_file`), so a golden set written by
+``pytest --mot-update`` and one written by ``mot-preview check --update``
+are the same thing, and each can check the other's.
+
+Options (command line, or the ini file):
+
+- ``--mot-golden-dir DIR`` / ini ``mot_golden_dir`` (default ``mot-golden``):
+  where the golden sets are, one folder per check (the motion's stem, or ``name=``);
+- ``--mot-results-dir DIR`` / ini ``mot_results_dir`` (default ``mot-results``):
+  each failing test's report in a folder named after the test, and
+  ``index.html`` for the whole run;
+- ``--mot-update``: write the golden sets instead of checking them (those tests pass).
+
+Ini paths are relative to the ini file's directory, command-line ones to the
+current directory; the motion and skeleton paths a test gives are relative to
+the test file.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import pytest
+
+_RUN = pytest.StashKey[dict]()
+PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "backend")
+#: Every keyword ``mot_golden`` takes besides the motion and ``skeleton``.
+KEYWORDS = ("name", "frames", *PICTURE_KEYS, "tolerance", "max_share", "min_ssim", "index_map")
+
+
+def _check_keywords(options: dict) -> None:
+    """TypeError, with the keyword meant, for one ``mot_golden`` does not take: a misspelt picture
+    option would otherwise be recorded as its default."""
+    import difflib
+
+    for key in options:
+        if key not in KEYWORDS:
+            close = difflib.get_close_matches(key, KEYWORDS, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else "it takes " + ", ".join(KEYWORDS)
+            raise TypeError(f"mot_golden() got an unexpected keyword argument {key!r}; {hint}")
+
+
+def pytest_addoption(parser):
+    group = parser.getgroup("mot-preview", "golden-image checks of .mot motions (the mot_golden fixture)")
+    group.addoption("--mot-update", action="store_true",
+                    help="write the golden sets of mot_golden checks instead of comparing with them")
+    group.addoption("--mot-golden-dir", metavar="DIR", help="where mot_golden's golden sets are (ini mot_golden_dir)")
+    group.addoption("--mot-results-dir", metavar="DIR",
+                    help="where failing mot_golden checks put their reports (ini mot_results_dir)")
+    parser.addini("mot_golden_dir", "where mot_golden's golden sets are", default="mot-golden")
+    parser.addini("mot_results_dir", "where mot_golden's reports go", default="mot-results")
+
+
+def _directory(config, option: str, ini: str) -> str:
+    given = config.getoption(option)
+    if given:
+        return os.path.abspath(given)
+    base = config.inipath.parent if config.inipath else config.rootpath
+    return os.path.join(str(base), config.getini(ini))
+
+
+def pytest_configure(config):
+    config.stash[_RUN] = {"golden": _directory(config, "--mot-golden-dir", "mot_golden_dir"),
+                          "results": _directory(config, "--mot-results-dir", "mot_results_dir"),
+                          "update": config.getoption("--mot-update"), "entries": [], "updated": []}
+
+
+def _slug(nodeid: str) -> str:
+    """A folder name for a test: its node id with everything but letters, digits, ``.-_`` as ``_``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "_", nodeid).strip("_")[:150]
+
+
+def _argv(motion: str, skeleton: str, golden: str, report: str, update: bool, options: dict) -> list[str]:
+    argv = ["check", motion, "--skeleton", skeleton, "--golden", golden, "--report", report]
+    if options.get("index_map"):
+        argv += ["--index-map", options["index_map"]]
+    for key in ("tolerance", "max_share", "min_ssim"):
+        if options.get(key) is not None:
+            argv += [f"--{key.replace('_', '-')}", str(options[key])]
+    if update:
+        argv.append("--update")
+        if options.get("frames") is not None:
+            argv += ["--frames", ",".join(f"{float(t):g}" for t in options["frames"])]
+        for key in PICTURE_KEYS:
+            value = options.get(key)
+            if value is None or value is False:
+                continue
+            flag = f"--{key.replace('_', '-')}"
+            argv += [flag] if value is True else [flag, str(value)]
+    return argv
+
+
+def _stale_settings(args, golden: str, frames) -> str | None:
+    """What the test asks for that its golden set was not made with, in words; None when they agree."""
+    from preview.checks.golden import load_meta, options_from_settings
+    from preview.cli.common import render_options
+
+    meta = load_meta(golden)
+    wanted, made = render_options(args), options_from_settings(meta["render"])
+    differ = [k for k in wanted.__dataclass_fields__ if getattr(wanted, k) != getattr(made, k)]
+    if frames is not None and [float(t) for t in frames] != [float(e["time"]) for e in meta["frames"]]:
+        differ.append("frames")
+    return ", ".join(differ) or None
+
+
+@pytest.fixture
+def mot_golden(request):
+    """Check a motion against its golden set: ``mot_golden("walk.mot", skeleton="bones.json", …)``.
+
+    Keywords: ``name`` (the golden set's folder, default the motion's stem),
+    ``frames`` (motion frames, default every frame), the picture options
+    ``size`` ("WxH"), ``azimuth``, ``elevation``, ``distance``, ``zoom``,
+    ``follow``, ``no_ground``, ``backend``, and the limits ``tolerance``,
+    ``max_share``, ``min_ssim``, ``index_map``; any other is a TypeError that
+    names the keyword meant. The picture options and frames are what
+    ``--mot-update`` writes; a check fails when they no longer match the
+    golden set's. Returns the verdict (``3/3 frames within tolerance``); a
+    failure's first line is the motion as given and the verdict.
+    """
+    from preview.checks.report import FAIL, OK, motion_entry, write_single_report
+    from preview.cli.commands.check import check_file
+    from preview.cli.parser import build_parser
+    from preview.errors import PreviewError
+
+    run = request.config.stash[_RUN]
+    here = str(request.path.parent)
+    used = set()
+
+    def check(motion, *, skeleton, name=None, **options):
+        from pathlib import Path
+
+        _check_keywords(options)
+        given = os.fspath(motion)
+        motion = os.path.join(here, given)
+        skeleton = os.path.join(here, os.fspath(skeleton))
+        if options.get("index_map"):
+            options["index_map"] = os.path.join(here, os.fspath(options["index_map"]))
+        name = name or Path(motion).stem
+        if name in used:
+            raise ValueError(f"mot_golden: {name!r} is checked twice in one test; give each check its own name=")
+        used.add(name)
+        golden = os.path.join(run["golden"], name)
+        report = os.path.join(run["results"], _slug(request.node.nodeid), name)
+        argv = _argv(motion, skeleton, golden, report, run["update"], options)
+        args = build_parser().parse_args(argv)
+        args.argv, args.motion = argv, motion
+        problem = None
+        try:
+            if not run["update"]:
+                stale = _stale_settings(build_parser().parse_args(_argv(motion, skeleton, golden, report, True,
+                                                                        options)), golden, options.get("frames"))
+                if stale:
+                    problem = (f"{motion}: the golden set {golden} was made with other settings ({stale}); "
+                               "run pytest --mot-update to rewrite it")
+            if not problem:
+                passed, lines, summary = check_file(args)
+        except PreviewError as exc:
+            problem = f"{exc}" + ("" if run["update"] else " (pytest --mot-update writes the golden set)")
+        if problem:
+            pytest.fail(problem, pytrace=False)
+        if run["update"]:
+            run["updated"].append(golden)
+            return summary
+        if passed:   # a passing test keeps no report; one from an earlier failing run would mislead
+            for stale in ("index.html", "report.json"):
+                if os.path.isfile(os.path.join(report, stale)):
+                    os.unlink(os.path.join(report, stale))
+        else:
+            write_single_report(motion, passed, summary, report_dir=report, golden=args.golden)
+        entry = motion_entry(motion, OK if passed else FAIL, summary, report, ".", golden)
+        run["entries"].append({**entry, "dir": os.path.relpath(report, run["results"]),
+                               "motion": f"{request.node.nodeid}: {os.path.relpath(motion)}"})
+        if not passed:
+            # The first line is what `pytest -ra` shows: the motion as the test names it, then the verdict.
+            lines = [line.replace(motion, given, 1) for line in lines]
+            verdict = f"MISMATCH {given}: {summary.split('; report in ')[0]}"
+            pytest.fail("\n".join([verdict, *lines, f"report: {os.path.join(report, 'index.html')}"]), pytrace=False)
+        return summary
+
+    return check
+
+
+def pytest_sessionfinish(session):
+    run = session.config.stash.get(_RUN, None)
+    if run and run["entries"]:
+        from preview.checks.report import write_run_report
+
+        write_run_report(run["results"], run["entries"], golden=run["golden"])
+
+
+def pytest_terminal_summary(terminalreporter, config):
+    run = config.stash.get(_RUN, None)
+    if not run:
+        return
+    if run["updated"]:
+        count = len(run["updated"])
+        terminalreporter.write_line(f"mot-preview: wrote {count} golden set{'s' if count != 1 else ''} under "
+                                    f"{run['golden']}")
+    failed = sum(e["status"] != "ok" for e in run["entries"])
+    if failed:
+        terminalreporter.write_line(f"mot-preview: {failed} motion checks failed; report: "
+                                    f"{os.path.join(run['results'], 'index.html')}")

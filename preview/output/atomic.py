@@ -1,0 +1,261 @@
+"""Outputs that appear whole or not at all: write beside the target, then put it in place with one rename.
+
+    new file or directory ──atomic_output: a temporary one beside the target──rename / exchange──▶ target
+
+Every output of the project (a GIF, a frame of a PNG sequence, a golden set,
+a report, a glTF file, an unpacked member) is written through
+:func:`atomic_output`: it names a new hidden file (``.<name>.<random><suffix>.part``)
+or directory (``.<name>.<random>.part``) next to the target, on the same file
+system; on success the data is flushed to the disk (``fsync``) and the new
+file is renamed over the target, so a reader sees either the earlier output
+or the whole new one, never a mix; on any failure, interrupt
+(``KeyboardInterrupt``, ``SystemExit``) or a second error while cleaning up,
+the temporary file or directory is removed and the target is left exactly as
+it was.
+
+A directory cannot be renamed over one that holds files. Linux's
+``renameat2(RENAME_EXCHANGE)`` swaps the two names atomically, so at every
+moment the target is either the whole old set or the whole new one; the old
+contents are removed after the swap. Where the file system or kernel lacks the
+exchange, the old directory is moved aside and the new one renamed in: two
+renames, with the target missing only between them (an interrupt between them
+puts the old one back). A target that does not exist yet is one plain rename
+either way.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import errno
+import os
+import shutil
+import tempfile
+
+from preview import interrupt
+from preview.oserror import TEMP_SUFFIX, remove_quietly
+
+#: From <linux/fs.h>: swap the two names.
+RENAME_EXCHANGE = 2
+AT_FDCWD = -100
+
+
+def exchange(a: str, b: str) -> bool:
+    """Swap the names ``a`` and ``b`` atomically (both must exist); False where this system cannot."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        renameat2 = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    renameat2.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    if renameat2(AT_FDCWD, os.fsencode(a), AT_FDCWD, os.fsencode(b), RENAME_EXCHANGE) == 0:
+        return True
+    code = ctypes.get_errno()
+    if code in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EOPNOTSUPP):
+        return False   # the file system or kernel does not offer the exchange
+    raise OSError(code, os.strerror(code), b)
+
+
+#: Put into the name of every temporary file or directory this process makes (see :func:`tag_temporaries`).
+_tag = ""
+
+
+def tag_temporaries(tag: str) -> None:
+    """Name every temporary output this process makes from now on with ``tag`` as well
+    (``.<name>.<tag>-<random>….part``): the encoding process is started with its parent's tag,
+    so that the parent can remove what it left should it die (:func:`remove_tagged`)."""
+    global _tag
+    _tag = f"{tag}-"
+
+
+def remove_tagged(directory: str, tag: str) -> None:
+    """Remove the temporary files and directories in ``directory`` that a process tagged ``tag``
+    made (:func:`tag_temporaries`) and did not commit or remove itself. Never raises."""
+    try:
+        with os.scandir(directory) as entries:
+            found = [e for e in entries if e.name.startswith(".") and f".{tag}-" in e.name
+                     and e.name.endswith(TEMP_SUFFIX)]
+    except OSError:
+        return
+    for entry in found:
+        if entry.is_dir(follow_symlinks=False):
+            shutil.rmtree(entry.path, ignore_errors=True)
+        else:
+            remove_quietly(entry.path)
+
+
+def _umask() -> int:
+    umask = os.umask(0)
+    os.umask(umask)
+    return umask
+
+
+#: errnos of a file system that does not flush on request (some FUSE and network ones): nothing to do.
+_NO_FSYNC = {errno.EINVAL, errno.ENOTSUP, errno.EOPNOTSUPP, errno.EBADF}
+
+
+def _fsync(path: str, directory: bool = False) -> None:
+    """Flush ``path``'s data (a file's, or a directory's entries) to the disk, where the file system can."""
+    fd = os.open(path, os.O_RDONLY | (os.O_DIRECTORY if directory else 0))
+    try:
+        os.fsync(fd)
+    except OSError as exc:
+        if exc.errno not in _NO_FSYNC:
+            raise
+    finally:
+        os.close(fd)
+
+
+def fsync_directory(path: str) -> None:
+    """Flush directory ``path``'s entries (the names renamed into it) to the disk, where the file system can."""
+    _fsync(path, directory=True)
+
+
+class AtomicOutput:
+    """One output being written: :attr:`path`, the temporary file or directory beside ``target``,
+    then :meth:`commit` (into place) or :meth:`abort` (gone). See :func:`atomic_output`.
+
+    ``directory``: a directory rather than a file. ``suffix``: added to a file's
+    temporary name before ``.part`` (``.gif``: tools that look at the extension
+    see the right one). ``fsync``: flush the data to the disk before the rename
+    (off for the frames of a PNG sequence, where one ``fsync`` a frame would
+    cost more than encoding it; the directory is flushed once instead).
+
+    A writer that keeps a file object open on :attr:`path` hands it to
+    :meth:`own`: :meth:`commit` closes it (a failure there is the output's
+    failure), :meth:`abort` closes it quietly (on a full disk the flush fails
+    again, and the file must still go).
+    """
+
+    def __init__(self, target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True):
+        interrupt.resume()           # new work: a signal that came after the last commit stops it now
+        self.target = target
+        self.directory = directory
+        self.fsync = fsync
+        self._file = None
+        # A directory reached through a symlink is replaced where it lives; the link stays a link.
+        self._place = os.path.realpath(target) if directory else os.path.abspath(target)
+        parent, name = os.path.split(self._place)
+        if directory:
+            os.makedirs(parent, exist_ok=True)
+            self.path = tempfile.mkdtemp(prefix=f".{name}.{_tag}", suffix=TEMP_SUFFIX, dir=parent)
+            os.chmod(self.path, 0o777 & ~_umask())   # mkdtemp makes it 0700; a plain mkdir would not
+        else:
+            fd, self.path = tempfile.mkstemp(prefix=f".{name}.{_tag}", suffix=suffix + TEMP_SUFFIX, dir=parent)
+            try:
+                os.fchmod(fd, 0o666 & ~_umask())     # mkstemp makes it 0600; a plain open() would not
+            finally:
+                os.close(fd)
+        self.done = False
+
+    def own(self, file):
+        """Take ``file`` (open on :attr:`path`) to close on :meth:`commit` or :meth:`abort`; returns it."""
+        self._file = file
+        return file
+
+    def commit(self) -> None:
+        """Put the new output in place of the target; on any failure on the way, :meth:`abort` and re-raise."""
+        if self.done:
+            return
+        with interrupt.committing(self.target):     # a signal now waits until the output is whole
+            try:
+                file, self._file = self._file, None
+                if file is not None:
+                    file.close()
+                if self.directory:
+                    self._commit_directory()
+                else:
+                    if self.fsync:
+                        _fsync(self.path)
+                    os.replace(self.path, self.target)
+                self.done = True
+                if self.fsync:
+                    _fsync(os.path.dirname(self._place), directory=True)
+            except BaseException:
+                self.abort()
+                raise
+
+    def _commit_directory(self) -> None:
+        if self.fsync:
+            for root, _, names in os.walk(self.path):
+                for name in names:
+                    if not os.path.islink(os.path.join(root, name)):
+                        _fsync(os.path.join(root, name))
+                _fsync(root, directory=True)
+        target = self._place
+        parent, name = os.path.split(target)
+        if not os.path.isdir(target):
+            os.rename(self.path, target)
+            return
+        if not exchange(self.path, target):
+            aside = tempfile.mkdtemp(prefix=f".{name}.", suffix=".old", dir=parent)
+            os.rename(target, os.path.join(aside, name))
+            try:
+                os.rename(self.path, target)
+            except BaseException:
+                os.rename(os.path.join(aside, name), target)
+                os.rmdir(aside)
+                raise
+            self.path = aside
+        self.done = True
+        shutil.rmtree(self.path, ignore_errors=True)    # now the old set
+
+    def abort(self) -> None:
+        """Remove the temporary file or directory (never raises: the error being handled is the one to
+        report); the target stays as it was. Nothing happens once committed."""
+        file, self._file = self._file, None
+        try:
+            if file is not None:
+                file.close()
+        except Exception:  # noqa: BLE001  (a full disk fails the flush again; the file must still go)
+            pass
+        finally:
+            if not self.done:
+                self.done = True
+                if self.directory:
+                    shutil.rmtree(self.path, ignore_errors=True)
+                else:
+                    remove_quietly(self.path)
+
+    def __enter__(self) -> str:
+        return self.path
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if kind is None:
+            self.commit()
+        else:
+            self.abort()
+
+
+def carry_over(directory: str, staging: str, leave_out) -> None:
+    """Hard-link (or copy) into ``staging`` every entry of ``directory`` but those ``leave_out(entry)``
+    (an :class:`os.DirEntry`) picks and temporary ones (``*.part``): what a directory about to be
+    replaced holds besides the output's own files (a README beside a golden set's frames).
+    Subdirectories are copied whole; nothing happens when ``directory`` does not exist."""
+    if not os.path.isdir(directory):
+        return
+    with os.scandir(directory) as entries:
+        for entry in entries:
+            copy = os.path.join(staging, entry.name)
+            if entry.name.endswith(TEMP_SUFFIX) or leave_out(entry):
+                continue
+            if entry.is_dir(follow_symlinks=False):
+                shutil.copytree(entry.path, copy, symlinks=True)
+                continue
+            try:
+                os.link(entry.path, copy, follow_symlinks=False)
+            except OSError:
+                shutil.copy2(entry.path, copy, follow_symlinks=False)
+
+
+def atomic_output(target: str, *, directory: bool = False, suffix: str = "", fsync: bool = True) -> AtomicOutput:
+    """Write ``target`` all at once: ``with atomic_output(target) as path:`` write to ``path``.
+
+    Leaving the block normally puts ``path`` in place of ``target`` (a file by
+    ``os.replace``, a directory by exchanging the two); leaving it by any
+    exception, ``KeyboardInterrupt`` and ``SystemExit`` included, removes
+    ``path`` and leaves ``target`` as it was. Writers whose output spans many
+    calls keep the returned :class:`AtomicOutput` and call ``commit()`` or
+    ``abort()`` themselves.
+    """
+    return AtomicOutput(target, directory=directory, suffix=suffix, fsync=fsync)
