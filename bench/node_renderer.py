@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 from preview.render.base import _material, _Renderer  # noqa: E402
 from preview.render.platform import gl_failure  # noqa: E402
 from preview.view.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
-from preview.view.plan import _ground_gain, _to_linear  # noqa: E402
+from preview.view.plan import ground_gain, to_linear  # noqa: E402
 
 
 class NodeRenderer(_Renderer):
@@ -45,7 +45,7 @@ class NodeRenderer(_Renderer):
 
     def _build(self):
         pyrender, view = self._pyrender, self.view
-        linear = _to_linear(self.colors)
+        linear = to_linear(self.colors)
 
         def mesh(template, rgb):
             vertices, normals, faces = template
@@ -57,7 +57,7 @@ class NodeRenderer(_Renderer):
         self._bones = np.flatnonzero(self.parents >= 0)
         self._joint_nodes = [self.scene.add(mesh(sphere, linear[b])) for b in range(len(self.parents))]
         self._bone_nodes = [self.scene.add(mesh(bone, linear[b])) for b in self._bones]
-        self._add_ground(1.0 / _ground_gain(view), linear=True)   # undo the lighting: the floor shows its colours
+        self._add_ground(1.0 / ground_gain(view), linear=True)   # undo the lighting: the floor shows its colours
         self._width = BONE_WIDTH_OF_RADIUS * view.radii[self._bones]
         self._roll_reference = -view.poses[0, :3, 2]
 

@@ -197,7 +197,8 @@ def main(argv=None) -> int:
     size = (args.size, args.size)
 
     from bench.node_renderer import NodeRenderer
-    from preview.output.registry import GifWriter, PngWriter
+    from preview.output.gif import GifWriter
+    from preview.output.png import PngWriter
     from preview.render.stick import FigureRenderer
     from preview.view.options import RenderOptions
 

@@ -29,7 +29,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from preview.model.read import Model, ModelMesh  # noqa: E402
+from preview.model.mesh import Model, ModelMesh  # noqa: E402
 from preview.posing.pose import Pose  # noqa: E402
 from preview.posing.skin import skin_vertices  # noqa: E402
 from preview.render.mesh import MeshRenderer  # noqa: E402

@@ -31,7 +31,7 @@ the output is never half put in place. Once the commit is done the output is
 the new one, and a signal noted since is not an interrupt of it: the command
 ends as a success and :func:`finish` says which signal came. The next
 piece of work (a new output, the next job of a batch: :func:`resume`, which
-:func:`check` and :func:`preview.output.atomic.atomic_output` call) raises it.
+:func:`check` and :func:`preview.files.atomic.atomic_output` call) raises it.
 """
 
 from __future__ import annotations

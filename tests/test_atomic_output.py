@@ -1,4 +1,4 @@
-"""preview.output.atomic.atomic_output: the one way every output reaches its path, whole or not at all."""
+"""preview.files.atomic.atomic_output: the one way every output reaches its path, whole or not at all."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import os
 
 import pytest
 
-from preview.output import atomic as swap
-from preview.output.atomic import atomic_output
+from preview.files import atomic as swap
+from preview.files.atomic import atomic_output
 
 
 def names(directory) -> list[str]:

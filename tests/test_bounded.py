@@ -1,11 +1,11 @@
-"""preview.inputs.bounded.read_bounded: one bounded read for every input file."""
+"""preview.files.bounded.read_bounded: one bounded read for every input file."""
 
 from __future__ import annotations
 
 import pytest
 
 from preview.errors import ArchiveError
-from preview.inputs.bounded import read_bounded
+from preview.files.bounded import read_bounded
 
 
 def test_reads_a_file_up_to_the_limit_and_refuses_one_past_it(tmp_path):

@@ -283,7 +283,7 @@ def test_blender_textures_the_mesh_with_the_given_image(blender, files):
 
 
 def test_blender_reads_restated_bvh_positions_with_the_bone_lengths_we_read(blender):
-    from preview.convert.encode import encode_bvh_file
+    from preview.convert.bvh_motion import encode_bvh_file
     from preview.posing.posed import pose_motion
 
     path, result = blender["bvh"]

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 from conftest import assert_one_line_error, run_main
-from preview.convert.encode import EncodeError, encode_bvh, encode_bvh_file
+from preview.convert.bvh_motion import encode_bvh, encode_bvh_file
+from preview.convert.encode import EncodeError
 from preview.mot.read import read_mot
 from preview.skeletons.bvh import parse_bvh, parse_bvh_motion
 from preview.skeletons.schema import parse_skeleton

@@ -45,7 +45,7 @@ def assert_committed(proc, output):
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_right_after_a_gifs_rename_is_reported_and_the_run_succeeds(tmp_path, monkeypatch, sig):
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     out = tmp_path / "out.gif"
     out.write_bytes(b"earlier")
@@ -58,7 +58,7 @@ def test_a_signal_right_after_a_gifs_rename_is_reported_and_the_run_succeeds(tmp
 
 
 def test_a_png_directory_is_committed_as_one_swap(tmp_path, monkeypatch):
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     out = tmp_path / "frames"
     assert run_main(IDLE, "--skeleton", WOLF, "-o", f"{out}/", "--size", "16x16", "--end", "2").returncode == 0
@@ -76,7 +76,7 @@ def test_a_png_directory_is_committed_as_one_swap(tmp_path, monkeypatch):
 
 
 def test_a_signal_during_a_png_directorys_swap_is_held_until_it_is_done(tmp_path, monkeypatch):
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     out = tmp_path / "frames"
     assert run_main(IDLE, "--skeleton", WOLF, "-o", f"{out}/", "--size", "16x16", "--end", "2").returncode == 0
@@ -88,7 +88,7 @@ def test_a_signal_during_a_png_directorys_swap_is_held_until_it_is_done(tmp_path
 
 
 def test_a_signal_while_the_old_golden_set_is_removed_finishes_the_clean_up(tmp_path, monkeypatch):
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     golden = tmp_path / "golden"
     update = ("check", IDLE, "--skeleton", WOLF, "--golden", golden, "--update", "--size", "16x16")

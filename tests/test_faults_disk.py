@@ -95,9 +95,10 @@ def full_open(room):
 @pytest.mark.parametrize("room", [0, 10_000, 30_000])
 def test_the_gif_temporary_file_goes_even_when_closing_it_fails_too(tmp_path, monkeypatch, room):
     from preview.errors import OutputError
+    from preview.output import gif
     from preview.output import registry as write
 
-    monkeypatch.setattr(write, "open", full_open(room), raising=False)
+    monkeypatch.setattr(gif, "open", full_open(room), raising=False)
     frames = [np.random.default_rng(i).integers(0, 255, (64, 64, 3), dtype=np.uint8) for i in range(8)]
     target = str(tmp_path / "a.gif")
     for background in (True, False):
@@ -109,8 +110,8 @@ def test_the_gif_temporary_file_goes_even_when_closing_it_fails_too(tmp_path, mo
 
 
 def test_clean_up_survives_a_failing_unlink(tmp_path, monkeypatch):
-    from preview import oserror
     from preview.errors import OutputError
+    from preview.files import oserror
     from preview.output import registry as write
 
     def add(self, frame):
@@ -131,13 +132,13 @@ def test_clean_up_survives_a_failing_unlink(tmp_path, monkeypatch):
 
 def test_an_atomic_write_on_a_full_disk_names_the_file(tmp_path, monkeypatch):
     from preview.errors import OutputError
-    from preview.output import registry as write
+    from preview.files import atomic
 
-    monkeypatch.setattr(write, "open", full_open(10), raising=False)
+    monkeypatch.setattr(atomic, "open", full_open(10), raising=False)
     target = tmp_path / "bones.json"
     target.write_text("earlier")
     with pytest.raises(OutputError, match="disk full") as caught:
-        write.write_bytes_atomically(str(target), b"x" * 100_000)
+        atomic.write_bytes_atomically(str(target), b"x" * 100_000)
     assert caught.value.file == str(target)
     assert os.listdir(tmp_path) == ["bones.json"] and target.read_text() == "earlier"
 
@@ -165,7 +166,7 @@ def test_a_path_with_a_newline_stays_on_one_line(tmp_path):
 
 
 def test_one_line_escapes_control_characters_only():
-    from preview.oserror import one_line
+    from preview.files.oserror import one_line
 
     assert one_line("a\nb\tc\x1b[31m é ×") == "a\\nb\\tc\\x1b[31m é ×"
 

@@ -57,7 +57,7 @@ def test_fewer_frames_remove_the_earlier_ones(earlier_set):
 def test_a_failed_update_leaves_the_earlier_set_byte_for_byte(earlier_set, monkeypatch, failure, exchange):
     from PIL import Image
 
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     before = snapshot(earlier_set)
     real_save, calls = Image.Image.save, {"n": 0}
@@ -81,7 +81,7 @@ def test_a_failed_update_leaves_the_earlier_set_byte_for_byte(earlier_set, monke
 
 
 def test_an_interrupt_while_swapping_without_the_exchange_puts_the_earlier_set_back(earlier_set, monkeypatch):
-    from preview.output import atomic as swap
+    from preview.files import atomic as swap
 
     before = snapshot(earlier_set)
     real_rename, calls = os.rename, {"n": 0}
@@ -100,7 +100,7 @@ def test_an_interrupt_while_swapping_without_the_exchange_puts_the_earlier_set_b
 
 
 def test_the_exchange_swaps_two_directories(tmp_path):
-    from preview.output.atomic import exchange
+    from preview.files.atomic import exchange
 
     (tmp_path / "a").mkdir()
     (tmp_path / "a" / "x").write_text("a")

@@ -7,7 +7,7 @@ import pytest
 
 from preview.view.follow import decide_follow
 from preview.view.options import RenderOptions
-from preview.view.plan import _plan
+from preview.view.plan import plan_view
 from support.projection import perspective, project
 from support.synthetic import walker
 
@@ -26,7 +26,7 @@ def long_walk(frames=450, turn_deg=0.0):
 
 def screen_heights(positions, parents, colors, options):
     """The figure's height in each frame as a share of the picture's height, from projected joints."""
-    view = _plan(positions, parents, colors, None, options)
+    view = plan_view(positions, parents, colors, None, options)
     projection = perspective(view.yfov, view.width / view.height, view.znear, view.zfar)
     poses = np.broadcast_to(view.poses, (len(positions), 4, 4)) if len(view.poses) == 1 else view.poses
     heights, inside = [], []
@@ -71,8 +71,8 @@ def test_in_place_motions_get_the_fixed_fit():
     positions, parents, colors = walker(40, 21)
     in_place = positions.copy()
     in_place[..., [0, 2]] -= positions[:, :1, [0, 2]]
-    auto = _plan(in_place, parents, colors, None, RenderOptions())
-    fixed = _plan(in_place, parents, colors, None, RenderOptions(follow=False))
+    auto = plan_view(in_place, parents, colors, None, RenderOptions())
+    fixed = plan_view(in_place, parents, colors, None, RenderOptions(follow=False))
     assert auto.poses.shape == (1, 4, 4) and np.array_equal(auto.poses, fixed.poses)
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from preview.view.follow_path import CATCH_UP_WINDOW, FOLLOW_WINDOW, frames_at
 from preview.view.options import RenderOptions
-from preview.view.plan import _plan
+from preview.view.plan import plan_view
 from support.synthetic import walker
 
 
@@ -22,9 +22,9 @@ def test_the_same_walk_at_twice_the_rate_gets_the_same_camera(azimuth):
     fast, _, _ = walker(300, 21, fps=60.0)                  # the same 5 s, twice as many frames
     assert np.allclose(fast[::2], slow, atol=1e-9)
     common = dict(azimuth=azimuth, follow=True, size=(160, 160))
-    at30 = _plan(slow, parents, colors, None, RenderOptions(frame_rate=30, **common)).poses
-    at60 = _plan(fast, parents, colors, None, RenderOptions(frame_rate=60, **common)).poses
-    counted = _plan(fast, parents, colors, None, RenderOptions(frame_rate=30, **common)).poses
+    at30 = plan_view(slow, parents, colors, None, RenderOptions(frame_rate=30, **common)).poses
+    at60 = plan_view(fast, parents, colors, None, RenderOptions(frame_rate=60, **common)).poses
+    counted = plan_view(fast, parents, colors, None, RenderOptions(frame_rate=30, **common)).poses
     # Away from the ends (where a window is cut short), within a few millimetres; smoothing over
     # half the time (the window counted in frames) moves the camera several times as much.
     inner = slice(20, 130)

@@ -21,7 +21,8 @@ from hypothesis import strategies as st
 from preview.errors import ArchiveError, ModelFormatError
 from preview.model.archive import Archive, read_archive, write_dat
 from preview.model.layout import BONE, MD_VERTEX, SCR_VERTEX, WEIGHT
-from preview.model.read import Model, read_model, read_model_skeleton
+from preview.model.mesh import Model
+from preview.model.read import read_model, read_model_skeleton
 from preview.model.write import MeshTables, strip_flags, write_container, write_mdb
 from preview.mot.motion import Curve, Motion
 from preview.mot.write import write_mot

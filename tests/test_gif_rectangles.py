@@ -5,7 +5,7 @@ import struct
 
 import numpy as np
 
-from preview.output.registry import GifWriter
+from preview.output.gif import GifWriter
 from support.images import read_gif
 
 

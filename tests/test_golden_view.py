@@ -240,12 +240,12 @@ def test_more_joints_than_golden_json_keeps_are_left_out_with_a_warning(tmp_path
 @pytest.mark.parametrize("follow", [False, True])
 def test_a_view_comes_back_exactly_from_its_json(follow):
     from preview.view.options import RenderOptions
-    from preview.view.plan import _plan, pinned_view, view_record
+    from preview.view.plan import pinned_view, plan_view, view_record
     from support.synthetic import walker
 
     positions, parents, colors = walker(40, 21)
     options = RenderOptions(size=(96, 64), azimuth=30.0, follow=follow)
-    view = _plan(positions, parents, colors, None, options)
+    view = plan_view(positions, parents, colors, None, options)
     back = pinned_view(view, json.loads(json.dumps(view_record(view))), options)
     assert len(back.poses) == (40 if follow else 1)
     for name in ("poses", "radii", "light"):

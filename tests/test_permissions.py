@@ -11,7 +11,7 @@ from preview.skeletons.loader import load_skeleton
 
 
 def test_an_unreadable_skeleton_is_one_error_naming_the_file(tmp_path, monkeypatch):
-    import preview.inputs.bounded
+    import preview.files.bounded
 
     path = tmp_path / "s.json"
     path.write_bytes((ROOT / "assets/skeletons/wolf.json").read_bytes())
@@ -19,7 +19,7 @@ def test_an_unreadable_skeleton_is_one_error_naming_the_file(tmp_path, monkeypat
     def refuse(name, *args, **kwargs):
         raise PermissionError(13, "Permission denied", str(name))
 
-    monkeypatch.setattr(preview.inputs.bounded, "open", refuse, raising=False)
+    monkeypatch.setattr(preview.files.bounded, "open", refuse, raising=False)
     with pytest.raises(SkeletonError) as info:
         load_skeleton(path)
     assert info.value.file == str(path) and info.value.message == "cannot read: Permission denied"

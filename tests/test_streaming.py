@@ -24,7 +24,7 @@ from preview.view import follow_path as fc
 from preview.view.figure import Figure, JointFrames, figure_size
 from preview.view.ground import ground_grid, horizon_ring
 from preview.view.options import RenderOptions
-from preview.view.plan import HORIZON_CHECKER_MARGIN, _horizon_reach, _plan, view_summary
+from preview.view.plan import HORIZON_CHECKER_MARGIN, horizon_reach, plan_view, view_summary
 from preview.view.summary import summarise
 from support.chains import chain as chain_file
 from support.projection import clip_planes
@@ -107,7 +107,7 @@ def old_plan(positions, parents, options):
     ahead = depth[depth > 0]
     near = max((float(ahead.min()) - pad) * 0.9, far * 1e-3)
     znear, zfar = near, max(far * 1.05, near * 2.0)
-    ring = horizon_ring(ground, _horizon_reach(poses, ground, yfov, height))
+    ring = horizon_ring(ground, horizon_reach(poses, ground, yfov, height))
     floor = cam.nearest_floor_depth(poses, ground.height, yfov=yfov, aspect=width / height)
     znear = max(min(znear, 0.9 * floor), zfar * 1e-3)
     zfar = max(zfar, 1.05 * float(cam.depths(poses, ring[0]["position"]).max()))
@@ -161,7 +161,7 @@ def test_streamed_views_equal_the_all_at_once_computation(case, options):
         parents = _drawn_bones(skeleton)[1]
         figure = streamed(motion, skeleton, chunk_frames=7)      # chunk edges inside every window
     reference = old_plan(np.asarray(positions), parents, options)
-    view = _plan(figure, options=options)
+    view = plan_view(figure, options=options)
     assert view.poses.shape == reference["poses"].shape
     close(view.poses, reference["poses"])
     close([view.znear, view.zfar, view.ground_y], [reference["znear"], reference["zfar"], reference["ground_y"]])
@@ -185,7 +185,7 @@ def test_a_camera_among_the_joints_gets_its_near_plane_from_the_joints_themselve
     give the nearest joint ahead, so the planner reads the chunks again; still the old planes."""
     positions, parents, colors = travelling(60)
     options = RenderOptions(size=(100, 100), distance=0.05, follow=False, ground=False)
-    view = _plan(positions, parents, colors, None, options)
+    view = plan_view(positions, parents, colors, None, options)
     radii = old_radii(positions, parents)
     pose = view.poses
     depth = cam.depths(pose, positions.reshape(-1, 3)).ravel()
@@ -261,7 +261,7 @@ def planning_peak(frames: int, bones: int, chunk: int) -> int:
     tracemalloc.start()
     try:
         chunks = ((first, joints[:, keep]) for first, _, joints in checked_poses(posed, warn=None))
-        view = _plan(figure, options=options, summary=view_summary(figure, options, chunks))
+        view = plan_view(figure, options=options, summary=view_summary(figure, options, chunks))
         _, peak = tracemalloc.get_traced_memory()
     finally:
         tracemalloc.stop()

@@ -9,7 +9,8 @@ import pytest
 from PIL import Image
 
 from preview.errors import OutputError
-from preview.output.registry import check_output_path, gif_delays_cs, open_writer, output_kind, write_frames
+from preview.output.gif import gif_delays_cs
+from preview.output.registry import check_output_path, open_writer, output_kind, write_frames
 from support.images import Boom, failing, moving_square, read_gif
 
 

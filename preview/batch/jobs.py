@@ -43,7 +43,7 @@ class JobResult:
     golden: str | None = None    # the golden set a check used (its renderer's folder with --golden-per-renderer)
 
     def line(self) -> str:
-        from preview.oserror import one_line
+        from preview.files.oserror import one_line
 
         if self.status == ERROR:
             return one_line(f"{self.motion}: error: {self.text}")
@@ -104,7 +104,7 @@ def prepare_output_directory(output: str) -> None:
         return
     if os.path.exists(output) or (Path(output).suffix and not output.endswith(os.sep)):
         raise UsageError(f"-o {output}: several motions write one file each; expected a directory")
-    from preview.output.registry import make_output_directory
+    from preview.files.atomic import make_output_directory
 
     make_output_directory(output)
 
@@ -128,7 +128,7 @@ def run_job(args: argparse.Namespace) -> JobResult:
         parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
         return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))
     except OSError as exc:  # a write that failed midway: name what was being written, not the .mot
-        from preview.oserror import describe
+        from preview.files.oserror import describe
 
         written = args.output if args.command == "render" else args.golden
         return JobResult(args.motion, ERROR, f"{exc.filename or written}: {describe(exc)}")

@@ -114,7 +114,7 @@ def accept_failing(entry: dict, report_dir: str, golden: str) -> str:
         return f"nothing to accept: no failing frame in {directory}"
     from preview import interrupt
     from preview.checks.golden import GOLDEN_FILE
-    from preview.output.atomic import atomic_output
+    from preview.files.atomic import atomic_output
 
     recorded = _with_accepted_joints(meta, summary, [int(f["index"]) for f in summary["frames"] if not f["passed"]])
     outputs = []

@@ -189,7 +189,7 @@ def write_report(comparison: Comparison, expected: list, actual: list, report_di
     ``extra``: more keys for ``summary.json`` (what was checked against what).
     Returns the summary dict (also what ``summary.json`` holds).
     """
-    from preview.output.registry import write_bytes_atomically
+    from preview.files.atomic import write_bytes_atomically
 
     os.makedirs(report_dir, exist_ok=True)
     for result in comparison.failed:
@@ -210,8 +210,8 @@ def write_failure_pictures(result: FrameResult, expected, actual, report_dir: st
     (``frame_<label>_expected.png`` …), recorded in ``result.files``."""
     from PIL import Image
 
-    from preview.oserror import output_error
-    from preview.output.atomic import atomic_output
+    from preview.files.atomic import atomic_output
+    from preview.files.oserror import output_error
 
     os.makedirs(report_dir, exist_ok=True)
     stem = os.path.join(report_dir, f"frame_{label}")

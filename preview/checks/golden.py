@@ -76,7 +76,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
                 skeleton: str = "", view: dict | None = None, renderer: dict | None = None,
                 extra: dict | None = None, frame_details: list[dict] | None = None) -> list[str]:
     """Write a golden set: PNGs and golden.json in a new directory beside ``directory``, which then
-    replaces it in one rename (:func:`preview.output.atomic.atomic_output`).
+    replaces it in one rename (:func:`preview.files.atomic.atomic_output`).
 
     Interrupted, or on a full disk, the earlier set is left whole and nothing
     of the new one stays. Files in the directory that are not frames of the
@@ -90,7 +90,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
     """
     from PIL import Image
 
-    from preview.output.atomic import atomic_output, carry_over
+    from preview.files.atomic import atomic_output, carry_over
 
     old_frames = _frame_files(directory)
     entries, names = [], []
@@ -112,7 +112,7 @@ def save_golden(directory: str, frames: list[np.ndarray], times, options, *, mot
                 json.dump(meta, fh, indent=2)
                 fh.write("\n")
     except OSError as exc:
-        from preview.oserror import describe
+        from preview.files.oserror import describe
 
         raise GoldenError(f"cannot write the golden set: {describe(exc)}; the earlier set is unchanged",
                           file=directory) from None
@@ -166,10 +166,10 @@ MAX_META_BYTES = 16 * 2**20
 def _validator():
     import jsonschema
 
-    from preview.skeletons.schema import _inline_refs
+    from preview.files.jsonwords import inline_refs
 
     schema = json.loads((importlib.resources.files(__package__) / "golden.schema.json").read_text("utf-8"))
-    return jsonschema.Draft202012Validator(_inline_refs(schema, schema.get("$defs", {})))
+    return jsonschema.Draft202012Validator(inline_refs(schema, schema.get("$defs", {})))
 
 
 def check_meta(meta, path: str) -> None:
@@ -177,18 +177,18 @@ def check_meta(meta, path: str) -> None:
     number that is not finite (Python's json reads NaN and Infinity)."""
     from jsonschema.exceptions import best_match
 
-    from preview.skeletons.schema import _describe, _kind
+    from preview.files.jsonwords import describe, kind_of
 
     errors = list(_validator().iter_errors(meta))
     if errors:
         error = best_match([min(errors, key=lambda e: [(0, p) if isinstance(p, int) else (1, p)
                                                        for p in e.absolute_path])])
         if error.validator == "const":
-            message = f"expected {json.dumps(error.validator_value)}, found {_kind(error.instance)}"
+            message = f"expected {json.dumps(error.validator_value)}, found {kind_of(error.instance)}"
         else:
-            message = _describe(error)
+            message = describe(error)
         if error.validator == "const" and error.json_path == "$.format":
-            message = f"expected a golden set of format {FORMAT}, found {_kind(error.instance)}"
+            message = f"expected a golden set of format {FORMAT}, found {kind_of(error.instance)}"
         raise GoldenError(message, file=path, where=error.json_path)
     from preview.view.options import RenderOptions
 

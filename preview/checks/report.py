@@ -95,7 +95,7 @@ def run_document(entries: list[dict], **details) -> dict:
 
 def write_run_report(report_dir: str, entries: list[dict], *, junit: str | None = None, **details) -> dict:
     """Write ``report.json`` and ``index.html`` in ``report_dir`` (and ``junit``, if given); return the run."""
-    from preview.output.registry import write_bytes_atomically
+    from preview.files.atomic import write_bytes_atomically
 
     os.makedirs(report_dir, exist_ok=True)
     run = run_document(entries, **details)
@@ -157,8 +157,7 @@ def merge_reports(inputs: list[str], output: str, *, junit: str | None = None) -
                 raise ReportError(f"motion {stem!r} is in both {seen[stem]} and {directory}", file=directory)
             seen[stem] = directory
             entries.append((directory, stem, entry))
-    from preview.output.atomic import atomic_output
-    from preview.output.registry import write_bytes_atomically
+    from preview.files.atomic import atomic_output, write_bytes_atomically
 
     os.makedirs(output, exist_ok=True)
     merged = []

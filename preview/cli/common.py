@@ -13,11 +13,11 @@ import sys
 import numpy as np
 
 from preview.errors import MotFormatError, PreviewError, UsageError
+from preview.files.oserror import describe, one_line
 from preview.log import logger
 from preview.log import warn as log_warn
 from preview.mot.motion import Motion
 from preview.mot.read import read_mot
-from preview.oserror import describe, one_line
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -114,7 +114,7 @@ def load_motion(path: str, args) -> Motion:
     from preview.model.archive import is_archive_path, is_member_spec, read_member
 
     if path.lower().endswith(".bvh"):
-        from preview.convert.encode import encode_bvh_file
+        from preview.convert.bvh_motion import encode_bvh_file
 
         return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
                                positions=getattr(args, "bvh_positions", None), written=False).motion

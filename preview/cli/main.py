@@ -16,7 +16,7 @@ from preview.cli.commands import archive, check, encode, export, inspect, render
 from preview.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, failure_line, printing_warnings
 from preview.cli.parser import SUBCOMMANDS, build_parser
 from preview.errors import PreviewError
-from preview.oserror import one_line
+from preview.files.oserror import one_line
 
 #: The parser's ``func`` names → the functions that run them.
 COMMANDS = {f.__name__: f for f in (

@@ -158,7 +158,7 @@ def build_parser() -> argparse.ArgumentParser:
         bvh_positions_arg(p)
 
     def bvh_positions_arg(p):
-        from preview.convert.encode import POSITION_MODES
+        from preview.convert.bvh_motion import POSITION_MODES
 
         p.add_argument("--bvh-positions", choices=POSITION_MODES,
                        help="a .bvh motion's position channels: added to the joint's OFFSET (as three.js reads "

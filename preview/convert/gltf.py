@@ -16,14 +16,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from preview.convert.gltf_document import (
-    REST_JOINT,
-    check_bind_pose,
-    gltf_document,
-    srgb_to_linear,
-)
+from preview.convert.gltf_document import REST_JOINT, check_bind_pose, gltf_document, srgb_to_linear
+from preview.log import warn as log_warn
 from preview.mot.motion import Motion
-from preview.posing.posed import _stderr
 
 
 def stick_figure_mesh(skeleton, positions: np.ndarray | None = None) -> dict:
@@ -65,7 +60,7 @@ def _figure_mesh(skeleton, pose=None) -> dict:
 
 
 def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
-                   warn: Callable[[str], None] | None = _stderr):
+                   warn: Callable[[str], None] | None = log_warn):
     """A glTF 2.0 document (``pygltflib.GLTF2``, buffer held as its binary blob) of a posed motion.
 
     ``motion``: the decoded ``.mot``; ``skeleton``: the bones it animates;
@@ -89,7 +84,7 @@ def motion_to_gltf(motion: Motion, skeleton, *, name: str = "motion",
                          generator=f"mot-preview {__version__}")
 
 
-def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None = _stderr,
+def model_primitives(model, skeleton=None, *, warn: Callable[[str], None] | None = log_warn,
                      source: str | None = None, textures: dict | None = None) -> list[dict]:
     """A game model's meshes as primitives for :func:`preview.convert.gltf_document.gltf_document`, one per mesh.
 
@@ -149,7 +144,7 @@ def _merged_slots(joints: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, 
 
 
 def model_motion_to_gltf(motion: Motion, model, skeleton=None, *, name: str = "motion",
-                         warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                         warn: Callable[[str], None] | None = log_warn, source: str | None = None,
                          textures: dict | None = None):
     """A glTF 2.0 document of a game model posed by ``motion``: its skeleton as nodes, its meshes skinned
     (:func:`model_primitives`), the motion as one animation (as :func:`motion_to_gltf`, which writes

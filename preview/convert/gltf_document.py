@@ -372,7 +372,7 @@ def save_gltf(gltf, target: str) -> None:
 
     Raises :class:`OutputError` for any other extension.
     """
-    from preview.output.registry import write_bytes_atomically
+    from preview.files.atomic import write_bytes_atomically
 
     suffix = os.path.splitext(target)[1].lower()
     if suffix not in (".glb", ".gltf"):

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from preview.errors import ArchiveError
-from preview.inputs.sniff import looks_like
+from preview.files.sniff import looks_like
 
 COUNT = np.dtype("<u4")
 OFFSET = np.dtype("<u4")          # from the archive's start: where the member's data begins
@@ -196,7 +196,7 @@ def _tag(chars: np.ndarray) -> str:
 
 def load_archive(path) -> Archive:
     """Read an archive file; an unreadable file is an ArchiveError naming it."""
-    from preview.inputs.bounded import read_bounded
+    from preview.files.bounded import read_bounded
 
     name = os.fspath(path)
     data = read_bounded(name, MAX_FILE_BYTES, ArchiveError,
@@ -343,7 +343,7 @@ def unpack(archive: Archive, directory: str) -> list[str]:
     a directory or cannot be made.
     """
     from preview.errors import OutputError
-    from preview.output.registry import make_output_directory, write_bytes_atomically
+    from preview.files.atomic import make_output_directory, write_bytes_atomically
 
     if os.path.exists(directory) and not os.path.isdir(directory):
         raise OutputError("exists and is not a directory; expected a directory to unpack into", file=directory)

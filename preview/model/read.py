@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -41,9 +41,9 @@ from preview.model.layout import (
     WEIGHT_SCALE,
     known_part,
 )
+from preview.model.mesh import Model, ModelMesh
 from preview.skeletons.limits import MAX_REST
 from preview.skeletons.schema import parse_skeleton
-from preview.skeletons.skeleton import Skeleton
 
 # Tables of one file may point at the same bytes; nothing forbids it, but a
 # hostile file of 65 535 mesh offsets all naming one large mesh would decode it
@@ -58,51 +58,6 @@ MAX_FILE_BYTES = 256 * 1024 * 1024
 
 # --------------------------------------------------------------------------
 # The data model (the contract the skinned renderer builds on).
-
-
-@dataclass(frozen=True, eq=False)
-class ModelMesh:
-    """One mesh of a model, ready to skin.
-
-    ``positions``: (V, 3) float64, model units, in the skeleton's model space
-    (game axes, Y up), in the bind pose, which is the skeleton's rest pose.
-    ``triangles``: (T, 3) int64 indices into ``positions``, strips unrolled,
-    counter-clockwise seen from the front.
-    ``colors``: (V, 4) float32 RGBA in 0..1, None when the file has none.
-    ``joints``: (V, 3) int64 positions in ``Model.skeleton``'s arrays (its
-    ``names`` order, not raw MDB indices), −1 for an unused slot.
-    ``weights``: (V, 3) float32 as stored, 0 where ``joints`` is −1; skinning
-    divides them by their sum and leaves a vertex whose weights are all zero
-    at rest (:func:`preview.posing.skin.normalized_weights`).
-    ``texture``: the mesh header's texture index (informational; not drawn).
-    ``uvs``: (V, 2) float32 texture coordinates (u, v), the image's top-left
-    corner (0, 0) and v running down it, as glTF has them; None when the
-    file has none. ``normals``: (V, 3) float32 unit normals in model space,
-    from an MD's normal table; None when it has none (and for an SCR, whose
-    normal layout is not known).
-    """
-
-    positions: np.ndarray
-    triangles: np.ndarray
-    colors: np.ndarray | None
-    joints: np.ndarray | None
-    weights: np.ndarray | None
-    texture: int
-    uvs: np.ndarray | None = None
-    normals: np.ndarray | None = None
-
-
-@dataclass(frozen=True, eq=False)
-class Model:
-    """A model file read whole: its skeleton (root ``"root"``, MDB bone *i* → ``"i"``) and meshes.
-
-    ``warnings``: what the reader tolerated, each naming its byte offset.
-    """
-
-    skeleton: Skeleton
-    meshes: tuple[ModelMesh, ...]
-    name: str
-    warnings: tuple[str, ...] = field(default=())
 
 
 # --------------------------------------------------------------------------
@@ -189,7 +144,7 @@ def read_model_bytes(spec) -> tuple[bytes, str]:
     if is_member_spec(name):
         member, data = open_member(name)
         return data, f"{_stem(split_member_spec(name)[0])}_{_stem(member.name)}"
-    from preview.inputs.bounded import read_bounded
+    from preview.files.bounded import read_bounded
 
     data = read_bounded(name, MAX_FILE_BYTES, ModelFormatError,
                         lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; is this a model file?")

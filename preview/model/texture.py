@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from preview.errors import TextureError
-from preview.inputs.bounded import read_bounded
+from preview.files.bounded import read_bounded
 
 #: The largest texture file read (bytes): an uncompressed 8192 x 8192 RGBA image and its header.
 MAX_TEXTURE_BYTES = 8192 * 8192 * 4 + (1 << 20)

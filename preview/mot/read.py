@@ -96,7 +96,7 @@ class _Reader:
         head = np.frombuffer(buf, HEADER, count=1)[0]
         magic = bytes(head["magic"]).ljust(4, b"\0")
         if magic != MAGIC and not self.any_magic:
-            from preview.inputs.sniff import looks_like
+            from preview.files.sniff import looks_like
 
             kind = looks_like(self.buf)
             if kind is not None and "model" in kind:

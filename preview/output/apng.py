@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from preview.output.atomic import atomic_output
+from preview.files.atomic import atomic_output
 from preview.output.writer import Writer
 
 

@@ -28,8 +28,8 @@ import types
 import numpy as np
 
 from preview.errors import OutputError
-from preview.oserror import one_line
-from preview.output.atomic import AtomicOutput, atomic_output
+from preview.files.atomic import AtomicOutput, atomic_output
+from preview.files.oserror import one_line
 from preview.output.writer import Writer
 
 #: Lines of ffmpeg's log kept for the error message.

@@ -23,9 +23,15 @@ byte (0, None), and an empty ``IEND``.
 
 from __future__ import annotations
 
+import os
+import re
 import zlib
 
 import numpy as np
+
+from preview.files.atomic import AtomicOutput, atomic_output, carry_over, fsync_directory
+from preview.log import warn
+from preview.output.writer import Writer
 
 try:
     from isal.isal_zlib import compress as deflate
@@ -65,3 +71,139 @@ def encode_png(pixels: np.ndarray, level: int = LEVEL) -> bytes:
     rows[:, 1:] = pixels.reshape(height, 3 * width)
     return (SIGNATURE + chunk(b"IHDR", header.tobytes()) + chunk(b"IDAT", deflate(rows, level))
             + chunk(b"IEND", b""))
+
+
+# --------------------------------------------------------------------------
+# Writers: a directory of numbered frames, a %04d pattern, one still picture
+
+
+class PngWriter(Writer):
+    """Numbered PNGs into a directory (``frame_0000.png`` …) or after a ``%04d`` pattern, or
+    (``kind="png"``) one still picture.
+
+    A directory is written whole beside its final place and swapped in with one
+    rename (:func:`preview.files.atomic.atomic_output`, as a golden set is): a reader
+    sees the earlier frames or the new ones, never a mix, and a failed run
+    leaves the earlier directory as it was. What else it held (notes, another
+    program's files) is carried over; frames of an earlier, longer run past this
+    run's last are not, and a warning says so. A pattern's frames live among
+    other files, so each frame goes to a temporary file beside its final name,
+    and all are renamed into place, as one commit, once the last one is written.
+    """
+
+    kind, extension = "png-dir", ""
+
+    def __init__(self, target: str, kind: str, first_number: int = 0):
+        self.target = target
+        self.first_number = first_number
+        self.directory = kind == "png-dir"
+        self._output: AtomicOutput | None = None   # the directory being written (png-dir)
+        self.pattern = os.path.join(target, "frame_%04d.png") if self.directory else target
+        self.single = kind == "png"
+        if self.single:
+            self.max_frames = 1
+        self._pending: list[AtomicOutput] = []
+
+    @classmethod
+    def open(cls, target, kind, *, first_number=0, **_):
+        return cls(target, kind, first_number)
+
+    def name(self, i: int) -> str:
+        return self.pattern if self.single else self.pattern % (self.first_number + i)
+
+    @classmethod
+    def _too_many(cls) -> str:
+        return "one .png holds one frame; use a directory or a %04d pattern for several"
+
+    def _add(self, frame: np.ndarray) -> None:
+        from preview.output.png import encode_png
+
+        # Unfiltered, zlib level 1 (preview.output.png): a third of Pillow's time, and no larger for flat figures.
+        data = encode_png(frame)
+        if self.directory:
+            if self._output is None:      # made by the first add(), inside write_frames' clean-up
+                self._output = atomic_output(self.target, directory=True, fsync=False)
+            path = os.path.join(self._output.path, os.path.basename(self.name(self.count)))
+        else:
+            # One fsync a frame would cost more than encoding it; the directory is flushed once, at the end.
+            output = atomic_output(self.name(self.count), suffix=".png", fsync=False)
+            self._pending.append(output)
+            path = output.path
+        with open(path, "wb") as fh:
+            fh.write(data)
+
+    def _commit(self) -> None:
+        stale = self._stale(self.target if self.directory else os.path.dirname(os.path.abspath(self.pattern)))
+        if self.directory:
+            numbered = self._numbered()
+
+            def replaced(entry) -> bool:       # this run's frames and those past its last: not carried over
+                number = numbered(entry)
+                return number is not None and number >= self.first_number
+            carry_over(self.target, self._output.path, replaced)
+            fsync_directory(self._output.path)
+            self._output.commit()
+            fsync_directory(os.path.dirname(os.path.realpath(self.target)))
+        else:
+            for output in self._pending:
+                output.commit()
+            self._pending = []
+            for _, path in stale:
+                os.unlink(path)
+            directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
+            for directory in directories:
+                fsync_directory(directory)
+        if stale:
+            numbers = sorted(n for n, _ in stale)
+            warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
+                 f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
+                 f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
+
+    def _numbered(self):
+        """A function of an :class:`os.DirEntry`: the frame number when the entry is a file named
+        exactly as this writer names a frame, else None."""
+        pattern = os.path.basename(self.pattern)
+        match = re.search(r"%0?\d*d", pattern)
+        number = re.compile(re.escape(pattern[:match.start()]) + r"(\d+)" + re.escape(pattern[match.end():]))
+
+        def numbered(entry) -> int | None:
+            found = number.fullmatch(entry.name)
+            if found and pattern % int(found.group(1)) == entry.name and entry.is_file(follow_symlinks=False):
+                return int(found.group(1))
+            return None
+        return numbered
+
+    def _stale(self, directory: str) -> list[tuple[int, str]]:
+        """(number, path) of the frames an earlier, longer run left in ``directory`` under this
+        writer's names, past this run's last: a sequence must not go on with another motion's
+        frames. Only files named exactly as this writer names a frame count."""
+        if self.single or not os.path.isdir(directory):
+            return []
+        numbered, last = self._numbered(), self.first_number + self.count - 1
+        with os.scandir(directory) as entries:
+            return [(n, entry.path) for entry in entries if (n := numbered(entry)) is not None and n > last]
+
+    def _abort(self) -> None:
+        for output in self._pending:
+            output.abort()
+        self._pending = []
+        if self._output is not None:
+            self._output.abort()
+
+
+class PngPatternWriter(PngWriter):
+    """Numbered PNGs named after a ``%04d`` pattern (``out_%04d.png``)."""
+
+    kind, extension = "png-pattern", "_%04d.png"
+
+    def __init__(self, target: str, kind: str = "png-pattern", first_number: int = 0):
+        super().__init__(target, kind, first_number)
+
+
+class StillPngWriter(PngWriter):
+    """One still picture (``still.png``): the motion must show one frame."""
+
+    kind, extension, max_frames = "png", ".png", 1
+
+    def __init__(self, target: str, kind: str = "png", first_number: int = 0):
+        super().__init__(target, kind, first_number)

@@ -20,7 +20,7 @@ start (:class:`EncoderUnavailable`: it warns and goes on).
 The child is ``python -m preview.output.process SOCKET SHARED TAG`` (two inherited
 file descriptors and a name for its temporary files), in a session of its own,
 with its stderr kept aside. Should it die while writing, the parent removes
-the temporary files it had made (their names carry TAG: :func:`preview.output.atomic.remove_tagged`). The
+the temporary files it had made (their names carry TAG: :func:`preview.files.atomic.remove_tagged`). The
 messages run over a socket pair (a :class:`multiprocessing.connection.Connection`
 on each end); the frames themselves go through a ring of slots in a shared,
 unlinked file in ``/dev/shm``, a copy into memory both processes map where
@@ -197,8 +197,8 @@ class EncodingProcess:
                 self._shared.truncate(slots * nbytes)
             memory = mmap.mmap(self._shared.fileno(), slots * nbytes)
         except OSError as exc:
+            from preview.files.oserror import describe
             from preview.log import warn
-            from preview.oserror import describe
 
             warn(f"{self._shm}: cannot hold {slots * nbytes // 2**20 or 1} MiB of frames for the encoding process "
                  f"({describe(exc)}); sending them over its socket instead")
@@ -287,7 +287,7 @@ class EncodingProcess:
     def _remove_leftovers(self) -> None:
         """What the child made and did not commit or remove (it died while writing: killed, out of
         memory): its hidden temporary file or directory beside the target, a pattern's frame parts."""
-        from preview.output.atomic import remove_tagged
+        from preview.files.atomic import remove_tagged
 
         if self.target is None:
             return
@@ -409,7 +409,7 @@ if __name__ == "__main__":          # the child: python -m preview.output.proces
         signal.signal(_signal, signal.SIG_IGN)
     from multiprocessing.connection import Connection
 
-    from preview.output.atomic import tag_temporaries
+    from preview.files.atomic import tag_temporaries
 
     tag_temporaries(sys.argv[3])
 

@@ -17,7 +17,7 @@ every frame (as Pillow images, W·H·4 bytes each, which Pillow's APNG writer
 copies once more); a contact sheet holds its own picture.
 Both are refused before rendering by :func:`check_output_fits` beyond
 :data:`MAX_BUFFERED_BYTES`. Nothing appears at the target path until the last
-frame is written: output goes through :func:`preview.output.atomic.atomic_output` (a
+frame is written: output goes through :func:`preview.files.atomic.atomic_output` (a
 temporary file beside the target, renamed into place on success, removed on
 any failure or interrupt).
 """
@@ -35,31 +35,14 @@ import numpy as np
 
 from preview import interrupt
 from preview.errors import OutputError
-from preview.log import warn
-from preview.oserror import output_error
+from preview.files.oserror import output_error
 from preview.output.apng import ApngWriter
-from preview.output.atomic import AtomicOutput, atomic_output, carry_over, fsync_directory
+from preview.output.gif import GifWriter
 from preview.output.mp4 import Mp4Writer
+from preview.output.png import PngPatternWriter, PngWriter, StillPngWriter
 from preview.output.sheet import SheetWriter
 from preview.output.webp import WebpWriter
 from preview.output.writer import Writer
-
-GIF_PALETTE_SIZE = 255  # one index left free so a future transparent colour fits
-
-
-def gif_delay_cs(index: int, fps: float) -> int:
-    """GIF delay of frame ``index`` in whole centiseconds, keeping the running sum on ``n / fps``.
-
-    GIF cannot store 33.3 ms; 30 frames/s becomes 3, 4, 3 cs (average 33.3 ms).
-    Each delay is at least 2 cs: browsers slow smaller ones down to 10 cs.
-    """
-    return max(round((index + 1) * 100.0 / fps) - round(index * 100.0 / fps), 2)
-
-
-def gif_delays_cs(n_frames: int, fps: float) -> list[int]:
-    """:func:`gif_delay_cs` of frames 0 … n_frames − 1."""
-    return [gif_delay_cs(i, fps) for i in range(n_frames)]
-
 
 # --------------------------------------------------------------------------
 # Output paths
@@ -88,17 +71,6 @@ def output_kind(target: str, format: str | None = None) -> str:
                       "expected .gif, .apng, .webp, .mp4, .png, a %04d pattern or a directory", file=target)
 
 
-def make_output_directory(directory: str) -> None:
-    """Create output directory ``directory`` (an existing one is fine) inside a parent that exists;
-    an OutputError naming it when the parent is missing or the directory cannot be made."""
-    parent = os.path.dirname(os.path.abspath(directory.rstrip(os.sep)))
-    if not os.path.isdir(parent):
-        raise OutputError(f"the directory {parent} does not exist", file=directory)
-    try:
-        os.makedirs(directory, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create the directory: {exc.strerror or exc}", file=directory) from None
-
 
 def check_output_path(target: str, kind: str, inputs: Iterable[str] = ()) -> None:
     """Refuse, before any rendering, an output that cannot be written or would overwrite an input."""
@@ -120,236 +92,6 @@ def check_output_path(target: str, kind: str, inputs: Iterable[str] = ()) -> Non
             raise OutputError("is one of the input files; refusing to overwrite it", file=target)
 
 
-def write_bytes_atomically(target: str, data: bytes) -> None:
-    """Write ``data`` to ``target`` all at once (:func:`preview.output.atomic.atomic_output`): a temporary file
-    beside it, flushed and renamed into place. On any failure the temporary file is removed, ``target``
-    is left as it was and an OSError becomes an OutputError naming ``target``.
-    """
-    try:
-        with atomic_output(target, suffix=os.path.splitext(target)[1]) as tmp:
-            with open(tmp, "wb") as fh:
-                fh.write(data)
-    except OSError as exc:
-        raise output_error(exc, target) from None
-
-
-# --------------------------------------------------------------------------
-# Writers: open with the target, add frames in order, then commit() or abort().
-
-
-class GifWriter(Writer):
-    """Streams frames into an animated GIF with one palette for the whole animation.
-
-    ``palette_frames``: a few representative frames (e.g. spread over the
-    motion) from which the global palette is chosen once; every frame is then
-    mapped to it without dithering (the figure has a handful of flat colours,
-    dithering would only add noise and size). Only the rectangle that changed
-    since the previous frame is stored.
-    """
-
-    kind, extension, loops, palette_samples = "gif", ".gif", True, 8
-
-    def __init__(self, target: str, fps: float, loop: bool, palette_frames: list[np.ndarray]):
-        from PIL import Image
-
-        self.target = target
-        self.fps = fps
-        self.loop = loop
-        stacked = np.concatenate([np.asarray(f, np.uint8) for f in palette_frames], axis=0)
-        self._palette = Image.fromarray(stacked).quantize(
-            colors=GIF_PALETTE_SIZE, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-        self._previous: np.ndarray | None = None
-        # The temporary file is made by the first add(), inside write_frames'
-        # clean-up, so an interrupt can never leave it behind.
-        self._output: AtomicOutput | None = None
-        self._fh = None
-
-    @classmethod
-    def open(cls, target, kind, *, fps, loop, palette_frames=None, **_):
-        return cls(target, fps, loop, palette_frames or [])
-
-    @property
-    def _tmp(self) -> str | None:
-        """The temporary file being written (None before the first frame)."""
-        return self._output.path if self._output is not None else None
-
-    def _quantize(self, frame: np.ndarray):
-        from PIL import Image
-
-        return Image.fromarray(frame).quantize(palette=self._palette, dither=Image.Dither.NONE)
-
-    def _add(self, frame: np.ndarray) -> None:
-        from PIL import GifImagePlugin
-
-        height, width = frame.shape[:2]
-        delay_cs = gif_delay_cs(self.count, self.fps)
-        if self._fh is None:
-            image = self._quantize(frame)
-            self._output = atomic_output(self.target, suffix=".gif")
-            self._fh = self._output.own(open(self._output.path, "wb"))
-            info = {"loop": 0} if self.loop else {}
-            header, _ = GifImagePlugin.getheader(image, info=info)
-            self._fh.write(b"".join(header))
-            box = (0, 0, width, height)
-            self._previous = np.empty_like(frame)
-        else:
-            # Only the rectangle whose colours changed is quantized and stored: each pixel maps to
-            # the palette on its own, so the pixels outside it would map as they did before.
-            changed = np.not_equal(frame, self._previous).reshape(height, 3 * width)
-            rows = np.flatnonzero(changed.any(axis=1))
-            if len(rows) == 0:  # identical frame: still needs its own delay
-                box = (0, 0, 1, 1)
-            else:
-                cols = np.flatnonzero(changed[rows[0]:rows[-1] + 1].any(axis=0)) // 3
-                box = (int(cols[0]), int(rows[0]), int(cols[-1]) + 1, int(rows[-1]) + 1)
-            del changed
-            image = self._quantize(np.ascontiguousarray(frame[box[1]:box[3], box[0]:box[2]]))
-        np.copyto(self._previous, frame)           # a copy: the caller may reuse its array
-        # Disposal 1: leave the frame in place, the next one draws only what changed over it.
-        chunks = GifImagePlugin.getdata(image, offset=box[:2], duration=delay_cs * 10, disposal=1)
-        self._fh.write(b"".join(chunks))
-
-    def _commit(self) -> None:
-        self._fh.write(b";")  # GIF trailer
-        self._fh = None
-        self._output.commit()
-
-    def _abort(self) -> None:
-        self._fh = None
-        if self._output is not None:
-            self._output.abort()
-
-
-class PngWriter(Writer):
-    """Numbered PNGs into a directory (``frame_0000.png`` …) or after a ``%04d`` pattern, or
-    (``kind="png"``) one still picture.
-
-    A directory is written whole beside its final place and swapped in with one
-    rename (:func:`preview.output.atomic.atomic_output`, as a golden set is): a reader
-    sees the earlier frames or the new ones, never a mix, and a failed run
-    leaves the earlier directory as it was. What else it held (notes, another
-    program's files) is carried over; frames of an earlier, longer run past this
-    run's last are not, and a warning says so. A pattern's frames live among
-    other files, so each frame goes to a temporary file beside its final name,
-    and all are renamed into place, as one commit, once the last one is written.
-    """
-
-    kind, extension = "png-dir", ""
-
-    def __init__(self, target: str, kind: str, first_number: int = 0):
-        self.target = target
-        self.first_number = first_number
-        self.directory = kind == "png-dir"
-        self._output: AtomicOutput | None = None   # the directory being written (png-dir)
-        self.pattern = os.path.join(target, "frame_%04d.png") if self.directory else target
-        self.single = kind == "png"
-        if self.single:
-            self.max_frames = 1
-        self._pending: list[AtomicOutput] = []
-
-    @classmethod
-    def open(cls, target, kind, *, first_number=0, **_):
-        return cls(target, kind, first_number)
-
-    def name(self, i: int) -> str:
-        return self.pattern if self.single else self.pattern % (self.first_number + i)
-
-    @classmethod
-    def _too_many(cls) -> str:
-        return "one .png holds one frame; use a directory or a %04d pattern for several"
-
-    def _add(self, frame: np.ndarray) -> None:
-        from preview.output.png import encode_png
-
-        # Unfiltered, zlib level 1 (preview.output.png): a third of Pillow's time, and no larger for flat figures.
-        data = encode_png(frame)
-        if self.directory:
-            if self._output is None:      # made by the first add(), inside write_frames' clean-up
-                self._output = atomic_output(self.target, directory=True, fsync=False)
-            path = os.path.join(self._output.path, os.path.basename(self.name(self.count)))
-        else:
-            # One fsync a frame would cost more than encoding it; the directory is flushed once, at the end.
-            output = atomic_output(self.name(self.count), suffix=".png", fsync=False)
-            self._pending.append(output)
-            path = output.path
-        with open(path, "wb") as fh:
-            fh.write(data)
-
-    def _commit(self) -> None:
-        stale = self._stale(self.target if self.directory else os.path.dirname(os.path.abspath(self.pattern)))
-        if self.directory:
-            numbered = self._numbered()
-
-            def replaced(entry) -> bool:       # this run's frames and those past its last: not carried over
-                number = numbered(entry)
-                return number is not None and number >= self.first_number
-            carry_over(self.target, self._output.path, replaced)
-            fsync_directory(self._output.path)
-            self._output.commit()
-            fsync_directory(os.path.dirname(os.path.realpath(self.target)))
-        else:
-            for output in self._pending:
-                output.commit()
-            self._pending = []
-            for _, path in stale:
-                os.unlink(path)
-            directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
-            for directory in directories:
-                fsync_directory(directory)
-        if stale:
-            numbers = sorted(n for n, _ in stale)
-            warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
-                 f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
-                 f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
-
-    def _numbered(self):
-        """A function of an :class:`os.DirEntry`: the frame number when the entry is a file named
-        exactly as this writer names a frame, else None."""
-        pattern = os.path.basename(self.pattern)
-        match = re.search(r"%0?\d*d", pattern)
-        number = re.compile(re.escape(pattern[:match.start()]) + r"(\d+)" + re.escape(pattern[match.end():]))
-
-        def numbered(entry) -> int | None:
-            found = number.fullmatch(entry.name)
-            if found and pattern % int(found.group(1)) == entry.name and entry.is_file(follow_symlinks=False):
-                return int(found.group(1))
-            return None
-        return numbered
-
-    def _stale(self, directory: str) -> list[tuple[int, str]]:
-        """(number, path) of the frames an earlier, longer run left in ``directory`` under this
-        writer's names, past this run's last: a sequence must not go on with another motion's
-        frames. Only files named exactly as this writer names a frame count."""
-        if self.single or not os.path.isdir(directory):
-            return []
-        numbered, last = self._numbered(), self.first_number + self.count - 1
-        with os.scandir(directory) as entries:
-            return [(n, entry.path) for entry in entries if (n := numbered(entry)) is not None and n > last]
-
-    def _abort(self) -> None:
-        for output in self._pending:
-            output.abort()
-        self._pending = []
-        if self._output is not None:
-            self._output.abort()
-
-
-class PngPatternWriter(PngWriter):
-    """Numbered PNGs named after a ``%04d`` pattern (``out_%04d.png``)."""
-
-    kind, extension = "png-pattern", "_%04d.png"
-
-    def __init__(self, target: str, kind: str = "png-pattern", first_number: int = 0):
-        super().__init__(target, kind, first_number)
-
-
-class StillPngWriter(PngWriter):
-    """One still picture (``still.png``): the motion must show one frame."""
-
-    kind, extension, max_frames = "png", ".png", 1
-
-    def __init__(self, target: str, kind: str = "png", first_number: int = 0):
-        super().__init__(target, kind, first_number)
 
 
 #: The writer of each output kind: the one table the command line, batches and the checks

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from preview.errors import OutputError
-from preview.output.atomic import atomic_output
+from preview.files.atomic import atomic_output
 from preview.output.writer import MAX_BUFFERED_BYTES, Writer
 
 #: Most tiles a contact sheet holds.

@@ -27,13 +27,10 @@ class PoseError(PreviewError):
     """A pose that cannot be drawn (joint positions that are not finite)."""
 
 
-#: The default ``warn=`` of the functions here: the ``preview`` logger (preview.log); other modules
-#: import it under this name.
-_stderr = log_warn
 
 
 def motion_pose(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
-                warn: Callable[[str], None] | None = _stderr) -> tuple[np.ndarray, Channels]:
+                warn: Callable[[str], None] | None = log_warn) -> tuple[np.ndarray, Channels]:
     """Every bone's nine channels at frames ``times``: ``(pose (F, B, 9) float64, channels)``.
 
     ``pose`` is the skeleton's rest pose with each sampled curve replacing its
@@ -146,7 +143,7 @@ def _joints(pose: Pose, joints=None) -> np.ndarray:
     return positions if joints is None else positions[:, joints]
 
 
-def checked_poses(posed: PosedMotion, *, warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+def checked_poses(posed: PosedMotion, *, warn: Callable[[str], None] | None = log_warn, source: str | None = None,
                   drawable: bool = True):
     """:meth:`PosedMotion.poses` with the checks and reports of :func:`pose_motion`, chunk by chunk.
 
@@ -212,7 +209,7 @@ def _missing(skeleton, channels: Channels) -> list[int]:
 
 
 def pose_motion(motion: Motion, skeleton, times=None, *, channels: Channels | None = None,
-                warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                warn: Callable[[str], None] | None = log_warn, source: str | None = None,
                 drawable: bool = True) -> np.ndarray:
     """World joint positions (F, B, 3) of ``skeleton`` posed by ``motion`` at frames ``times``.
 

@@ -40,7 +40,7 @@ from preview.render.compat import program_count, unmipped_texture
 from preview.render.platform import load_pyrender
 from preview.view.figure import as_figure, frames_of
 from preview.view.options import RenderOptions
-from preview.view.plan import AMBIENT, KEY_LIGHT, _plan, _to_linear, _View, key_light_axes, pinned_view
+from preview.view.plan import AMBIENT, KEY_LIGHT, View, key_light_axes, pinned_view, plan_view, to_linear
 
 
 def _material(pyrender):
@@ -56,7 +56,7 @@ def _primitive(pyrender, vertices, faces):
                               color_0=vertices["color"], indices=faces, material=_material(pyrender))
 
 
-def _scene(pyrender, view: _View, options: RenderOptions):
+def _scene(pyrender, view: View, options: RenderOptions):
     """Scene with background, camera and lights; returns (scene, camera node).
 
     The lights only matter to :class:`NodeRenderer`, which lets pyrender's PBR
@@ -82,7 +82,7 @@ class _Renderer:
         self.options = options = options if options is not None else RenderOptions()
         figure = as_figure(positions, parents, colors, radii)
         # Refuses bad input before any GL; ``summary``: the figure's reductions if made already.
-        self.fitted_view = _plan(figure, options=options, summary=summary)
+        self.fitted_view = plan_view(figure, options=options, summary=summary)
         # ``pin``: a view recorded before (view.view_record), drawn under instead of the fitted one.
         self.view = self.fitted_view if pin is None else pinned_view(self.fitted_view, pin, options)
         self.positions = frames_of(figure.positions)         # positions[frame] -> (B, 3)
@@ -142,7 +142,7 @@ class _Renderer:
             ring, faces = self.view.horizon
             ring = ring.copy()
             if linear:
-                ring["color"][:, :3] = _to_linear(ring["color"][:, :3]) * gain
+                ring["color"][:, :3] = to_linear(ring["color"][:, :3]) * gain
             primitives.append(_primitive(pyrender, ring, faces))
         mesh = pyrender.Mesh(primitives)
         self.scene.add(mesh)

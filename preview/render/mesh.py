@@ -48,7 +48,7 @@ from preview.render.compat import unmipped_texture, vertex_buffer
 from preview.render.stick import FigureRenderer
 from preview.view.figure import VERTEX, Figure, StickFigure
 from preview.view.options import MODEL_AZIMUTH, RenderOptions
-from preview.view.plan import SHADOW_COLOR, _plan, _shadow_lift, _to_linear, shade
+from preview.view.plan import SHADOW_COLOR, plan_view, shade, shadow_lift, to_linear
 
 #: Display RGB of a mesh: a light clay, distinct from the floor and the background.
 MESH_COLOR = (0.80, 0.66, 0.50)
@@ -133,16 +133,16 @@ class MeshRenderer(FigureRenderer):
     def _build(self):
         pyrender, view, options, skin = self._pyrender, self.view, self.options, self.skin
         self.vertices = v = np.zeros(skin.vertex_count, dtype=VERTEX)
-        self._base = _to_linear(np.asarray(MESH_COLOR) * skin.colors)                # (V, 3) linear light
+        self._base = to_linear(np.asarray(MESH_COLOR) * skin.colors)                # (V, 3) linear light
         for part in self.textures:          # the image carries the colour: the clay tint is left out
-            self._base[part.first:part.stop] = _to_linear(skin.colors[part.first:part.stop])
+            self._base[part.first:part.stop] = to_linear(skin.colors[part.first:part.stop])
         v["color"][:, 3] = 1.0
         self._lit = v["color"][:, :3]
         faces = skin.triangles.astype(np.uint32)
         self._shadow = None
         if options.ground and options.shadow:
             self._shadow = np.zeros(skin.vertex_count, dtype=VERTEX)
-            self._shadow["position"][:, 1] = view.ground_y + _shadow_lift(view)
+            self._shadow["position"][:, 1] = view.ground_y + shadow_lift(view)
             self._shadow["normal"] = (0.0, 1.0, 0.0)
             self._shadow["color"] = (*SHADOW_COLOR, 1.0)
         self._skinned = np.empty((skin.vertex_count, 3))
@@ -249,8 +249,8 @@ class _Overlay:
         self.owner = owner
         pyrender, options = owner._pyrender, owner.options
         # The figure's own plan gives its joint sizes and sphere detail, as FigureRenderer would draw it.
-        own = _plan(Figure(positions, parents, colors, radii), options=dataclasses.replace(options, follow=False))
-        fig = self.figure = StickFigure(positions, parents, _to_linear(np.clip(colors, 0.0, 1.0)), own.radii,
+        own = plan_view(Figure(positions, parents, colors, radii), options=dataclasses.replace(options, follow=False))
+        fig = self.figure = StickFigure(positions, parents, to_linear(np.clip(colors, 0.0, 1.0)), own.radii,
                                         sphere_subdivisions=own.sphere_subdivisions,
                                         roll_reference=-owner.view.poses[0, :3, 2])
         v = fig.vertices

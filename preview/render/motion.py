@@ -27,15 +27,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from preview.log import warn as log_warn
 from preview.mot.motion import Motion
 from preview.posing.pose import Pose
-from preview.posing.posed import (
-    PosedMotion,
-    _stderr,
-    check_pose_size,
-    check_skin_size,
-    checked_poses,
-)
+from preview.posing.posed import PosedMotion, check_pose_size, check_skin_size, checked_poses
 from preview.posing.sample import Channels
 
 if TYPE_CHECKING:                       # figure imports trimesh: only where a figure is made
@@ -91,7 +86,7 @@ def drawn_figure(positions: np.ndarray, skeleton, warn: Callable[[str], None] | 
     return Figure(shown, parents, colors, _capped_radii(radii, figure_size(shown), names, warn))
 
 
-def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
+def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = log_warn,
                     source: str | None = None, pin: dict | None = None, info: Callable[[str], None] | None = None):
     """A :class:`~preview.render.stick.FigureRenderer` for a posed skeleton (a context manager).
 
@@ -130,7 +125,7 @@ def figure_renderer(positions, skeleton, options=None, *, warn: Callable[[str], 
                           pin=pin)
 
 
-def render_positions(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = _stderr,
+def render_positions(positions, skeleton, options=None, *, warn: Callable[[str], None] | None = log_warn,
                      source: str | None = None) -> Iterator[np.ndarray]:
     """Render joint positions (F, B, 3), or a :class:`PosedMotion`, frame by frame as (H, W, 3) uint8."""
     with figure_renderer(positions, skeleton, options, warn=warn, source=source) as renderer:
@@ -138,7 +133,7 @@ def render_positions(positions, skeleton, options=None, *, warn: Callable[[str],
 
 
 def render_motion(motion: Motion, skeleton, times=None, options=None, *,
-                  warn: Callable[[str], None] | None = _stderr, source: str | None = None) -> Iterator[np.ndarray]:
+                  warn: Callable[[str], None] | None = log_warn, source: str | None = None) -> Iterator[np.ndarray]:
     """Pose and render: one (H, W, 3) uint8 picture per entry of ``times``.
 
     Posed a chunk of frames at a time (:class:`PosedMotion`), so memory does
@@ -150,7 +145,7 @@ def render_motion(motion: Motion, skeleton, times=None, options=None, *,
 # --------------------------------------------------------------------------- skinned models
 
 
-def model_skin(model, *, warn: Callable[[str], None] | None = _stderr, source: str | None = None):
+def model_skin(model, *, warn: Callable[[str], None] | None = log_warn, source: str | None = None):
     """A model's meshes joined into one :class:`~preview.posing.skin.Skin`; unweighted vertices reported to ``warn``.
 
     Raises :class:`~preview.errors.ModelFormatError` naming ``source`` when
@@ -173,7 +168,7 @@ def model_skin(model, *, warn: Callable[[str], None] | None = _stderr, source: s
 
 
 def pose_model(motion: Motion, model, times=None, *, skeleton=None, channels: Channels | None = None,
-               warn: Callable[[str], None] | None = _stderr, source: str | None = None):
+               warn: Callable[[str], None] | None = log_warn, source: str | None = None):
     """A model posed by ``motion``: ``(skin matrices (F, J, 4, 4), joint positions (F, B, 3))``.
 
     ``skeleton``: the bones that move (default ``model.skeleton``); another
@@ -226,7 +221,7 @@ def textured_parts(model, textures: dict | None) -> list:
 
 
 def model_renderer(motion: Motion, model, times=None, options=None, *, skeleton=None, bones: bool = False,
-                   warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                   warn: Callable[[str], None] | None = log_warn, source: str | None = None,
                    model_source: str | None = None, pin: dict | None = None,
                    info: Callable[[str], None] | None = None, textures: dict | None = None):
     """A :class:`~preview.render.mesh.MeshRenderer` of ``model`` posed by ``motion`` (a context manager).
@@ -266,7 +261,7 @@ def _info(info, warn):
 
 
 def render_model_motion(motion: Motion, model, times=None, options=None, *, skeleton=None, bones: bool = False,
-                        warn: Callable[[str], None] | None = _stderr, source: str | None = None,
+                        warn: Callable[[str], None] | None = log_warn, source: str | None = None,
                         model_source: str | None = None) -> Iterator[np.ndarray]:
     """Pose, skin and render a model: one (H, W, 3) uint8 picture per entry of ``times``.
 

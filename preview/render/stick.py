@@ -18,7 +18,7 @@ from preview.render.platform import GLContext
 from preview.view import camera as cam
 from preview.view.figure import StickFigure
 from preview.view.options import antialias_mode
-from preview.view.plan import SHADOW_COLOR, _shadow_lift, _to_linear, shade
+from preview.view.plan import SHADOW_COLOR, shade, shadow_lift, to_linear
 
 
 class FigureRenderer(_Renderer):
@@ -49,8 +49,8 @@ class FigureRenderer(_Renderer):
 
     def _build(self):
         pyrender, view, options = self._pyrender, self.view, self.options
-        shadow_y = view.ground_y + _shadow_lift(view) if (options.ground and options.shadow) else None
-        fig = self.figure = StickFigure(self.positions, self.parents, _to_linear(self.colors), view.radii,
+        shadow_y = view.ground_y + shadow_lift(view) if (options.ground and options.shadow) else None
+        fig = self.figure = StickFigure(self.positions, self.parents, to_linear(self.colors), view.radii,
                                         sphere_subdivisions=view.sphere_subdivisions,
                                         roll_reference=-view.poses[0, :3, 2], shadow_y=shadow_y,
                                         shadow_color=SHADOW_COLOR)

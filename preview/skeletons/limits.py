@@ -40,7 +40,7 @@ MAX_REST = 1e9
 
 def read_limited(name: str) -> bytes:
     """A file's bytes, refusing one larger than :data:`MAX_FILE_BYTES`; SkeletonError if unreadable."""
-    from preview.inputs.bounded import read_bounded
+    from preview.files.bounded import read_bounded
 
     return read_bounded(name, MAX_FILE_BYTES, SkeletonError,
                         lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; a skeleton file is a few "

@@ -91,7 +91,7 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
     """
     name = os.fspath(path)
     if warn is None:
-        from preview.posing.posed import _stderr as warn
+        from preview.log import warn
     if skin is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":
         raise SkeletonError(f"--skin {skin}: only a glTF file has skins", file=name)
     if root is not None and FOREIGN_SUFFIXES.get(os.path.splitext(name)[1].lower()) != "glTF":

@@ -16,12 +16,12 @@ import json
 import math
 import os
 import re
-import reprlib
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from preview.errors import SkeletonError
+from preview.files.jsonwords import describe, inline_refs, kind_of, number_words
 from preview.skeletons.limits import MAX_BONES, MAX_REST, NO_INDEX, parents_first, read_limited
 from preview.skeletons.skeleton import (
     NAMELESS,
@@ -46,7 +46,7 @@ def load_index_map(path) -> dict:
     name = os.fspath(path)
     obj = _decode_json(read_limited(name), name)
     if not isinstance(obj, dict):
-        raise SkeletonError(f'expected an object {{"bone name": index, ...}}, found {_kind(obj)}', file=name,
+        raise SkeletonError(f'expected an object {{"bone name": index, ...}}, found {kind_of(obj)}', file=name,
                             path="$")
     return obj
 
@@ -64,7 +64,7 @@ def with_index_map(obj: dict, mapping: dict, *, file: str | None = None, skeleto
         raise SkeletonError(message, file=file or "index map", path="$" if key is None else f"$[{json.dumps(key)}]")
 
     if not isinstance(mapping, dict):
-        fail(f'expected an object {{"bone name": index, ...}}, found {_kind(mapping)}', None)
+        fail(f'expected an object {{"bone name": index, ...}}, found {kind_of(mapping)}', None)
     bones = obj.get("bones") if isinstance(obj, dict) else None
     if not isinstance(bones, list):
         return obj  # parse_skeleton reports what is wrong with the skeleton itself
@@ -78,7 +78,7 @@ def with_index_map(obj: dict, mapping: dict, *, file: str | None = None, skeleto
         if value is None:
             continue
         if isinstance(value, bool) or not isinstance(value, int) or not -1 <= value <= 127:
-            fail(f"expected an integer -1..127 or null, found {_kind(value)}", key)
+            fail(f"expected an integer -1..127 or null, found {kind_of(value)}", key)
         if value in holder:
             fail(f"index {value} is also given to {holder[value]!r}", key)
         holder[value] = key
@@ -124,7 +124,7 @@ def closest_name(name: str, names: list[str]) -> str | None:
 
 def _decode_json(data: bytes, file: str):
     """Bytes -> plain JSON values, every failure a SkeletonError with a line and column."""
-    from preview.inputs.sniff import looks_like
+    from preview.files.sniff import looks_like
 
     kind = looks_like(data)
     if kind is not None and kind != "a JSON file":
@@ -188,7 +188,7 @@ def parse_skeleton(obj, *, file: str | None = None) -> Skeleton:
     except RecursionError:  # only reachable with Python objects; json.loads stops first
         fail("nested too deeply", "$")
     if error is not None:
-        fail(_describe(error), error.json_path)
+        fail(describe(error), error.json_path)
 
     bones = obj["bones"]
     rest = np.array([[_float(x) for key, default in REST_FIELDS for x in bone.get(key, (default,) * 3)]
@@ -261,11 +261,11 @@ def _placement(value, fail) -> np.ndarray | None:
     bad = np.argwhere(~np.isfinite(m))
     if len(bad):
         r, c = bad[0]
-        fail(f"expected a finite number, found {_number(float(m[r, c]))}", f"$.placement[{r}][{c}]")
+        fail(f"expected a finite number, found {number_words(float(m[r, c]))}", f"$.placement[{r}][{c}]")
     big = np.argwhere(np.abs(m) > MAX_REST)
     if len(big):
         r, c = big[0]
-        fail(f"expected at most ±{MAX_REST:g}, found {_number(float(m[r, c]))}", f"$.placement[{r}][{c}]")
+        fail(f"expected at most ±{MAX_REST:g}, found {number_words(float(m[r, c]))}", f"$.placement[{r}][{c}]")
     if not np.array_equal(m[3], (0.0, 0.0, 0.0, 1.0)):
         fail(f"expected the last row [0, 0, 0, 1] of an affine matrix, found {m[3].tolist()}", "$.placement[3]")
     det = float(np.linalg.det(m[:3, :3]))
@@ -301,7 +301,7 @@ def _check_finite(bones, rest, radii, given_colors, fail):
         big = np.argwhere(np.abs(rest) > MAX_REST)
         if len(big):
             i, column = big[0]
-            fail(f"expected at most ±{MAX_REST:g}, found {_number(float(rest[i, column]))}",
+            fail(f"expected at most ±{MAX_REST:g}, found {number_words(float(rest[i, column]))}",
                  f"$.bones[{i}].{REST_FIELDS[column // 3][0]}[{column % 3}]")
         return
     i, column = bad[0]  # row-major: the first bone in the file with a bad number
@@ -311,7 +311,7 @@ def _check_finite(bones, rest, radii, given_colors, fail):
         path = f"$.bones[{i}].radius"
     else:
         path = f"$.bones[{i}].color[{column - 10}]"
-    fail(f"expected a finite number, found {_number(float(table[i, column]))}", path)
+    fail(f"expected a finite number, found {number_words(float(table[i, column]))}", path)
 
 
 # --------------------------------------------------------------------------
@@ -327,22 +327,9 @@ def _validator() -> jsonschema.Draft202012Validator:
 
     text = (importlib.resources.files(__package__) / "skeleton.schema.json").read_text("utf-8")
     schema = json.loads(text)
-    return jsonschema.Draft202012Validator(_inline_refs(schema, schema["$defs"]))
+    return jsonschema.Draft202012Validator(inline_refs(schema, schema["$defs"]))
 
 
-def _inline_refs(node, defs: dict):
-    """Replace ``{"$ref": "#/$defs/x"}`` by a copy of ``x``.
-
-    The file keeps ``$defs`` for readability; resolving references costs
-    jsonschema a third of its time per bone, which a 10 000-bone file feels.
-    """
-    if isinstance(node, list):
-        return [_inline_refs(x, defs) for x in node]
-    if not isinstance(node, dict):
-        return node
-    node = {k: _inline_refs(v, defs) for k, v in node.items() if k != "$defs"}
-    ref = node.pop("$ref", None)
-    return node if ref is None else {**_inline_refs(defs[ref.removeprefix("#/$defs/")], defs), **node}
 
 
 def _first_schema_error(obj):
@@ -356,65 +343,11 @@ def _first_schema_error(obj):
     return best_match([first])
 
 
-_SHORT = reprlib.Repr()
-_SHORT.maxstring = _SHORT.maxother = 40
 
 
-def _number(x) -> str:
-    """A number as JSON spells it (NaN, Infinity), shortened."""
-    return json.dumps(x) if isinstance(x, float) and not math.isfinite(x) else _SHORT.repr(x)
 
 
-def _kind(value) -> str:
-    """How a user would name a JSON value in an error message."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        return f"the number {_number(value)}"
-    if isinstance(value, str):
-        return f"the string {_SHORT.repr(value)}"
-    return "an array" if isinstance(value, list) else "an object"
 
 
-_TYPE_WORDS = {"object": "an object", "array": "an array", "string": "a string",
-               "number": "a number", "integer": "an integer", "null": "null", "boolean": "true or false"}
-_PATTERN_WORDS = {"\\S": "must not be empty or blank", "^#[0-9A-Fa-f]{6}$": 'expected "#rrggbb" (six hex digits)'}
 
 
-def _describe(error: jsonschema.ValidationError) -> str:
-    """One schema error as a sentence that says what was expected."""
-    kw, value, schema = error.validator, error.instance, error.schema
-    if kw == "type":
-        types = error.validator_value if isinstance(error.validator_value, list) else [error.validator_value]
-        return f"expected {' or '.join(_TYPE_WORDS[t] for t in types)}, found {_kind(value)}"
-    if kw == "anyOf" and all(isinstance(branch.get("type"), str) for branch in error.validator_value):
-        # best_match left the anyOf itself: the value fits none of the branches' types.
-        types = [branch["type"] for branch in error.validator_value]
-        return f"expected {' or '.join(_TYPE_WORDS[t] for t in types)}, found {_kind(value)}"
-    if kw == "required":
-        missing = [k for k in error.validator_value if k not in value]
-        hint = " (null for the root)" if missing[0] == "parent" else ""
-        return f"missing key {missing[0]!r}{hint}"
-    if kw == "additionalProperties":
-        allowed = list(schema.get("properties", {}))
-        extra = next(k for k in value if k not in allowed)
-        close = difflib.get_close_matches(extra, allowed, n=1)
-        hint = f"did you mean {close[0]!r}?" if close else "expected one of " + ", ".join(allowed)
-        return f"unknown key {_SHORT.repr(extra)}; {hint}"
-    if kw in ("minItems", "maxItems"):
-        if schema.get("minItems") == schema.get("maxItems"):
-            return f"expected exactly {schema['minItems']} numbers, found {len(value)}"
-        return f"expected at least {schema['minItems']} item, found {len(value)}"
-    if kw == "enum":
-        options = error.validator_value
-        expected = repr(options[0]) if len(options) == 1 else "one of " + ", ".join(map(repr, options))
-        return f"expected {expected}, found {_kind(value)}"
-    if kw in ("pattern", "minLength"):
-        return _PATTERN_WORDS.get(schema.get("pattern"), f"does not match {schema.get('pattern')!r}")
-    if kw in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum"):
-        bounds = {"minimum": "at least", "maximum": "at most",
-                  "exclusiveMinimum": "more than", "exclusiveMaximum": "less than"}
-        return f"expected a number {bounds[kw]} {error.validator_value}, found {_number(value)}"
-    return error.message[:200]

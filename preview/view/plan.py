@@ -1,11 +1,11 @@
 """View planning and lighting: everything decided about a picture before GL starts.
 
     Figure + RenderOptions ──view_summary──▶ FigureSummary (one pass over the joints' chunks)
-          ──_plan──▶ View (cameras, clip planes, joint sizes, floor, light)
+          ──plan_view──▶ View (cameras, clip planes, joint sizes, floor, light)
     View ──view_record──▶ JSON (a golden set's "view") ──pinned_view──▶ the same View again
 
 Camera placement itself is :mod:`preview.view.camera`; this module turns the
-options and the motion into one :class:`_View` per renderer, and holds the
+options and the motion into one :class:`View` per renderer, and holds the
 per-vertex Lambert shading the fast renderers use instead of pyrender's PBR
 shader (see :mod:`preview.render`).
 """
@@ -51,12 +51,12 @@ def shade(normals: np.ndarray, base: np.ndarray, light: np.ndarray, out: np.ndar
     return np.power(np.clip(lit, 0.0, 1.0), 1.0 / GAMMA, out=out)
 
 
-def _to_linear(rgb) -> np.ndarray:
+def to_linear(rgb) -> np.ndarray:
     return np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0) ** GAMMA
 
 
 @dataclass
-class _View:
+class View:
     """What both renderers decide before GL starts: camera, clip planes, joint sizes, ground."""
 
     width: int
@@ -85,7 +85,7 @@ def summary_key(options: RenderOptions, joints: int) -> tuple:
 
 
 def view_summary(figure, options: RenderOptions, chunks=None) -> FigureSummary:
-    """The reductions of ``figure``'s joints that :func:`_plan` reads for ``options``, in one pass over
+    """The reductions of ``figure``'s joints that :func:`plan_view` reads for ``options``, in one pass over
     ``chunks`` (default: :meth:`Figure.chunks <preview.view.figure.Figure.chunks>`)."""
     figure = as_figure(figure)
     key = summary_key(options, figure.joint_count)
@@ -95,15 +95,15 @@ def view_summary(figure, options: RenderOptions, chunks=None) -> FigureSummary:
                                  distance=options.distance)
         axes = cam.camera_axes(options.azimuth, options.elevation)
     except ValueError:
-        tangents = axes = None                          # _plan says what is wrong, in its order
+        tangents = axes = None                          # plan_view says what is wrong, in its order
     radii = figure.radii
     lengths = radii is None or not np.isfinite(np.asarray(radii, dtype=np.float64)).all()
     return summarise(figure.chunks() if chunks is None else chunks, figure.parents, root=root, axes=axes,
                      tangents=tangents, lengths=lengths, key=key)
 
 
-def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
-          summary: FigureSummary | None = None) -> _View:
+def plan_view(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
+          summary: FigureSummary | None = None) -> View:
     """The view of a :class:`~preview.view.figure.Figure` (or its four arrays) for ``options``.
 
     The joints are read through a :class:`~preview.view.summary.FigureSummary`
@@ -171,7 +171,7 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
     znear, zfar = cam.planes_from_depths(farthest_seen, nearest, pad=pad)
     horizon = reach = None
     if ground is not None and options.horizon:
-        reach = _horizon_reach(poses, ground, yfov, height)
+        reach = horizon_reach(poses, ground, yfov, height)
         horizon = horizon_ring(ground, reach, haze=haze_color(options.background))
         # The near plane comes in to where the picture's edge meets the floor (the floor passes
         # under the camera now), but no closer than 1/1000 of the figure's far plane; the far
@@ -185,7 +185,7 @@ def _plan(positions, parents=None, colors=None, radii=None, options: RenderOptio
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
     level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
     light = key_light_axes(options.azimuth, options.elevation)[:, 2]
-    return _View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light, horizon,
+    return View(width, height, poses, yfov, znear, zfar, figure_depth, radii, ground, gy, level, light, horizon,
                  reach, dist)
 
 
@@ -223,7 +223,7 @@ def _joint_depths(poses: np.ndarray, summary: FigureSummary, figure, follow: boo
 HORIZON_CHECKER_MARGIN = 4.0
 
 
-def _horizon_reach(poses: np.ndarray, ground: Ground, yfov: float, height: int) -> float:
+def horizon_reach(poses: np.ndarray, ground: Ground, yfov: float, height: int) -> float:
     """How far (metres from the checker's centre, on each axis) the floor must reach for its far
     edge to lie within half a pixel of the horizon from every camera in ``poses`` (F, 4, 4).
 
@@ -241,12 +241,12 @@ def _horizon_reach(poses: np.ndarray, ground: Ground, yfov: float, height: int) 
 SHADOW_COLOR = (0.42, 0.42, 0.44)
 
 
-def _ground_gain(view: _View) -> float:
+def ground_gain(view: View) -> float:
     """The key light and ambient on an upward floor, so the floor shows its given colours."""
     return AMBIENT + KEY_LIGHT * max(float(view.light[1]), 0.0)
 
 
-def _shadow_lift(view: _View) -> float:
+def shadow_lift(view: View) -> float:
     """How far above the floor the shadow floats (metres): a few steps of the
     24-bit depth buffer where the figure is, so the floor never shows through
     it, and never less than 0.1 mm; far too little to see either way.
@@ -260,7 +260,7 @@ def _shadow_lift(view: _View) -> float:
 # --------------------------------------------------------------------------- a view kept
 
 
-def view_record(view: _View) -> dict:
+def view_record(view: View) -> dict:
     """What :func:`pinned_view` needs to draw under ``view`` again, as JSON: the camera (its
     orientation, and one position for a fixed camera or one per frame for a following one; field of
     view and clip planes in radians and metres), the key light's direction, the joints' radii,
@@ -280,8 +280,8 @@ def view_record(view: _View) -> dict:
             "ground": ground}
 
 
-def pinned_view(fitted: _View, record: dict, options: RenderOptions) -> _View:
-    """``fitted`` (the view :func:`_plan` chose for this figure) with the camera, light, joint sizes
+def pinned_view(fitted: View, record: dict, options: RenderOptions) -> View:
+    """``fitted`` (the view :func:`plan_view` chose for this figure) with the camera, light, joint sizes
     and floor of ``record`` (:func:`view_record`), so a figure is drawn exactly where one was before.
     Radii recorded for another number of joints are not used (the figure's own are)."""
     camera = record["camera"]
@@ -300,7 +300,7 @@ def pinned_view(fitted: _View, record: dict, options: RenderOptions) -> _View:
         reach = placed.get("horizon")
         if reach is not None and options.horizon:
             horizon = horizon_ring(ground, reach, haze=haze_color(options.background))
-    return _View(fitted.width, fitted.height, poses, float(camera["yfov"]), float(camera["znear"]),
+    return View(fitted.width, fitted.height, poses, float(camera["yfov"]), float(camera["znear"]),
                  float(camera["zfar"]), float(joints["depth"]), radii, ground,
                  None if ground is None else ground.height, int(joints["subdivisions"]),
                  np.asarray(record["light"], dtype=np.float64), horizon, reach, float(camera["distance"]))

@@ -6,7 +6,7 @@
 
 import numpy as np
 
-from preview.view.plan import _plan
+from preview.view.plan import plan_view
 from support.projection import perspective, project
 from support.synthetic import walker
 
@@ -92,7 +92,7 @@ TRAVELLING = {"walk": straight_walk, "lunge": lunge, "jump": forward_jump, "figu
 def picture_spans(positions, parents, colors, options) -> np.ndarray:
     """(F, 2): the figure's width and height in each frame as shares of the picture's,
     from its projected joints, with the cameras the renderer would use."""
-    view = _plan(positions, parents, colors, None, options)
+    view = plan_view(positions, parents, colors, None, options)
     projection = perspective(view.yfov, view.width / view.height, view.znear, view.zfar)
     poses = np.broadcast_to(view.poses, (len(positions), 4, 4))
     ndc = np.stack([project(positions[f], poses[f], projection) for f in range(len(positions))])

@@ -181,8 +181,8 @@ class Drawn:
     motion now (the same unless pinned), and the drawn bones' joints at each frame."""
 
     frames: list[np.ndarray]     # or a generator of them (check_frames keep=False)
-    view: object                 # preview.view.plan._View drawn under
-    fitted: object               # the _View fitted to the motion now
+    view: object                 # preview.view.plan.View drawn under
+    fitted: object               # the View fitted to the motion now
     skeleton: object             # the Skeleton that was posed
     names: list[str]             # (D,) the drawn bones
     parents: np.ndarray          # (D,) their parents among them, -1 for roots

@@ -12,8 +12,9 @@ from preview.mot.layout import FPS
 
 
 def cmd_encode(args) -> int:
-    from preview.convert.encode import encode_bvh_file
-    from preview.output.registry import check_output_path, write_bytes_atomically
+    from preview.convert.bvh_motion import encode_bvh_file
+    from preview.files.atomic import write_bytes_atomically
+    from preview.output.registry import check_output_path
 
     if not args.input.lower().endswith(".bvh"):
         raise UsageError(f"encode reads a BVH motion (.bvh), found {args.input!r}")

@@ -37,7 +37,8 @@ def cmd_skeleton_show(args) -> int:
 
 
 def cmd_skeleton_convert(args) -> int:
-    from preview.output.registry import check_output_path, write_bytes_atomically
+    from preview.files.atomic import write_bytes_atomically
+    from preview.output.registry import check_output_path
     from preview.skeletons.schema import parse_skeleton
 
     check_output_path(args.output, "json", inputs=[args.input, args.index_map])

@@ -33,7 +33,8 @@ import shutil
 import tempfile
 
 from preview import interrupt
-from preview.oserror import TEMP_SUFFIX, remove_quietly
+from preview.errors import OutputError
+from preview.files.oserror import TEMP_SUFFIX, output_error, remove_quietly
 
 #: From <linux/fs.h>: swap the two names.
 RENAME_EXCHANGE = 2
@@ -259,3 +260,30 @@ def atomic_output(target: str, *, directory: bool = False, suffix: str = "", fsy
     ``abort()`` themselves.
     """
     return AtomicOutput(target, directory=directory, suffix=suffix, fsync=fsync)
+
+
+def make_output_directory(directory: str) -> None:
+    """Create output directory ``directory`` (an existing one is fine) inside a parent that exists;
+    an OutputError naming it when the parent is missing or the directory cannot be made."""
+    parent = os.path.dirname(os.path.abspath(directory.rstrip(os.sep)))
+    if not os.path.isdir(parent):
+        raise OutputError(f"the directory {parent} does not exist", file=directory)
+    try:
+        os.makedirs(directory, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"cannot create the directory: {exc.strerror or exc}", file=directory) from None
+
+
+
+def write_bytes_atomically(target: str, data: bytes) -> None:
+    """Write ``data`` to ``target`` all at once (:func:`preview.files.atomic.atomic_output`): a temporary file
+    beside it, flushed and renamed into place. On any failure the temporary file is removed, ``target``
+    is left as it was and an OSError becomes an OutputError naming ``target``.
+    """
+    try:
+        with atomic_output(target, suffix=os.path.splitext(target)[1]) as tmp:
+            with open(tmp, "wb") as fh:
+                fh.write(data)
+    except OSError as exc:
+        raise output_error(exc, target) from None
+

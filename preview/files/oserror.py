@@ -44,13 +44,13 @@ def output_error(exc: OSError, target: str) -> OutputError:
     return OutputError(f"cannot write: {describe(exc)}", file=file)
 
 
-#: What the name of every temporary file or directory beside an output ends with (preview.output.atomic).
+#: What the name of every temporary file or directory beside an output ends with (preview.files.atomic).
 TEMP_SUFFIX = ".part"
 
 
 def is_temporary(path: str) -> bool:
     """Whether ``path`` names one of the temporary files or directories made beside an output
-    (``.<name>.<random>….part``, :func:`preview.output.atomic.atomic_output`)."""
+    (``.<name>.<random>….part``, :func:`preview.files.atomic.atomic_output`)."""
     name = os.path.basename(path.rstrip(os.sep))
     return name.startswith(".") and name.endswith(TEMP_SUFFIX)
 
