@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from preview.view.camera import camera_axes, fit_camera, should_follow, travel_and_extent
-from preview.view.follow_path import follow_camera, moving_average, moving_max
+from preview.view.follow import follow_camera, moving_average, moving_max
 from support.projection import clip_planes, perspective, project
 from support.synthetic import walker
 

@@ -159,8 +159,8 @@ def test_a_batch_that_made_its_directory_and_wrote_nothing_removes_it(tmp_path):
 def test_a_worker_that_dies_is_one_error_and_a_new_one_takes_the_next_job(tmp_path):
     import threading
 
-    from preview.batch.jobs import OK
     from preview.batch.workers import Pool
+    from preview.checks.verdict import OK
     from preview.cli.batch import batch_jobs
     from preview.cli.commands.render import render_job
     from preview.cli.parser import build_parser

@@ -27,10 +27,10 @@ def old_json(motion, skeleton, compact):
 
 
 def old_csv(motion, skeleton):
-    from preview.convert.dump import dump_document, write_csv
+    from preview.convert.dump import dump_document, write_document_csv
 
     out = io.StringIO()
-    write_csv(dump_document(motion, skeleton, "m.mot"), out)
+    write_document_csv(dump_document(motion, skeleton, "m.mot"), out)
     return out.getvalue()
 
 
@@ -46,7 +46,7 @@ def odd_motions():
 @pytest.mark.parametrize("compact", [False, True])
 @pytest.mark.parametrize("with_skeleton", [False, True])
 def test_streamed_dump_prints_exactly_what_the_document_does(compact, with_skeleton):
-    from preview.convert.dump_stream import write_json
+    from preview.convert.dump import write_json
     from preview.skeletons.loader import load_skeleton
 
     skeleton = load_skeleton(WOLF) if with_skeleton else None
@@ -58,7 +58,7 @@ def test_streamed_dump_prints_exactly_what_the_document_does(compact, with_skele
 
 @pytest.mark.parametrize("with_skeleton", [False, True])
 def test_streamed_csv_prints_exactly_what_the_document_does(with_skeleton, monkeypatch):
-    from preview.convert import dump_stream as dumpstream
+    from preview.convert import dump as dumpstream
     from preview.skeletons.loader import load_skeleton
 
     monkeypatch.setattr(dumpstream, "CSV_BLOCK", 7)     # several blocks, one cut short
@@ -98,7 +98,7 @@ def read_mot_bytes(data: bytes) -> Motion:
 
 
 def test_dump_holds_one_channel_not_the_whole_document():
-    from preview.convert.dump_stream import write_json
+    from preview.convert.dump import write_json
 
     motion = claiming_file(48, 2048)
     sink = Sink()

@@ -4,7 +4,7 @@ output frames a second gets the same camera path."""
 import numpy as np
 import pytest
 
-from preview.view.follow_path import CATCH_UP_WINDOW, FOLLOW_WINDOW, frames_at
+from preview.view.follow import CATCH_UP_WINDOW, FOLLOW_WINDOW, frames_at
 from preview.view.options import RenderOptions
 from preview.view.plan import plan_view
 from support.synthetic import walker

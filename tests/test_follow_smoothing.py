@@ -1,4 +1,4 @@
-"""The follow camera's smoothing (:func:`preview.view.follow_path.smooth_follow`): long averages where they
+"""The follow camera's smoothing (:func:`preview.view.follow.smooth_follow`): long averages where they
 keep the figure large, a smooth catch-up where they would not, every joint in the picture."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from preview.view.camera import DEFAULT_MARGIN, _tangents, camera_axes
-from preview.view.follow_path import FOLLOW_WINDOW, _lower_to, _raise_to, follow_camera, moving_average, moving_max
+from preview.view.follow import FOLLOW_WINDOW, _lower_to, _raise_to, follow_camera, moving_average, moving_max
 from support.projection import perspective, project
 from support.travelling import TRAVELLING, forward_jump, lunge, straight_walk
 

@@ -115,7 +115,7 @@ def test_no_library_module_imports_the_command_line():
 def test_the_command_line_is_found_as_python_resolves_it():
     edges = package_edges()
     assert ("preview.cli.main", "preview.cli.parser") in edges              # from .parser import …
-    assert ("preview.cli.commands.inspect", "preview.convert.dump_stream") in edges  # lazy: from ... import dumpstream
+    assert ("preview.cli.commands.inspect", "preview.convert.dump") in edges  # lazy: from preview.convert import dump
     assert ("preview.cli.batch", "preview.batch.jobs") in edges                  # from ..batch import …
 
 

@@ -23,8 +23,9 @@ def test_a_single_report_records_the_golden_set_and_shard_it_is_given(tmp_path):
 
 
 def test_a_batch_report_without_shard_or_junit_records_neither(tmp_path):
-    from preview.batch.jobs import OK, JobResult
+    from preview.batch.jobs import JobResult
     from preview.checks.report import write_batch_report
+    from preview.checks.verdict import OK
 
     report = tmp_path / "r"
     jobs = [SimpleNamespace(report=str(report / "a"), golden="g/a"), SimpleNamespace(report=str(report / "b"),

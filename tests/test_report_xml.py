@@ -8,7 +8,8 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from preview.checks.report import ERROR, FAIL, OK, html_page, junit_xml, motion_entry, run_document
+from preview.checks.report import html_page, junit_xml, motion_entry, run_document
+from preview.checks.verdict import ERROR, FAIL, OK
 
 #: What XML 1.0 allows (its production Char); everything else must not appear.
 FORBIDDEN = re.compile("[^\t\n\r\x20-\ud7ff\ue000-\ufffd\U00010000-\U0010ffff]")

@@ -15,7 +15,7 @@ import pytest
 
 from preview.errors import SkeletonError
 from preview.posing.pose import joint_positions, local_matrices, world_matrices
-from preview.skeletons.limits import MAX_BONES, MAX_FILE_BYTES, NO_INDEX
+from preview.skeletons.limits import MAX_BONES, MAX_SKELETON_BYTES, NO_INDEX
 from preview.skeletons.loader import load_skeleton
 from preview.skeletons.schema import parse_skeleton
 from preview.skeletons.skeleton import SIDE_COLORS, guess_side
@@ -434,7 +434,7 @@ def test_unreadable_file(tmp_path):
 def test_oversized_file_is_refused_without_reading_it(tmp_path):
     path = tmp_path / "big.json"
     with open(path, "wb") as fh:
-        fh.truncate(MAX_FILE_BYTES + 1)  # sparse: costs no disk
+        fh.truncate(MAX_SKELETON_BYTES + 1)  # sparse: costs no disk
     with pytest.raises(SkeletonError) as info:
         load_skeleton(path)
     assert info.value.file == str(path) and "larger than 64 MiB" in info.value.message

@@ -20,7 +20,7 @@ from preview.posing.posed import PosedMotion, checked_poses, pose_motion
 from preview.render.motion import _drawn_bones, drawn_figure
 from preview.skeletons.loader import load_skeleton
 from preview.view import camera as cam
-from preview.view import follow_path as fc
+from preview.view import follow as fc
 from preview.view.figure import Figure, JointFrames, figure_size
 from preview.view.ground import ground_grid, horizon_ring
 from preview.view.options import RenderOptions

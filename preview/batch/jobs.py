@@ -27,9 +27,8 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from preview.checks.verdict import ERROR
 from preview.errors import PreviewError, UsageError
-
-OK, FAIL, ERROR = "ok", "FAIL", "error"
 
 
 @dataclass

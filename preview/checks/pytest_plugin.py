@@ -124,7 +124,8 @@ def mot_golden(request):
     golden set's. Returns the verdict (``3/3 frames within tolerance``); a
     failure's first line is the motion as given and the verdict.
     """
-    from preview.checks.report import FAIL, OK, motion_entry, write_single_report
+    from preview.checks.report import motion_entry, write_single_report
+    from preview.checks.verdict import FAIL, OK
     from preview.cli.commands.check import check_file
     from preview.cli.parser import build_parser
     from preview.errors import PreviewError

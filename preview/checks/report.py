@@ -25,12 +25,13 @@ import re
 import shutil
 import xml.etree.ElementTree as ET
 
+from preview.checks.verdict import ERROR, FAIL, OK
 from preview.errors import PreviewError
 
 REPORT_FILE = "report.json"
 INDEX_FILE = "index.html"
 REPORT_FORMAT = 1
-OK, FAIL, ERROR = "ok", "FAIL", "error"
+
 #: Files a check writes for one motion; cleared before it checks again so that none is left from an earlier run.
 MOTION_FILES = ("summary.json", "summary.txt")
 FRAME_KINDS = ("expected", "actual", "diff")

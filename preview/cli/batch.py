@@ -11,7 +11,8 @@ import argparse
 import os
 import sys
 
-from preview.batch.jobs import ERROR, FAIL, OK, JobResult, job_arguments, run_job
+from preview.batch.jobs import JobResult, job_arguments, run_job
+from preview.checks.verdict import ERROR, FAIL, OK
 from preview.cli.common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
 from preview.cli.parser import refuse_picture_options
 from preview.errors import UsageError

@@ -1,6 +1,6 @@
 """The stick figure as one triangle mesh in the bind pose, each vertex bound to one joint.
 
-    drawn rest joints (1, D, 3) + parents, colours, radii ──stick_figure_mesh──▶ vertices, faces, joint per vertex
+    drawn rest joints (1, D, 3) + parents, colours, radii ──bind_pose_mesh──▶ vertices, faces, joint per vertex
 
 What a skinned export (glTF) needs of :class:`preview.view.figure.StickFigure`: the
 same joint spheres and octahedral bones the renderer draws, with the bone each
@@ -14,8 +14,8 @@ import numpy as np
 from preview.view.figure import MIN_BONE_LENGTH, StickFigure, bone_template
 
 
-def stick_figure_mesh(keep: np.ndarray, rest: np.ndarray, parents: np.ndarray, colors: np.ndarray,
-                      radii: np.ndarray) -> dict:
+def bind_pose_mesh(keep: np.ndarray, rest: np.ndarray, parents: np.ndarray, colors: np.ndarray,
+                   radii: np.ndarray) -> dict:
     """The stick figure of the D drawn bones in the rest (bind) pose.
 
     ``keep``: (D,) int, each drawn bone's position in the skeleton; ``rest``:

@@ -29,7 +29,7 @@ def stick_figure_mesh(skeleton, positions: np.ndarray | None = None) -> dict:
     Returns float64 ``{"position": (V, 3) model units, "normal": (V, 3) unit
     vectors, "color": (V, 3) linear RGB in 0..1}`` and int64 ``{"joint": (V,)
     the bone (position in the skeleton) each vertex follows, "faces": (T, 3)
-    vertex indices}`` (:func:`preview.convert.figure_mesh.stick_figure_mesh`, colours linear).
+    vertex indices}`` (:func:`preview.convert.figure_mesh.bind_pose_mesh`, colours linear).
     """
     mesh = _figure_mesh(skeleton, positions)
     return {**mesh, "color": srgb_to_linear(mesh["color"])}
@@ -39,7 +39,7 @@ def _figure_mesh(skeleton, pose=None) -> dict:
     """The sRGB stick-figure mesh of ``skeleton``'s drawn bones, joints sized for ``pose``: a
     :class:`~preview.posing.pose.Pose` (its joints made a chunk at a time), (F, B, 3) positions, or None
     (the rest pose)."""
-    from preview.convert.figure_mesh import stick_figure_mesh as mesh_of
+    from preview.convert.figure_mesh import bind_pose_mesh as mesh_of
     from preview.posing.pose import Pose
     from preview.render.motion import drawn_figure
     from preview.view.figure import default_radii, figure_size, radii_from

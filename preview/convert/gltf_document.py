@@ -179,7 +179,7 @@ REST_JOINT = -1
 
 
 def figure_primitive(mesh: dict) -> dict:
-    """The stick figure (:func:`preview.convert.figure_mesh.stick_figure_mesh`, colours sRGB) as a primitive for
+    """The stick figure (:func:`preview.convert.figure_mesh.bind_pose_mesh`, colours sRGB) as a primitive for
     :func:`gltf_document`: each vertex wholly on its one joint."""
     n = len(mesh["joint"])
     return {**mesh, "joints": np.column_stack([mesh["joint"], np.zeros((n, 3), np.int64)]),
@@ -195,7 +195,7 @@ def gltf_document(motion: Motion, skeleton, frames: np.ndarray, pose: np.ndarray
     numbers keyed, at ``frame / 30`` s; ``pose``: (F, B, 9) channel values at
     those frames and ``channels`` the sampled curves' keys
     (:func:`preview.posing.posed.motion_pose`); ``mesh``: the stick figure in the bind
-    pose (:func:`preview.convert.figure_mesh.stick_figure_mesh`, colours sRGB), or
+    pose (:func:`preview.convert.figure_mesh.bind_pose_mesh`, colours sRGB), or
     ``primitives``: the meshes to skin instead, one dict each with
     ``position`` (V, 3) in the bind pose as drawn (``skeleton.world_placement``
     applied), ``normal`` (V, 3) unit, ``color`` (V, 3) sRGB, ``faces`` (T, 3),

@@ -47,7 +47,7 @@ _SPEC = re.compile(r"^(.+\.dat):(.+)$", re.IGNORECASE)
 _TOOL_RANK = re.compile(r"^(?:\w+/)?\w+_(\d+)(?:\.\w+)?$")
 
 # Refused before reading: the game's archives are at most tens of megabytes.
-MAX_FILE_BYTES = 1024 * 1024 * 1024
+MAX_ARCHIVE_BYTES = 1024 * 1024 * 1024
 
 ENCRYPTED = "encrypted; decrypt it with the game's tools first"
 
@@ -199,8 +199,8 @@ def load_archive(path) -> Archive:
     from preview.files.bounded import read_bounded
 
     name = os.fspath(path)
-    data = read_bounded(name, MAX_FILE_BYTES, ArchiveError,
-                        lambda: f"larger than {MAX_FILE_BYTES // 2**30} GiB; is this an archive?")
+    data = read_bounded(name, MAX_ARCHIVE_BYTES, ArchiveError,
+                        lambda: f"larger than {MAX_ARCHIVE_BYTES // 2**30} GiB; is this an archive?")
     return read_archive(data, file=name)
 
 

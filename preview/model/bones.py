@@ -11,13 +11,11 @@ import math
 
 import numpy as np
 
+from preview.mot.layout import MAX_MOT_INDEX
+
 # Sides from rest x: within this share of the figure's size of its centre is
 # centre [guess: the models face +Z, so their left is +X].
 SIDE_TOLERANCE = 0.02
-
-# The largest .mot bone index (the record's bone field is an i8 and 127 marks
-# the terminator's; -1..127 is what a skeleton file admits).
-MAX_MOT_INDEX = 127
 
 
 def rest_positions(offsets: np.ndarray, parents: np.ndarray) -> np.ndarray:

@@ -53,7 +53,7 @@ DECODE_LIMIT = 4.0
 
 # Refused before reading: a character's MD is a few hundred kilobytes; this
 # only stops /dev/zero or a mistaken disk image from being read into memory.
-MAX_FILE_BYTES = 256 * 1024 * 1024
+MAX_MODEL_BYTES = 256 * 1024 * 1024
 
 
 # --------------------------------------------------------------------------
@@ -146,8 +146,8 @@ def read_model_bytes(spec) -> tuple[bytes, str]:
         return data, f"{_stem(split_member_spec(name)[0])}_{_stem(member.name)}"
     from preview.files.bounded import read_bounded
 
-    data = read_bounded(name, MAX_FILE_BYTES, ModelFormatError,
-                        lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; is this a model file?")
+    data = read_bounded(name, MAX_MODEL_BYTES, ModelFormatError,
+                        lambda: f"larger than {MAX_MODEL_BYTES // 2**20} MiB; is this a model file?")
     return data, _stem(name)
 
 

@@ -34,6 +34,10 @@ SEMI_HEADER = np.dtype([(name, "<f4") for name in _PARAMS])
 SEMI_KEY = np.dtype([("frame", "<u2"), ("qp", "<u2"), ("qm0", "<u2"), ("qm1", "<u2")])
 FULL_KEY = np.dtype([("frame", "<u2"), ("pad", "<u2"), ("p", "<f4"), ("m0", "<f4"), ("m1", "<f4")])
 
+#: The bone indices a curve record can hold (a signed byte): -1 is the root, 0..127 the bones.
+ROOT_INDEX = -1
+MAX_MOT_INDEX = 127
+
 CHANNEL_NAMES = (
     "position.x", "position.y", "position.z",
     "rotation.x", "rotation.y", "rotation.z",

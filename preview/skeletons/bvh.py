@@ -31,11 +31,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from preview.errors import SkeletonError
+from preview.mot.layout import MAX_MOT_INDEX
 
 #: The channel names BVH defines (case as written by most tools; compared case-insensitively).
-CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
+BVH_CHANNELS = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 #: Largest index a .mot record can hold (a signed byte).
-MAX_MOT_INDEX = 127
 
 _BRACES = re.compile(r"([{}])")
 _WORDS = re.compile(r"\S+")
@@ -48,7 +48,7 @@ _ANY_KEYWORD = re.compile(r"\s(?:HIERARCHY|ROOT|JOINT|OFFSET|CHANNELS|END|MOTION
 class BvhMotion:
     """The ``MOTION`` section: ``values`` (N, C) float64, one row per frame, in file units (rotations in
     degrees); ``channels``: C ``(bone name, channel name)`` in the order of the rows' columns, channel
-    names as in :data:`CHANNEL_NAMES`; ``frame_time``: seconds per frame."""
+    names as in :data:`BVH_CHANNELS`; ``frame_time``: seconds per frame."""
 
     frame_time: float
     values: np.ndarray
@@ -59,7 +59,8 @@ class BvhMotion:
 FRAME_TIME_RANGE = (1e-4, 60.0)
 
 def _read_text(path) -> tuple[str, str, str]:
-    """(file name, text, skeleton name) of a ``.bvh``, limited to ``skeleton.MAX_FILE_BYTES``."""
+    """(file name, text, skeleton name) of a ``.bvh``, limited to
+    :data:`preview.skeletons.limits.MAX_SKELETON_BYTES`."""
     from preview.skeletons.limits import read_limited
 
     name = os.fspath(path)
@@ -75,7 +76,7 @@ def read_bvh(path, *, warn=None) -> dict:
     """Read a ``.bvh`` file's hierarchy as a skeleton file dict (see :func:`parse_bvh`).
 
     Raises :class:`SkeletonError` naming the file when it cannot be read, is
-    larger than ``skeleton.MAX_FILE_BYTES`` or is not a valid hierarchy.
+    larger than :data:`preview.skeletons.limits.MAX_SKELETON_BYTES` or is not a valid hierarchy.
     """
     name, text, stem = _read_text(path)
     return parse_bvh(text, file=name, name=stem, warn=warn)
@@ -310,7 +311,7 @@ def _parse(text: str, file, name: str, warn):
     if lost > 0 and warn:
         warn(f"{file + ': ' if file else ''}{lost} of {index + 1} joints get no .mot index: a .mot addresses "
              f"-1..{MAX_MOT_INDEX}, given in file order; --index-map chooses which joints get one")
-    canonical = {c.lower(): c for c in CHANNEL_NAMES}
+    canonical = {c.lower(): c for c in BVH_CHANNELS}
     channels = [(bone["name"], canonical[c.lower()]) for bone in bones for c in bone["channels"]]
     return {"name": name, "up": "y", "bones": out}, channels, motion, last_line
 
@@ -364,8 +365,8 @@ def _check_channels(statement: str, line: int, fail) -> list[str]:
     names = parts[1:]
     if int(parts[0]) != len(names):
         fail(f"CHANNELS says {parts[0]} but names {len(names)}", line)
-    known = {c.lower() for c in CHANNEL_NAMES}
+    known = {c.lower() for c in BVH_CHANNELS}
     for channel in names:
         if channel.lower() not in known:
-            fail(f"unknown channel {channel[:20]!r}; expected one of {', '.join(CHANNEL_NAMES)}", line)
+            fail(f"unknown channel {channel[:20]!r}; expected one of {', '.join(BVH_CHANNELS)}", line)
     return names

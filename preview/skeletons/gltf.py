@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from preview.errors import SkeletonError
+from preview.mot.layout import MAX_MOT_INDEX, ROOT_INDEX
 
 
 def read_gltf_skeleton(path, *, skin: int | None = None, warn: Callable[[str], None] | None = None,
@@ -348,8 +349,10 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
     def mot_index(i: int):
         extras = nodes[i].extras
         value = extras.get("mot_index") if isinstance(extras, dict) else None
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not -1 <= value <= 127):
-            fail(f"expected an integer -1..127, found {value!r}", f"$.nodes[{i}].extras.mot_index")
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or not ROOT_INDEX <= value <= MAX_MOT_INDEX):
+            fail(f"expected an integer {ROOT_INDEX}..{MAX_MOT_INDEX}, found {value!r}",
+                 f"$.nodes[{i}].extras.mot_index")
         return value
 
     def drawn(i: int) -> bool:
@@ -361,14 +364,15 @@ def gltf_skeleton(document, *, file: str | None = None, name: str = "skeleton", 
 
     stored = {i: mot_index(i) for i in order}
     use_stored = any(v is not None for v in stored.values())
-    if not use_stored and len(order) - 1 > 128:
-        say(f"{len(order) - 129} of {len(order)} bones get no .mot index: a .mot addresses -1..127, given "
+    if not use_stored and len(order) - 1 > MAX_MOT_INDEX + 1:
+        say(f"{len(order) - MAX_MOT_INDEX - 2} of {len(order)} bones get no .mot index: a .mot addresses "
+            f"{ROOT_INDEX}..{MAX_MOT_INDEX}, given "
             "in node order; --index-map chooses which bones get one")
     bones = []
     for position, i in enumerate(order):
         bone = {"name": names[i]}
         index = stored[i] if use_stored else position - 1
-        if index is not None and index <= 127:
+        if index is not None and index <= MAX_MOT_INDEX:
             bone["index"] = index
         bone["parent"] = None if i == root else names[int(parent[i])]
         rest = _node_rest(nodes[i], i, fail)

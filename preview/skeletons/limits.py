@@ -24,7 +24,7 @@ NO_INDEX = -128
 # Refused before anything is read: a skeleton of a few hundred bones is a few
 # tens of kilobytes, so this only stops accidents (a .mot or a mesh passed by
 # mistake, /dev/zero) from being read into memory whole.
-MAX_FILE_BYTES = 64 * 1024 * 1024
+MAX_SKELETON_BYTES = 64 * 1024 * 1024
 
 # A .mot can address 129 bones (-1..127); models add unindexed tips. This
 # limit is far above any real model and keeps a generated file from being
@@ -39,11 +39,11 @@ MAX_REST = 1e9
 
 
 def read_limited(name: str) -> bytes:
-    """A file's bytes, refusing one larger than :data:`MAX_FILE_BYTES`; SkeletonError if unreadable."""
+    """A file's bytes, refusing one larger than :data:`MAX_SKELETON_BYTES`; SkeletonError if unreadable."""
     from preview.files.bounded import read_bounded
 
-    return read_bounded(name, MAX_FILE_BYTES, SkeletonError,
-                        lambda: f"larger than {MAX_FILE_BYTES // 2**20} MiB; a skeleton file is a few "
+    return read_bounded(name, MAX_SKELETON_BYTES, SkeletonError,
+                        lambda: f"larger than {MAX_SKELETON_BYTES // 2**20} MiB; a skeleton file is a few "
                                 "kilobytes, is this the right file?")
 
 

@@ -71,7 +71,7 @@ def load_skeleton(path, *, index_map=None, entry=None, skin: int | None = None, 
     model ``.md``/``.mdb``/``.scr`` or an archive member ``ARCHIVE.dat:MEMBER``
     (:func:`preview.model.read.load_model_skeleton`; ``entry`` picks a container's
     entry), anything else UTF-8 JSON in the format of ``skeleton.schema.json``.
-    Files are limited to :data:`MAX_FILE_BYTES`. ``warn`` hears what a reader tolerated.
+    Files are limited to :data:`preview.skeletons.limits.MAX_SKELETON_BYTES`. ``warn`` hears what a reader tolerated.
 
     ``index_map``: which ``.mot`` index drives which bone, replacing the
     file's own mapping: a dict ``{"bone name": index or None}`` or the path of

@@ -22,6 +22,7 @@ import numpy as np
 
 from preview.errors import SkeletonError
 from preview.files.jsonwords import describe, inline_refs, kind_of, number_words
+from preview.mot.layout import MAX_MOT_INDEX, ROOT_INDEX
 from preview.skeletons.limits import MAX_BONES, MAX_REST, NO_INDEX, parents_first, read_limited
 from preview.skeletons.skeleton import (
     NAMELESS,
@@ -77,8 +78,8 @@ def with_index_map(obj: dict, mapping: dict, *, file: str | None = None, skeleto
             fail(f"no bone named {key!r} in {skeleton_file or 'the skeleton'}{hint}", key)
         if value is None:
             continue
-        if isinstance(value, bool) or not isinstance(value, int) or not -1 <= value <= 127:
-            fail(f"expected an integer -1..127 or null, found {kind_of(value)}", key)
+        if isinstance(value, bool) or not isinstance(value, int) or not ROOT_INDEX <= value <= MAX_MOT_INDEX:
+            fail(f"expected an integer {ROOT_INDEX}..{MAX_MOT_INDEX} or null, found {kind_of(value)}", key)
         if value in holder:
             fail(f"index {value} is also given to {holder[value]!r}", key)
         holder[value] = key

@@ -5,7 +5,7 @@
     joint chunks ──Reach.of──▶ Reach (F, 6) per-frame extremes ──fit_reach / follow_reach──▶ the same poses
 
 (``follow_camera`` and ``follow_reach``, the follow camera and its smoothing, are
-:mod:`preview.view.follow_path`'s.)
+:mod:`preview.view.follow`'s.)
 
 Pure numpy, no GL. A pose is a camera-to-world matrix in the OpenGL/pyrender
 convention: the camera looks down its local -Z, local +X is the picture's
@@ -97,7 +97,9 @@ def _fit(points: np.ndarray, axes: np.ndarray, *, yfov: float, aspect: float, di
     return fit_reach(Reach.of(points.reshape(1, -1, 3), axes, tx, ty), distance=distance, zoom=zoom, pad=pad)
 
 
-#: The columns of :attr:`Reach.extremes`.
+#: The columns of :attr:`Reach.extremes` (and of the extremes :func:`preview.view.follow.smooth_follow`
+#: takes), each over a frame's joints in camera axes (u right, v up, w back), relative to the anchor,
+#: with tx, ty the half-field tangents the margin leaves.
 REACH_COLUMNS = ("max w + u/tx", "max w - u/tx", "max w + v/ty", "max w - v/ty", "min w", "max w")
 
 

@@ -25,7 +25,7 @@ class RenderOptions:
     :func:`preview.view.camera.fit_camera` (``distance=None`` fits it; positive
     azimuth turns the camera counter-clockwise seen from above, positive
     elevation looks from above). ``follow``: the camera travels with joint
-    ``root`` horizontally (:func:`preview.view.follow_path.follow_camera`); ``None``
+    ``root`` horizontally (:func:`preview.view.follow.follow_camera`); ``None``
     (the default) decides by the motion (:func:`preview.view.camera.should_follow`).
     ``backend``: ``"osmesa"`` or ``"egl"``.
     ``ground``: a checkerboard floor under the lowest point of the motion;

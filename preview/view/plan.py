@@ -19,7 +19,7 @@ import numpy as np
 
 from preview.errors import RenderError
 from preview.view import camera as cam
-from preview.view import follow_path as follow_camera
+from preview.view import follow as follow_camera
 from preview.view.figure import as_figure, default_radii, figure_size, radii_from
 from preview.view.ground import Ground, ground_grid, ground_quad, haze_color, horizon_ring
 from preview.view.options import RenderOptions, antialias_mode, check_size

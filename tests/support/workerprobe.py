@@ -6,7 +6,8 @@ from __future__ import annotations
 
 import os
 
-from preview.batch.jobs import OK, JobResult
+from preview.batch.jobs import JobResult
+from preview.checks.verdict import OK
 
 
 def what_the_worker_had_loaded(args) -> JobResult:

@@ -6,7 +6,8 @@ import os
 import sys
 
 from preview.checks.accept import accept_failing
-from preview.checks.report import ERROR, FAIL, OK, ReportError, read_run
+from preview.checks.report import ReportError, read_run
+from preview.checks.verdict import ERROR, FAIL, OK
 from preview.cli.common import EXIT_OK, EXIT_USAGE, PROG
 from preview.errors import PreviewError
 

@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from preview.batch.jobs import FAIL, OK, JobResult
+from preview.batch.jobs import JobResult
+from preview.checks.verdict import FAIL, OK
 from preview.cli.common import (
     EXIT_MISMATCH,
     EXIT_OK,

@@ -1,4 +1,4 @@
-"""``info`` and ``dump``: a .mot ──read_mot──▶ Motion ──curve_table / dumpstream──▶ stdout."""
+"""``info`` and ``dump``: a .mot ──read_mot──▶ Motion ──curve_table / dump.write_json, write_csv──▶ stdout."""
 
 from __future__ import annotations
 
@@ -51,12 +51,12 @@ def cmd_dump(args) -> int:
     bvh_skeleton_default(args)                 # a BVH's joints come with it, as render and export pose it
     motion = load_motion(args.motion, args)
     skeleton = load_skeleton_arg(args.skeleton, args.index_map, args) if args.skeleton else None
-    from preview.convert import dump_stream as dumpstream
+    from preview.convert import dump
 
     # Streamed: the same bytes as dump_document through json.dump / write_csv, one channel at a time.
     if args.csv:
-        dumpstream.write_csv(motion, sys.stdout, skeleton, source=args.motion, warn=warn)
+        dump.write_csv(motion, sys.stdout, skeleton, source=args.motion, warn=warn)
     else:
-        dumpstream.write_json(motion, sys.stdout, skeleton, source=args.motion, compact=args.compact, warn=warn)
+        dump.write_json(motion, sys.stdout, skeleton, source=args.motion, compact=args.compact, warn=warn)
         print()
     return EXIT_OK

@@ -5,7 +5,8 @@ from __future__ import annotations
 import os
 import sys
 
-from preview.batch.jobs import OK, JobResult
+from preview.batch.jobs import JobResult
+from preview.checks.verdict import OK
 from preview.cli.common import (
     EXIT_OK,
     PROG,

@@ -14,7 +14,8 @@ def cmd_report(args) -> int:
 
 
 def cmd_report_merge(args) -> int:
-    from preview.checks.report import ERROR, FAIL, OK, merge_reports
+    from preview.checks.report import merge_reports
+    from preview.checks.verdict import ERROR, FAIL, OK
     from preview.output.registry import check_output_path
 
     if os.path.exists(args.output) and not os.path.isdir(args.output):
