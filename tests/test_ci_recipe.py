@@ -1,6 +1,6 @@
-"""The README's CI recipe ("In CI (GitHub Actions)") runs as written: three shards, then the merge job.
+"""docs/check.md's CI recipe ("In CI (GitHub Actions)") runs as written: three shards, then the merge job.
 
-    README yaml ──the check step's command, once per shard──▶ report-K/, junit-K.xml
+    the page's yaml ──the check step's command, once per shard──▶ report-K/, junit-K.xml
           ──upload / download-artifact (one folder per artifact)──▶ report-K/report-K, report-K/junit-K.xml
           ──the merge step's command──▶ report/ with report/junit.xml
 
@@ -24,8 +24,8 @@ SHARDS = 3
 
 
 def workflow() -> str:
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("### In CI (GitHub Actions)"):]
+    text = (ROOT / "docs" / "check.md").read_text(encoding="utf-8")
+    section = text[text.index("\n## In CI (GitHub Actions)\n"):]
     return re.search(r"```yaml\n(.*?)```", section, re.S).group(1)
 
 
@@ -57,7 +57,7 @@ def run_step(command: str, cwd, shard: int | None = None):
     return run_main(*argv, cwd=cwd)
 
 
-def test_the_readme_ci_recipe_runs_shards_then_merges_into_report(tmp_path):
+def test_the_ci_recipe_runs_shards_then_merges_into_report(tmp_path):
     yaml = workflow()
     check = block(yaml, "run", "- name: check")[0]
     uploaded = block(yaml, "path", "- uses: actions/upload-artifact")

@@ -1,9 +1,11 @@
-"""The README's "Python API" code runs as written.
+"""The Python the manual shows runs as written: the front page's blocks, then docs/python-api.md's.
 
-    README.md "## Python API" ```python blocks ──joined──▶ one fresh interpreter, in a folder holding the
-    files they name (walk.mot, rig.bvh, rig.glb, clip.bvh) ──▶ its outputs and a few results checked here
+    README.md's ```python blocks (not a file's contents, ``# tests/….py``) ──joined──▶ a fresh interpreter
+    docs/python-api.md's ```python blocks ──joined──▶ another, in a folder holding the files they name
+        (walk.mot, rig.bvh, rig.glb, clip.bvh, creature.md, creature.dat) ──▶ their outputs and results checked here
 
-The blocks are the promise: when this fails, the README (or the library it describes) is wrong.
+The blocks are the promise: when this fails, the page (or the library it describes) is wrong. The other pages'
+python blocks are compiled by tests/test_docs.py; the front page's pytest example is run by test_pytest_plugin.py.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 
@@ -49,10 +52,20 @@ Frame Time: 0.0333333
 """
 
 
-def python_api_blocks(text: str) -> list[str]:
-    """The ```python blocks between "## Python API" and the next "## " heading, in order."""
-    section = text.split("\n## Python API\n", 1)[1].split("\n## ", 1)[0]
-    return re.findall(r"^```python\n(.*?)^```$", section, flags=re.S | re.M)
+def python_blocks(text: str) -> list[str]:
+    """The page's ```python blocks, in order, less those that show a file's contents (first line ``# path.py``)."""
+    blocks = re.findall(r"^```python\n(.*?)^```$", text, flags=re.S | re.M)
+    return [b for b in blocks if not re.match(r"# [\w./-]+\.py\n", b)]
+
+
+def run_blocks(blocks: list[str], report: str, cwd) -> dict:
+    """The blocks joined, then ``report`` (which prints one JSON line), in a fresh interpreter in ``cwd``."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    proc = subprocess.run([sys.executable, "-c", "\n".join(blocks) + "\nimport json as _json\n" + report],
+                          capture_output=True, text=True, cwd=cwd, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
 def walk_mot() -> bytes:
@@ -73,30 +86,46 @@ def z_up_centimetres(gltf):
     return gltf
 
 
+def test_the_front_page_blocks_run_as_written(tmp_path):
+    blocks = python_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
+    assert len(blocks) >= 1, "README.md lost its Python example"
+    (tmp_path / "assets" / "motions").mkdir(parents=True)
+    shutil.copy(ROOT / "assets/motions/wolf_trot.mot", tmp_path / "assets/motions")
+    got = run_blocks(blocks, "print(_json.dumps({'first': [first.bone, first.channel_name, first.family],"
+                             " 'frames': again.frame_count, 'trot': trot.frame_count}))", tmp_path)
+    assert got == {"first": [10, "rotation.z", "quantized"], "frames": 30, "trot": 25}
+
+
+def test_a_file_shown_on_a_page_is_not_run_here():
+    page = "```python\n# tests/test_x.py\ndef test_x(fixture): ...\n```\n\n```python\nx = 1\n```\n"
+    assert python_blocks(page) == ["x = 1\n"]
+
+
 @pytest.mark.slow
-def test_python_api_blocks_run_as_written(tmp_path):
-    blocks = python_api_blocks((ROOT / "README.md").read_text(encoding="utf-8"))
-    assert len(blocks) >= 2, "README.md's Python API section lost its code blocks"
+def test_the_python_api_page_runs_as_written(tmp_path):
+    blocks = python_blocks((ROOT / "docs" / "python-api.md").read_text(encoding="utf-8"))
+    assert len(blocks) >= 4, "docs/python-api.md lost its code blocks"
     (tmp_path / "walk.mot").write_bytes(walk_mot())
     (tmp_path / "rig.bvh").write_text(BVH)
     (tmp_path / "clip.bvh").write_text(BVH)
     z_up_centimetres(two_skin_rig()).save(str(tmp_path / "rig.glb"))
-    report = ("\nimport json as _json\n"
-              "print(_json.dumps({'positions': list(positions.shape), 'first': list(first.shape),"
-              " 'first_dtype': str(first.dtype), 'frames': list(frames.shape), 'rig': list(rig.names),"
-              " 'encoded_map': encoded.index_map, 'encoded_frames': encoded.motion.frame_count}))\n")
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    proc = subprocess.run([sys.executable, "-c", "\n".join(blocks) + report], capture_output=True, text=True,
-                          cwd=tmp_path, env=env, timeout=300)
-    assert proc.returncode == 0, proc.stderr
-    got = json.loads(proc.stdout.strip().splitlines()[-1])
+    for name in ("creature.md", "creature.dat"):
+        shutil.copy(ROOT / "assets/game" / name, tmp_path / name)
+    report = ("print(_json.dumps({'positions': list(positions.shape), 'frames': list(frames.shape),"
+              " 'frames_dtype': str(frames.dtype), 'channels': list(channels.values.shape), 'rig': list(rig.names),"
+              " 'encoded_map': encoded.index_map, 'encoded_frames': encoded.motion.frame_count,"
+              " 'members': members[:2], 'model_bones': len(model.skeleton.names), 'skinned': list(skinned.shape),"
+              " 'reason': list(reason)}))")
+    got = run_blocks(blocks, report, tmp_path)
 
     times = np.arange(FRAMES)     # 30 frames a second of a 30 fps motion: every motion frame once
     assert got["positions"] == [len(times), 3, 3]          # Hips, Spine and Spine's End Site
-    assert got["frames"] == [len(times), 320, 320, 3]
-    assert got["first"] == [320, 320, 3] and got["first_dtype"] == "uint8"
+    assert got["frames"] == [len(times), 320, 320, 3] and got["frames_dtype"] == "uint8"
+    assert got["channels"][0] == FRAMES
     assert got["rig"] == ["pet_root", "pet_tail"]
     assert set(got["encoded_map"]) == {"Hips", "Spine"} and got["encoded_frames"] == 3
-    for name in ("walk.mp4", "walk.glb"):
+    assert got["members"] == [[0, "MD", "0000.md"], [1, "MOT", "0001.mot"]]
+    assert got["model_bones"] == 21 and got["skinned"] == [320, 320, 3]
+    assert got["reason"][:2] == ["<bytes>", "byte 16"]
+    for name in ("walk.mp4", "walk.glb", "nod.mot"):
         assert (tmp_path / name).stat().st_size > 0, name
