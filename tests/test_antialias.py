@@ -1,4 +1,4 @@
-"""Edge smoothing (preview.antialias) on pictures drawn by hand, and its box (preview.view.camera.screen_box)."""
+"""Edge smoothing (preview.render.antialias) on pictures drawn by hand, and its box (preview.view.camera.screen_box)."""
 
 import math
 

@@ -26,7 +26,7 @@ from preview.cli.parser import SUBCOMMANDS, build_parser
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 IDS = [str(p.relative_to(ROOT)) for p in PAGES]
 #: Being rewritten on its own; its module names are not checked until then (its links and commands are).
-NAMES_UNCHECKED = {"docs/layout.md"}
+NAMES_UNCHECKED: set[str] = set()
 #: Python blocks tests/test_readme_api.py runs (the rest are compiled here).
 RUN_ELSEWHERE = {"README.md", "docs/python-api.md"}
 #: Paths the set-up makes (./tasks test), absent from a fresh clone.

@@ -152,7 +152,7 @@ def test_a_lazy_import_cycle_is_found(tmp_path):
 def test_no_skeleton_format_imports_the_loader():
     """Formats sit below the loader (its suffix table imports them), never the other way."""
     edges = package_edges()
-    loaders = {"preview.skeletons.loader", "preview.skeleton", "preview"}
+    loaders = {"preview.skeletons.loader", "preview"}
     formats = {"preview.skeletons.limits", "preview.skeletons.skeleton", "preview.skeletons.schema",
                "preview.skeletons.bvh", "preview.skeletons.gltf", "preview.model", "preview.model.layout",
                "preview.model.bones", "preview.model.read", "preview.model.write"}
@@ -166,7 +166,7 @@ def test_no_skeleton_format_imports_the_loader():
 def test_the_gltf_export_imports_nothing_above_the_pose():
     edges = package_edges()
     above = {"preview", "preview.render.motion", "preview.cli", "preview.view.figure", "preview.render",
-             "preview.skeleton", "preview.skeletons.loader"}
+             "preview.skeletons.loader"}
     assert {b for a, b in edges if a == "preview.convert.gltf_document"} & above == set()
 
 

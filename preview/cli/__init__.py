@@ -7,6 +7,4 @@
     main.py       main: dispatch, signals, one-line errors, exit status
 
 The library (everything outside ``preview.cli``) never imports this package.
-The names below are re-exported for programs and tests that used the single
-module this package replaced.
 """

@@ -43,7 +43,7 @@ def build_parser() -> argparse.ArgumentParser:
         SUBCOMMANDS[name] = p
         return p
 
-    def skeleton_args(p, help_="the bone hierarchy: our JSON (see the README), .bvh, .glb, .gltf, .vrm, or a game "
+    def skeleton_args(p, help_="the bone hierarchy: our JSON (docs/skeletons.md), .bvh, .glb, .gltf, .vrm, or a game "
                                   "model .md/.mdb/.scr (also ARCHIVE.dat:MEMBER)"):
         p.add_argument("--skeleton", metavar="FILE", help=help_)
         p.add_argument("--index-map", metavar="JSON",

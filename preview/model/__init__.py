@@ -25,5 +25,6 @@ The skeleton a model gives has no names in the file: the implicit root is
 ``"root"`` (``.mot`` index −1), MDB bone *i* is ``"i"`` (``.mot`` index *i*),
 and sides are guessed from the rest positions (:func:`guess_sides`).
 
-Every name is re-exported here: ``preview.model`` was one module before.
+Import each name from its module (``from preview.model.read import load_model``);
+the package itself exports nothing.
 """

@@ -24,5 +24,6 @@ pghalf subnormals (:func:`pghalf_to_float`), how far data blocks may overlap
 (:func:`fitting_games`, :func:`guess_game`, layout.py). A record list without
 its terminator is read with a warning (an error with ``strict=True``).
 
-Every name is re-exported here: ``preview.mot`` was one module before.
+Import each name from its module (``from preview.mot.read import read_mot``);
+the package itself exports nothing.
 """

@@ -4,15 +4,14 @@
 
 The only package that touches GL, one module per step:
 
-    RenderOptions (options) ──view.plan──▶ View ──base._Renderer──▶ stick.FigureRenderer / mesh.MeshRenderer
-                                   platform: load_pyrender, loaded_backend, the GL context
-                                   compat: every touch of pyrender's and PyOpenGL's private names
+    RenderOptions (view.options) ──view.plan.plan_view──▶ View ──base._Renderer──▶ stick.FigureRenderer /
+        mesh.MeshRenderer; platform: load_pyrender, loaded_backend, the GL context; compat: every touch of
+        pyrender's and PyOpenGL's private names; drawlist: the replayed pass; antialias, labels: pixels
+        after drawing; motion: a motion (or a model's) rendered, for the CLI and library users
 
-pyrender, and with it PyOpenGL, is imported lazily by :func:`load_pyrender`,
+pyrender, and with it PyOpenGL, is imported lazily by :func:`~preview.render.platform.load_pyrender`,
 because ``PYOPENGL_PLATFORM`` has to be set before the first import of OpenGL
-and the backend is an option of the call. Importing this package loads only
-:mod:`.options` and :mod:`.platform`; the renderers and the view planning
-(which pull in trimesh) load when one of their names is first used.
+and the backend is an option of the call. This package's ``__init__`` imports nothing.
 
 How a frame is drawn (:class:`FigureRenderer`, the fast path):
 

@@ -11,7 +11,7 @@
         ...
 
 Only :func:`render_motion` and :func:`render_model_motion` touch GL (through
-:mod:`preview.render` and :mod:`preview.mesh_render`). A stick-figure render
+:mod:`preview.render.stick` and :mod:`preview.render.mesh`). A stick-figure render
 never holds the motion's (F, B, 3) joints: :class:`PosedMotion` poses a chunk
 of frames when asked, :func:`checked_poses` checks and reports the pose as
 :func:`pose_motion` does in the first pass, and the view is planned from the

@@ -5,6 +5,5 @@
 
 ``limits`` is the leaf every reader imports (file size, bone count, the
 parents-first order); no format imports the loader. This package's ``__init__``
-imports nothing, so a reader can be imported alone; :mod:`preview.skeleton`
-re-exports the public names.
+imports nothing, so a reader can be imported alone.
 """

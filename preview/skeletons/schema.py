@@ -2,7 +2,7 @@
 
     JSON bytes ──decode──▶ plain values ──parse_skeleton──▶ Skeleton
 
-The format is described by ``preview/skeleton.schema.json``. Every problem is a
+The format is described by ``preview/skeletons/skeleton.schema.json``. Every problem is a
 :class:`SkeletonError` carrying the JSON path of the offending value
 (``$.bones[3].translation[1]``).
 """

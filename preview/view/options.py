@@ -33,7 +33,7 @@ class RenderOptions:
     ``shadow``: the figure's shadow on it. ``background``: display RGB in
     0..1. ``yfov``: vertical field of view. ``antialias``: how edges are
     smoothed, one of :data:`ANTIALIAS`: ``"fxaa"`` (the default, a pass
-    over the read-back pixels, :mod:`preview.antialias`), ``"msaa"`` (4×
+    over the read-back pixels, :mod:`preview.render.antialias`), ``"msaa"`` (4×
     multisampling, about 2.3× the cost of a frame on llvmpipe) or
     ``"none"``; ``True`` and ``False`` are read as ``"msaa"`` and ``"none"``,
     what they meant before the pass existed. ``frame_rate``: output frames a
