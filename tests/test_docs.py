@@ -263,7 +263,7 @@ def test_python_blocks_of_other_pages_compile(page):
 
 
 def test_the_skeleton_file_example_is_a_skeleton_file():
-    from preview import parse_skeleton
+    from preview.skeletons.schema import parse_skeleton
 
     text = text_of(ROOT / "docs/skeletons.md")
     example = next(b for b in indented_blocks(text) if b[0].startswith('{"name": "wolf"'))
