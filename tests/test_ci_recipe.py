@@ -17,6 +17,8 @@ import shlex
 import shutil
 import xml.etree.ElementTree as ET
 
+import pytest
+
 from conftest import ROOT, run_main
 from support.motions import turned
 
@@ -57,6 +59,7 @@ def run_step(command: str, cwd, shard: int | None = None):
     return run_main(*argv, cwd=cwd)
 
 
+@pytest.mark.slow
 def test_the_ci_recipe_runs_shards_then_merges_into_report(tmp_path):
     yaml = workflow()
     check = block(yaml, "run", "- name: check")[0]

@@ -217,6 +217,7 @@ def test_frames_go_over_the_socket_when_dev_shm_cannot_hold_the_ring(tmp_path, m
     assert len(warnings) == 1 and "/dev/shm" in warnings[0] and "socket" in warnings[0], warnings
 
 
+@pytest.mark.slow
 def test_sigterm_to_a_real_command_encoding_apart_exits_130_and_leaves_nothing(tmp_path):
     """As a user runs it: python -m preview, a large GIF (121 frames of 480 × 480, encoded apart),
     SIGTERM once the encoding process writes; both processes gone, the earlier output kept."""

@@ -97,6 +97,7 @@ def read_mot_bytes(data: bytes) -> Motion:
         return read_mot(fh.name)
 
 
+@pytest.mark.slow
 def test_dump_holds_one_channel_not_the_whole_document():
     from preview.convert.dump import write_json
 
@@ -170,6 +171,7 @@ def test_the_gif_palette_is_chosen_from_small_samples():
 # ----------------------------------------------------------------------- golden sets, frame by frame
 
 
+@pytest.mark.slow
 def test_a_golden_json_listing_frames_that_are_not_there_is_refused_before_rendering(tmp_path, monkeypatch):
     """200 000 frames listed in a small golden.json: refused at once, naming the first missing file."""
     import json

@@ -278,6 +278,7 @@ def test_random_block_contents_behind_valid_records(data, strict):
 # (b) writer-made files, damaged
 
 
+@pytest.mark.slow
 @FUZZ
 @given(damaged_files(), st.booleans(), st.booleans())
 def test_damaged_writer_files(data, any_magic, strict):
@@ -296,6 +297,7 @@ def test_writer_files_cut_at_every_kind_of_place(motion, draw):
         assert isinstance(outcome, Motion)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(motions(), st.data())
 def test_writer_files_with_one_extreme_field(motion, draw):
@@ -307,6 +309,7 @@ def test_writer_files_with_one_extreme_field(motion, draw):
 # (c) overlapping data blocks
 
 
+@pytest.mark.slow
 @FUZZ
 @given(overlapping_files())
 def test_overlapping_blocks(case):
@@ -329,6 +332,7 @@ def test_overlapping_blocks(case):
 # Round trip of generated motions
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("family", FAMILY_NAMES + ("unknown",))
 @FUZZ
 @given(data=st.data())
@@ -396,6 +400,7 @@ def test_random_block_contents_behind_valid_godhand_records(data, game, strict):
             game is None and any("neither record layout fits" in w for w in outcome.warnings))
 
 
+@pytest.mark.slow
 @FUZZ
 @given(damaged_files("godhand"), st.sampled_from([None, "okami", "godhand"]), st.booleans())
 def test_damaged_godhand_writer_files(data, game, strict):
@@ -403,6 +408,7 @@ def test_damaged_godhand_writer_files(data, game, strict):
     check_outcome(data, strict=strict, game=game)
 
 
+@pytest.mark.slow
 @FUZZ
 @given(godhand_motions(), st.data())
 def test_godhand_writer_files_cut_at_every_kind_of_place(motion, draw):
@@ -415,6 +421,7 @@ def test_godhand_writer_files_cut_at_every_kind_of_place(motion, draw):
         assert isinstance(check_outcome(data), Motion) or not motion.curves
 
 
+@pytest.mark.slow
 @FUZZ
 @given(godhand_motions(min_curves=1))
 def test_godhand_round_trip_keeps_flags_codes_frames_and_values(motion):

@@ -128,6 +128,7 @@ def test_a_whole_archive_given_as_the_model_or_skeleton_is_its_one_model(game):
     assert proc.returncode == 0 and out.exists(), proc.stderr
 
 
+@pytest.mark.slow
 def test_motions_of_an_archive_without_skeleton_or_model_are_drawn_on_its_own_model(game):
     """As the game draws them; a warning names the model chosen. Same files as naming it."""
     given = run_main(game / "creature.dat", "--model", f"{game}/creature.dat:0000.md", "-o", game / "given",

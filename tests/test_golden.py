@@ -143,6 +143,7 @@ def test_rerendering_the_same_input_passes():
     assert check_against_golden("wolf_pounce", motion, skeleton)[0]
 
 
+@pytest.mark.slow
 def test_renders_are_identical_in_one_process_and_across_processes(tmp_path):
     motion, skeleton = load_case("humanoid_jump")
     options = RenderOptions(size=(96, 96))

@@ -274,6 +274,7 @@ def misplaced_imports(files: dict[str, Path], found: dict[str, Path], root: str 
     return wrong
 
 
+@pytest.mark.slow
 def test_every_name_is_imported_from_the_module_that_defines_it():
     """No shims and no re-exports: inside the package, and in the tests and benchmarks, a name is
     imported from where it is defined (the facade ``preview`` is for users: the README, the docs)."""

@@ -42,6 +42,7 @@ def test_the_plugin_is_registered_for_pytest():
     assert "preview.checks.pytest_plugin" in {e.value for e in entry_points(group="pytest11")}
 
 
+@pytest.mark.slow
 def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pytester):
     python, toml, files = readme_example()
     assert files == ["pyproject.toml", "motions/trot.mot", "skeletons/wolf.json", "tests/test_motions.py",
@@ -86,6 +87,7 @@ def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pyte
     assert not (report / "index.html").exists()     # the earlier failure's page is gone
 
 
+@pytest.mark.slow
 def test_a_test_asking_for_other_settings_than_its_golden_set_fails(pytester, monkeypatch):
     shutil.copy(ROOT / "assets/motions/wolf_idle.mot", pytester.path / "idle.mot")
     shutil.copy(ROOT / "assets/skeletons/wolf.json", pytester.path / "wolf.json")

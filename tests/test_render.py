@@ -89,6 +89,7 @@ def test_follow_keeps_the_figure_centred():
         assert centred == expect_centred
 
 
+@pytest.mark.slow
 def test_program_count_and_memory_stay_flat():
     positions, parents, colors = walker(300, 60)
     with FigureRenderer(positions, parents, colors, options=RenderOptions(size=SMALL)) as r:
@@ -264,6 +265,7 @@ def test_another_backend_in_the_same_process_is_refused():
         load_pyrender("vulkan")
 
 
+@pytest.mark.slow
 def test_missing_osmesa_says_what_to_install():
     result = run_python("""
         import ctypes
@@ -290,6 +292,7 @@ def test_missing_osmesa_says_what_to_install():
     assert "\n" not in message
 
 
+@pytest.mark.slow
 def test_a_foreign_pyopengl_platform_variable_is_overridden():
     result = run_python("""
         import os
@@ -303,6 +306,7 @@ def test_a_foreign_pyopengl_platform_variable_is_overridden():
     assert result.stdout.split()[0] == "osmesa"
 
 
+@pytest.mark.slow
 def test_egl_backend_draws_the_same_picture(tmp_path):
     positions, parents, colors = walker(4, 21)
     np.save(tmp_path / "positions.npy", positions)

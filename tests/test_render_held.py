@@ -12,6 +12,7 @@ from preview.render.stick import FigureRenderer
 WOLF = ROOT / "assets/skeletons/wolf.json"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("motion, extra", [("wolf_trot", []), ("wolf_pounce", ["--labels"])])
 def test_held_and_streamed_gifs_are_the_same_bytes(tmp_path, monkeypatch, motion, extra):
     args = [ROOT / f"assets/motions/{motion}.mot", "--skeleton", WOLF, "--size", "64x48", *extra]

@@ -145,6 +145,7 @@ def chromium(tmp_path, *args, timeout=60) -> subprocess.CompletedProcess:
                           capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (./tasks installs Debian's chromium)")
 def test_the_page_loads_in_chromium_with_every_picture_decoded(checked, tmp_path):
     _, report, _, _ = checked

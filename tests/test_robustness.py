@@ -59,6 +59,7 @@ def test_positions_beyond_drawing_range_are_a_clear_error(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, status", [(signal.SIGINT, 130), (signal.SIGTERM, 130)])
 def test_interrupt_leaves_earlier_output_and_no_temporary_file(tmp_path, sig, status):
     """A real signal to this process while the command writes frames (its handler installed by main,

@@ -81,6 +81,7 @@ PROBE = (b'<script>setInterval(function () { var o = document.getElementById("ou
          b' + " " + document.getElementById("line").className : "none"; }, 1000);</script></body>')
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (./tasks installs Debian's chromium)")
 def test_the_page_loads_each_new_output_by_itself_in_chromium(page, tmp_path):
     out = tmp_path / "out.png"

@@ -34,6 +34,7 @@ def test_bad_shards_are_refused(text):
         parse_shard(text)
 
 
+@pytest.mark.slow
 def test_sharded_checks_merge_into_one_report(tmp_path):
     names = ["idle", "alert", "trot"]
     motions = []

@@ -154,6 +154,7 @@ def test_index_lookup_without_any_indexed_bone():
     assert s.bone_for_index(-1) is None
 
 
+@pytest.mark.slow
 def test_ten_thousand_bone_chain_listed_backwards_parses():
     # Recursion (a depth-first sort, or a recursive parent walk) would hit
     # Python's limit of ~1000 frames long before this.

@@ -5,12 +5,15 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
+
 from conftest import ROOT
 
 WOLF = ROOT / "assets/skeletons/wolf.json"
 TROT = ROOT / "assets/motions/wolf_trot.mot"
 
 
+@pytest.mark.slow
 def test_a_render_without_a_terminal_imports_no_progress_bar_no_multiprocessing_and_no_server(tmp_path):
     # tqdm only for a bar that shows, multiprocessing only for an output worth a second process,
     # http.server only for watch --serve; none of them is imported by pyrender, trimesh or numpy.

@@ -269,6 +269,7 @@ def planning_peak(frames: int, bones: int, chunk: int) -> int:
     return peak
 
 
+@pytest.mark.slow
 def test_planning_memory_is_flat_in_the_frame_count(monkeypatch):
     """400 and then 1 600 frames of a 129-bone chain, posed 100 frames at a time: the 1 200 frames more
     would be 3.5 MiB of joints (3 096 bytes a frame); the peak grows only by the O(F) reductions

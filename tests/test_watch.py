@@ -237,6 +237,7 @@ def watch_main(tmp_path, monkeypatch, *args, changes=()):
     return run_main("watch", *args, cwd=tmp_path)
 
 
+@pytest.mark.slow
 def test_the_command_says_one_line_a_render_and_one_line_a_failure(tmp_path, monkeypatch):
     motion = tmp_path / "a.mot"
     motion.write_bytes(TROT.read_bytes())

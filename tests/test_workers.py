@@ -22,6 +22,7 @@ def run(pool, jobs) -> list[list[str]]:
     return [results[i].text.split() for i in range(len(jobs))]
 
 
+@pytest.mark.slow
 def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_for_another():
     from preview.batch import workers
 

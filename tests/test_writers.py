@@ -178,6 +178,7 @@ def test_what_the_held_kinds_count_covers_what_they_really_hold(tmp_path, kind, 
     assert 0.5 * counted < real <= counted, (real / 2**20, counted / 2**20)
 
 
+@pytest.mark.slow
 def test_the_streamed_webp_holds_no_more_for_more_frames(tmp_path):
     """Its frames go down ffmpeg's pipe: 16 frames of 1024² cost the writer what 4 do (give or take
     a frame of 3 MiB), and however long a WebP is, it is not refused for memory."""
