@@ -52,7 +52,7 @@ def old_fit(points, axes, *, tx, ty, distance, zoom, pad):
 
 def old_follow(points, axes, *, root, tx, ty, distance, zoom, pad, window=fc.FOLLOW_WINDOW):
     """The per-frame arrays the follow camera smooths, from every joint of every frame at once; the
-    smoothing itself (follow_camera.smooth_follow, tested in test_follow_smoothing) is shared."""
+    smoothing itself (follow_camera.smooth_follow, tested in test_follow) is shared."""
     anchor = np.zeros((points.shape[0], 1, 3))
     anchor[:, 0, [0, 2]] = fc.moving_average(points[:, root, [0, 2]], window)
     local = (points - anchor) @ axes

@@ -1,5 +1,7 @@
-"""An interrupt that something swallows still wins: held inside finalizers, raised again each frame."""
+"""A signal that lands while ctypes converts a foreign call's arguments still stops the run as an interrupt."""
 
+import ctypes
+import os
 import signal
 import sys
 import time
@@ -11,8 +13,62 @@ from preview import interrupt
 from preview.output.registry import write_frames
 
 
+class _SignalledArgument:
+    """An argument type whose conversion is where the signal arrives (as in PyOpenGL's from_param)."""
+
+    @classmethod
+    def from_param(cls, value):
+        os.kill(os.getpid(), signal.SIGINT)      # the handler runs here, inside the conversion
+        for _ in range(1000):
+            pass
+        return ctypes.c_int(value)
+
+
 @pytest.fixture
-def armed(monkeypatch):
+def armed():
+    saved = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
+    interrupt.arm()
+    interrupt.deliver()
+    yield
+    for s, handler in saved.items():
+        signal.signal(s, handler)
+    interrupt._pending = None
+    interrupt.finish()          # the interrupt raised here is not the next test's
+
+
+def test_interrupt_during_argument_conversion_is_a_keyboard_interrupt(armed):
+    libc = ctypes.CDLL(None)
+    absolute = libc.abs
+    absolute.argtypes = [_SignalledArgument]
+    absolute.restype = ctypes.c_int
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            assert absolute(-3) == 3            # the call itself completes
+        except ctypes.ArgumentError as exc:     # the interrupt raised inside the conversion
+            pytest.fail(f"the interrupt came out as {exc!r}")
+        deadline = time.monotonic() + 5
+        while time.monotonic() < deadline:   # delivered again a few milliseconds later
+            time.sleep(0.001)
+
+
+def test_in_argument_conversion_looks_up_the_stack():
+    def from_param():
+        def helper():
+            import sys
+            return sys._getframe()
+        return helper()
+
+    assert interrupt.in_argument_conversion(from_param())
+    import sys
+    assert not interrupt.in_argument_conversion(sys._getframe())
+
+
+# ----------------------------------------------------------------------------
+# An interrupt that something swallows still wins: held inside finalizers, raised again each frame.
+
+
+@pytest.fixture
+def armed_recording(monkeypatch):
     """The handler installed and live as in a command; redelivery recorded instead of signalling."""
     old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
     resent = []
@@ -45,7 +101,7 @@ class _Recorder:
         self.aborted = True
 
 
-def test_a_signal_inside_a_finalizer_is_held_not_dropped(armed):
+def test_a_signal_inside_a_finalizer_is_held_not_dropped(armed_recording):
     raised = []
 
     class Finalized:
@@ -58,15 +114,15 @@ def test_a_signal_inside_a_finalizer_is_held_not_dropped(armed):
     Finalized()       # collected at once: its __del__ runs here
     assert raised == [] and interrupt._pending == signal.SIGTERM
     deadline = time.monotonic() + 10           # the redelivery runs in a thread of its own
-    while not armed and time.monotonic() < deadline:
+    while not armed_recording and time.monotonic() < deadline:
         time.sleep(0.01)
-    assert armed == [signal.SIGTERM]          # sent again, to land outside the finalizer
+    assert armed_recording == [signal.SIGTERM]          # sent again, to land outside the finalizer
     with pytest.raises(KeyboardInterrupt):    # and outside one it is raised
         interrupt._handler(signal.SIGTERM, sys._getframe())
 
 
 @pytest.mark.parametrize("background", [False, True])
-def test_a_swallowed_interrupt_is_raised_again_at_the_next_frame(armed, background):
+def test_a_swallowed_interrupt_is_raised_again_at_the_next_frame(armed_recording, background):
     writer = _Recorder()
 
     def frames():
@@ -83,7 +139,7 @@ def test_a_swallowed_interrupt_is_raised_again_at_the_next_frame(armed, backgrou
     assert writer.aborted and not writer.committed and writer.added <= 3
 
 
-def test_without_an_interrupt_every_frame_is_written(armed):
+def test_without_an_interrupt_every_frame_is_written(armed_recording):
     writer = _Recorder()
     assert write_frames((np.zeros((4, 4, 3), np.uint8) for _ in range(5)), writer, background=False) == 5
     assert writer.committed and not writer.aborted
