@@ -83,6 +83,3 @@ def parents_first(parent: np.ndarray, names: list[str], fail) -> list[int]:
         fail(f"parent cycle: {chain} (each arrow points to the parent); none of these reaches the root",
              f"$.bones[{cycle[0]}].parent")
     return order
-
-
-_parents_first = parents_first  # the name the readers used before this module existed
