@@ -30,6 +30,14 @@ def modules(root: Path = PACKAGE) -> dict[str, Path]:
     return found
 
 
+def import_source(node: ast.ImportFrom, package: str) -> str:
+    """The absolute module a ``from … import`` in ``package`` names (``from ..x import y`` resolved)."""
+    if not node.level:
+        return node.module or ""
+    base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def import_edges(found: dict[str, Path]) -> set[tuple[str, str]]:
     """(importer, imported) pairs between the modules of ``found``, from every import statement."""
     edges = set()
@@ -37,11 +45,7 @@ def import_edges(found: dict[str, Path]) -> set[tuple[str, str]]:
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         for node in ast.walk(ast.parse(path.read_text("utf-8"), str(path))):
             if isinstance(node, ast.ImportFrom):
-                if node.level:
-                    base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                    source = ".".join(base + ([node.module] if node.module else []))
-                else:
-                    source = node.module or ""
+                source = import_source(node, package)
                 targets = [f"{source}.{a.name}" if f"{source}.{a.name}" in found else source for a in node.names]
             elif isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
@@ -250,11 +254,7 @@ def imports_of_names(path: Path, package: str, root: str = "preview") -> list[tu
     found = []
     for node in ast.walk(ast.parse(path.read_text("utf-8"))):
         if isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
-                source = ".".join(base + ([node.module] if node.module else []))
-            else:
-                source = node.module or ""
+            source = import_source(node, package)
             if source == root or source.startswith(f"{root}."):
                 found.extend((node.lineno, source, alias.name) for alias in node.names)
     return found
