@@ -41,6 +41,7 @@ class JobResult:
     text: str
     seconds: float = 0.0         # how long the job took
     golden: str | None = None    # the golden set a check used (its renderer's folder with --golden-per-renderer)
+    staged: object = None        # a worker's preview.swap.Staged outputs, for the batch to put in place
 
     def line(self) -> str:
         from .oserror import one_line
@@ -119,11 +120,15 @@ def run_job(args: argparse.Namespace) -> JobResult:
     import time
 
     from . import interrupt
+    from .swap import tagged
 
     interrupt.resume()        # a signal that came once the last job's output was written stops this one
     start = time.perf_counter()
     try:
-        return dataclasses.replace(args.work(args), seconds=time.perf_counter() - start)
+        # Its temporary files named for the batch, which removes what a job that died left (run_batch).
+        with tagged(getattr(args, "temporaries", "")):
+            result = args.work(args)
+        return dataclasses.replace(result, seconds=time.perf_counter() - start)
     except PreviewError as exc:
         parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
         return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))
@@ -134,6 +139,24 @@ def run_job(args: argparse.Namespace) -> JobResult:
         return JobResult(args.motion, ERROR, f"{exc.filename or written}: {describe(exc)}")
     except Exception as exc:  # a bug; it must not stop the other motions
         return JobResult(args.motion, ERROR, f"internal error: {type(exc).__name__}: {exc}")
+
+
+def run_staged_job(args: argparse.Namespace, into) -> JobResult:
+    """:func:`run_job`, the outputs it commits staged instead (:func:`preview.swap.staging`: finished
+    beside their targets, not in place) and added to ``into`` (a :class:`preview.swap.Staged`),
+    which the batch puts in place once every job is done. Those of a job that ended in an error go;
+    interrupted, what the job staged is in ``into`` for the batch to drop."""
+    from .swap import Staged, staging
+
+    mine = Staged()
+    try:
+        with staging(mine):
+            result = run_job(args)
+        if result.status == ERROR:
+            mine.abort()
+    finally:
+        into.take(mine)
+    return result
 
 
 def job_arguments(args: argparse.Namespace) -> list[argparse.Namespace]:

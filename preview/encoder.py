@@ -33,9 +33,12 @@ The child sends ``("ready",)`` once its imports are done. The parent sends
 ``("open", kind, target, options)``, at the first frame ``("ring", slots,
 shape)``, then per frame ``("frame", slot, box)`` once the pixels are in the
 slot (``("bytes", shape, box)`` and the raw pixels without a ring), then
-``("commit",)``. The child copies each frame out and answers ``("free",
+``("commit", staging)``. The child copies each frame out and answers ``("free",
 slot)``; a library warning in it is ``("warn", message)``, which the parent
-reports as its own; at the end it answers ``("done", count, size)``. An
+reports as its own; at the end it answers ``("done", count, size, staged)``:
+with ``staging`` (the parent runs a batch's job, :func:`preview.swap.staging`)
+the child has finished the output beside its target without renaming it, and
+``staged`` (a :class:`preview.swap.Staged`) hands it to the parent; else None. An
 error is ``("error", exception)``, sent when it happens; the child then reads
 and drops frames until the parent, which looks before every frame, stops.
 To abort, the parent just closes its end: the child, reading end-of-file
@@ -136,6 +139,7 @@ class EncodingProcess:
         self._ring = None            # (H, W, 3) uint8 views of the shared file's slots
         self._free: list[int] = []   # slots the child has read
         self._writer_class = None
+        self._kept: set[str] = set()  # temporary files of the child's that it staged for this process
         self.target = None
         self.count = 0
         self.size = None
@@ -221,16 +225,23 @@ class EncodingProcess:
     def commit(self) -> None:
         """Finish the output in the child and wait for it; raises what the child raised. A signal
         meanwhile waits until the child is done (:func:`preview.interrupt.committing`): once it
-        has sent "commit", the child renames the output whatever this process does."""
+        has sent "commit", the child renames the output whatever this process does. Inside
+        :func:`preview.swap.staging` (a batch's job) the child stages the output instead, finished
+        beside its target, and hands it to this process's staged outputs."""
         from . import interrupt
+        from .swap import current_staging
 
+        staging = current_staging()
         with interrupt.committing(self.target):
             try:
-                self._conn.send(("commit",))
+                self._conn.send(("commit", staging is not None))
                 while True:
                     reply = self._receive()
                     if reply[0] == "done":
-                        _, self.count, self.size = reply
+                        _, self.count, self.size, staged = reply
+                        if staging is not None:
+                            self._kept = staged.paths()    # this process's now: not the child's leftovers
+                            staging.take(staged)
                         break
                     self._take(reply)
             except BaseException:
@@ -293,7 +304,7 @@ class EncodingProcess:
             return
         target = self.target.rstrip(os.sep) or self.target
         for directory in {os.path.dirname(os.path.abspath(target)), os.path.dirname(os.path.realpath(target))}:
-            remove_tagged(directory, self._tag)
+            remove_tagged(directory, self._tag, keep=self._kept)
 
     def __enter__(self):
         return self
@@ -315,7 +326,9 @@ def _serve(conn, shared_fd: int) -> None:
     """The child: open the writer, smooth and add each frame, commit; abort on end-of-file."""
     import mmap
 
+    from . import swap
     from .render.antialias import smooth_edges
+    from .swap import Staged
     from .write import open_writer
 
     writer, failed, ring = None, False, None
@@ -355,13 +368,16 @@ def _serve(conn, shared_fd: int) -> None:
                     _send_error(conn, exc)
                     failed = True
             elif message[0] == "commit":
+                _, staging = message
                 if not failed:
+                    staged = Staged() if staging else None      # the parent's, once it has them
                     try:
-                        writer.commit()
+                        with swap.staging(staged):
+                            writer.commit()
                     except BaseException as exc:  # noqa: BLE001
                         _send_error(conn, exc)
                     else:
-                        conn.send(("done", writer.count, writer.size))
+                        conn.send(("done", writer.count, writer.size, staged))
                 return
     except (EOFError, OSError):       # the parent closed the pipe (an abort) or is gone
         if writer is not None:

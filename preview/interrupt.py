@@ -32,6 +32,9 @@ the new one, and a signal noted since is not an interrupt of it: the command
 ends as a success and :func:`finish` says which signal came. The next
 piece of work (a new output, the next job of a batch: :func:`resume`, which
 :func:`check` and :func:`preview.swap.atomic_output` call) raises it.
+A step that must not be cut in two but commits nothing (a batch's worker
+handing back what it staged) runs inside :func:`holding`: a signal there is
+noted too, and raised as the block ends.
 """
 
 from __future__ import annotations
@@ -168,6 +171,28 @@ class _Committing:
         _held = max(0, _held - 1)
 
 
+def holding() -> _Holding:
+    """``with holding():`` a signal inside the block is noted, not raised, and raised (KeyboardInterrupt)
+    on leaving it: for a step that must not be cut in two but puts no output in place (a batch's
+    worker handing back the outputs it staged, the parent taking them). Blocks nest with
+    :func:`committing`; leaving an inner one raises nothing, nor does leaving one once an output
+    was committed (the signal then waits for :func:`resume`, as after any commit)."""
+    return _Holding()
+
+
+class _Holding:
+    def __enter__(self):
+        global _held
+        _held += 1
+        return self
+
+    def __exit__(self, kind, value, traceback):
+        global _held
+        _held = max(0, _held - 1)
+        if not _held and _settled is None:
+            resume()
+
+
 def resume() -> None:
     """Back to work after a commit: a signal noted since is raised now (KeyboardInterrupt), later
     ones as usual. Nothing happens inside a :class:`committing` block."""
@@ -178,14 +203,6 @@ def resume() -> None:
     if _live and _pending is not None:
         _pending, _raised = None, time.monotonic()
         raise KeyboardInterrupt
-
-
-def absorbed(target: str) -> None:
-    """The KeyboardInterrupt just raised came once ``target`` was complete after all (a batch whose
-    workers had every result handed back when it stopped): the command ends as a success, and
-    :func:`finish` says the signal came after ``target`` was written."""
-    global _settled, _pending, _raised
-    _settled, _pending, _raised = str(target), _last or signal.SIGTERM, 0.0
 
 
 def finish() -> str | None:

@@ -21,10 +21,18 @@ exchange, the old directory is moved aside and the new one renamed in: two
 renames, with the target missing only between them (an interrupt between them
 puts the old one back). A target that does not exist yet is one plain rename
 either way.
+
+A batch puts several outputs in place as one commit. Its jobs run inside
+:func:`staging`: there a commit finishes the output beside its target (closed,
+flushed) and hands it to a :class:`Staged` instead of renaming it; once every
+job is done, :meth:`Staged.commit` renames them all inside one
+:func:`preview.interrupt.committing` block, and a batch stopped before then
+drops them all (:meth:`Staged.abort`), so no output of it is replaced.
 """
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import errno
@@ -62,19 +70,33 @@ _tag = ""
 
 def tag_temporaries(tag: str) -> None:
     """Name every temporary output this process makes from now on with ``tag`` as well
-    (``.<name>.<tag>-<random>….part``): the encoding process is started with its parent's tag,
-    so that the parent can remove what it left should it die (:func:`remove_tagged`)."""
+    (``.<name>.<tag>-<random>….part``): the encoding process, and each job of a batch
+    (:func:`tagged`), makes its temporaries under a tag its parent chose, so that the parent can
+    remove what they left should they die (:func:`remove_tagged`). An empty ``tag``: none."""
     global _tag
-    _tag = f"{tag}-"
+    _tag = f"{tag}-" if tag else ""
 
 
-def remove_tagged(directory: str, tag: str) -> None:
+@contextlib.contextmanager
+def tagged(tag: str):
+    """``with tagged(tag):`` :func:`tag_temporaries` inside the block, the tag before it back after."""
+    global _tag
+    before = _tag
+    tag_temporaries(tag)
+    try:
+        yield
+    finally:
+        _tag = before
+
+
+def remove_tagged(directory: str, tag: str, keep: set[str] = frozenset()) -> None:
     """Remove the temporary files and directories in ``directory`` that a process tagged ``tag``
-    made (:func:`tag_temporaries`) and did not commit or remove itself. Never raises."""
+    made (:func:`tag_temporaries`) and did not commit or remove itself, but those in ``keep``
+    (paths: outputs staged for another process to commit). Never raises."""
     try:
         with os.scandir(directory) as entries:
             found = [e for e in entries if e.name.startswith(".") and f".{tag}-" in e.name
-                     and e.name.endswith(TEMP_SUFFIX)]
+                     and e.name.endswith(TEMP_SUFFIX) and e.path not in keep]
     except OSError:
         return
     for entry in found:
@@ -154,7 +176,10 @@ class AtomicOutput:
         return file
 
     def commit(self) -> None:
-        """Put the new output in place of the target; on any failure on the way, :meth:`abort` and re-raise."""
+        """Put the new output in place of the target; on any failure on the way, :meth:`abort` and re-raise.
+
+        Inside :func:`staging`, the output is finished (closed, flushed to the disk) and
+        handed to the :class:`Staged` outputs instead: it goes in place with them."""
         if self.done:
             return
         with interrupt.committing(self.target):     # a signal now waits until the output is whole
@@ -162,26 +187,41 @@ class AtomicOutput:
                 file, self._file = self._file, None
                 if file is not None:
                     file.close()
-                if self.directory:
-                    self._commit_directory()
-                else:
-                    if self.fsync:
-                        _fsync(self.path)
-                    os.replace(self.path, self.target)
-                self.done = True
                 if self.fsync:
-                    _fsync(os.path.dirname(self._place), directory=True)
+                    self._flush()
+                if _stage is not None:
+                    _stage.outputs.append(self)
+                    return
+                self.put_in_place()
             except BaseException:
                 self.abort()
                 raise
 
-    def _commit_directory(self) -> None:
+    def _flush(self) -> None:
+        """The new output's data to the disk (a directory's files and entries too)."""
+        if not self.directory:
+            _fsync(self.path)
+            return
+        for root, _, names in os.walk(self.path):
+            for name in names:
+                if not os.path.islink(os.path.join(root, name)):
+                    _fsync(os.path.join(root, name))
+            _fsync(root, directory=True)
+
+    def put_in_place(self) -> None:
+        """The rename (or exchange) of a finished output over its target, and what it replaced removed;
+        nothing once committed or aborted. Raises what the rename raised, the output left as it was."""
+        if self.done:
+            return
+        if self.directory:
+            self._commit_directory()
+        else:
+            os.replace(self.path, self._place)
+        self.done = True
         if self.fsync:
-            for root, _, names in os.walk(self.path):
-                for name in names:
-                    if not os.path.islink(os.path.join(root, name)):
-                        _fsync(os.path.join(root, name))
-                _fsync(root, directory=True)
+            _fsync(os.path.dirname(self._place), directory=True)
+
+    def _commit_directory(self) -> None:
         target = self._place
         parent, name = os.path.split(target)
         if not os.path.isdir(target):
@@ -225,6 +265,90 @@ class AtomicOutput:
             self.commit()
         else:
             self.abort()
+
+
+class Staged:
+    """Outputs finished beside their targets (written and flushed, as :meth:`AtomicOutput.commit`
+    leaves them inside :func:`staging`) but not yet in place, and files to remove as they go in: a
+    batch's, which go in place all at once when its last job is done (:meth:`commit`) or are dropped
+    (:meth:`abort`). It pickles: a worker process hands its job's to the parent."""
+
+    def __init__(self):
+        self.outputs: list[AtomicOutput] = []
+        self.removals: list[str] = []     # files the outputs replace (a longer run's frames)
+
+    def __bool__(self) -> bool:
+        return bool(self.outputs or self.removals)
+
+    def take(self, other: Staged | None) -> None:
+        """Take ``other``'s outputs as well (a job's, handed back); ``other`` is left empty."""
+        if other is not None:
+            self.outputs += other.outputs
+            self.removals += other.removals
+            other.outputs, other.removals = [], []
+
+    def commit(self, target: str) -> None:
+        """Put every output in place, then remove the files they replace, inside one
+        :func:`preview.interrupt.committing` block for ``target`` (what the batch writes, for the
+        line saying a signal came after it). On a failure the outputs not yet in place go, and it
+        is raised."""
+        with interrupt.committing(target):
+            try:
+                for output in self.outputs:
+                    output.put_in_place()
+                for path in self.removals:
+                    try:
+                        os.unlink(path)
+                    except FileNotFoundError:
+                        pass
+                for directory in {os.path.dirname(o._place) for o in self.outputs}:
+                    fsync_directory(directory)
+            except BaseException:
+                self.abort()
+                raise
+            self.outputs, self.removals = [], []
+
+    def abort(self) -> None:
+        """Remove every output not yet in place; their targets stay as they were. Never raises."""
+        for output in self.outputs:
+            output.abort()
+        self.outputs, self.removals = [], []
+
+    def paths(self) -> set[str]:
+        """The temporary files and directories of the outputs not yet in place."""
+        return {o.path for o in self.outputs if not o.done}
+
+
+#: Where :meth:`AtomicOutput.commit` hands its output inside :func:`staging` (None: into place).
+_stage: Staged | None = None
+
+
+@contextlib.contextmanager
+def staging(into: Staged | None):
+    """``with staging(staged):`` every output committed inside the block is finished beside its
+    target and added to ``staged`` instead of being put in place (:meth:`Staged.commit` does that
+    later, for all of them at once), and files a commit would remove (:func:`remove_on_commit`)
+    are added to its removals. ``None``: outputs are committed as usual."""
+    global _stage
+    before, _stage = _stage, into
+    try:
+        yield into
+    finally:
+        _stage = before
+
+
+def current_staging() -> Staged | None:
+    """The :class:`Staged` outputs of the :func:`staging` block this process is in (None: outside one)."""
+    return _stage
+
+
+def remove_on_commit(path: str) -> None:
+    """Remove ``path``, a file the output being committed replaces (a longer run's frame); inside
+    :func:`staging`, once the staged outputs are in place."""
+    if _stage is not None:
+        _stage.removals.append(path)
+    else:
+        os.unlink(path)
 
 
 def carry_over(directory: str, staging: str, leave_out) -> None:

@@ -1,12 +1,18 @@
 """Worker processes for ``--jobs N``, started and stopped under our control.
 
-    jobs ──one at a time over a pipe──▶ N worker processes ──JobResult──▶ the parent
+    jobs ──one at a time over a pipe──▶ N worker processes ──JobResult (and what it staged)──▶ the parent
 
 The parent starts N workers, each holding one end of a
 :func:`multiprocessing.Pipe`, and hands each a job whenever it is free. Only
 pipes are used, no queues or locks (nor tqdm's lock): those are semaphores that
 multiprocessing's resource tracker reports as leaked, in several lines, when a
 worker is stopped.
+
+A job's outputs are staged (:func:`preview.batch.run_staged_job`), for the
+parent to put in place with the batch's others, and the worker removes them
+itself until the result carrying them is sent: the sending is held whole
+(:func:`preview.interrupt.holding`), and so is the parent's reading of it, so
+that every staged output is always either the worker's or the parent's to remove.
 
 How workers start: never forked from the parent (a forked child would inherit
 its GL state and threads) but from multiprocessing's "forkserver", a clean
@@ -19,11 +25,11 @@ started for another backend, workers are spawned.
 How a batch stops:
 
 * **the parent is interrupted** (Ctrl-C, SIGTERM, SIGHUP): it sends SIGTERM to every
-  worker (again every :data:`RESEND_S` seconds while it runs), waits
-  :data:`STOP_WAIT_S` for them and kills what is left, then
-  raises KeyboardInterrupt. A worker handles SIGTERM like the command does
-  (:mod:`preview.interrupt`): the job's writer removes its temporary file,
-  an earlier output stays as it was;
+  worker (again every :data:`RESEND_S` seconds while it runs), reads the
+  results they still send, waits :data:`STOP_WAIT_S` for them and kills what
+  is left, then raises KeyboardInterrupt. A worker handles SIGTERM like the
+  command does (:mod:`preview.interrupt`): the job's writer removes its
+  temporary file, an earlier output stays as it was;
 * **the parent dies** (SIGKILL, a crash): each worker has asked the kernel
   for SIGTERM when the process that forked it goes (Linux
   ``prctl(PR_SET_PDEATHSIG)``), and a watchdog thread waits for the parent's
@@ -97,7 +103,8 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
     the forkserver's, which is the parent's when the server started; a spawned one has it anyway).
     """
     from . import interrupt
-    from .batch import run_job
+    from .batch import run_job, run_staged_job
+    from .swap import Staged
 
     interrupt.arm()
     signal.pthread_sigmask(signal.SIG_UNBLOCK, interrupt.SIGNALS)     # started blocked (_stop_signals_blocked)
@@ -119,7 +126,16 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
                 return
             if job is None:
                 return
-            conn.send(run_job(job))
+            staged = Staged()         # what the job stages is this worker's to remove until handed back
+            try:
+                result = run_staged_job(job, staged) if getattr(job, "staging", False) else run_job(job)
+                result.staged = staged or None
+                with interrupt.holding():     # the hand-back whole: a signal now waits until it is sent
+                    conn.send(result)
+                    staged = None             # the parent's now
+            finally:
+                if staged is not None:
+                    staged.abort()
             interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
     except KeyboardInterrupt:
         sys.exit(130)    # quietly: the writer has removed its temporary file on the way out
@@ -192,8 +208,9 @@ class Pool:
         self.context = _context(backend, preload)
         self.size = workers
         self.workers: dict = {}          # connection → (process, job index or None)
-        #: Results busy workers had sent but :meth:`run` had not yielded when the pool stopped
-        #: (job index → JobResult): those jobs are done, their outputs written.
+        #: Every result a worker has handed back (job index → JobResult), yielded by :meth:`run`
+        #: or taken while the pool stopped: what it staged (``.staged``) is the caller's to put in
+        #: place or drop, whatever stopped the pool.
         self.handed_back: dict = {}
 
     def _start(self):
@@ -228,10 +245,8 @@ class Pool:
         while any(index is not None for _, index in self.workers.values()):
             for conn in multiprocessing.connection.wait([c for c, (_, i) in self.workers.items() if i is not None]):
                 process, index = self.workers[conn]
-                try:
-                    result = conn.recv()
-                except (EOFError, OSError):
-                    result = None
+                result = self._receive(conn, hold=True)
+                if result is None:
                     conn.close()
                     process.join()
                     del self.workers[conn]
@@ -241,6 +256,22 @@ class Pool:
                     self.workers[conn] = (self.workers[conn][0], None)
                     self._give(conn, jobs, waiting)
                 yield index, result
+
+    def _receive(self, conn, hold: bool):
+        """The result a busy worker sent on ``conn``, kept in :attr:`handed_back`; None when the worker
+        died first (the pipe closed). With ``hold``, a signal meanwhile waits until the result is
+        kept (:func:`preview.interrupt.holding`): a message read half-way would be lost, and with it
+        the outputs the job staged; without, while the pool stops (a second signal is not raised then)."""
+        from . import interrupt
+
+        _, index = self.workers[conn]
+        with interrupt.holding() if hold else contextlib.nullcontext():
+            try:
+                result = conn.recv()
+            except (EOFError, OSError):
+                return None
+            self.handed_back[index] = result
+        return result
 
     def _give(self, conn, jobs, waiting):
         if not waiting:
@@ -257,7 +288,9 @@ class Pool:
         self.stop(interrupted=kind is not None)
 
     def stop(self, interrupted: bool) -> None:
-        """Finish: idle workers are told to go; with ``interrupted``, busy ones get SIGTERM."""
+        """Finish: idle workers are told to go; with ``interrupted``, busy ones get SIGTERM. Results
+        busy workers send meanwhile are read (into :attr:`handed_back`), so that none waits on a full
+        pipe; a worker still there after :data:`STOP_WAIT_S` is killed. Never waits longer."""
         for conn, (process, _) in list(self.workers.items()):
             try:
                 if interrupted and process.is_alive():
@@ -266,20 +299,29 @@ class Pool:
                     conn.send(None)
             except (OSError, ValueError):
                 pass
-        deadline = time.monotonic() + STOP_WAIT_S
-        while time.monotonic() < deadline and any(p.is_alive() for p, _ in self.workers.values()):
-            for process, _ in self.workers.values():
-                process.join(min(RESEND_S, max(0.0, deadline - time.monotonic())))
-                if interrupted and process.is_alive():
-                    # Again: a SIGTERM that lands in a __del__ is dropped (preview.interrupt.REPEAT_S).
-                    os.kill(process.pid, signal.SIGTERM)
+        now = time.monotonic()
+        deadline, resend = now + STOP_WAIT_S, now + RESEND_S
+        while now < deadline and any(p.is_alive() for p, _ in self.workers.values()):
+            busy = [c for c, (_, i) in self.workers.items() if i is not None]
+            alive = [p.sentinel for p, _ in self.workers.values() if p.is_alive()]
+            for ready in multiprocessing.connection.wait(busy + alive, max(0.0, min(resend, deadline) - now)):
+                if ready in busy:
+                    self._receive(ready, hold=False)
+                    self.workers[ready] = (self.workers[ready][0], None)     # done, or gone
+            now = time.monotonic()
+            if interrupted and now >= resend:
+                resend = now + RESEND_S
+                for process, _ in self.workers.values():
+                    if process.is_alive():
+                        # Again: a SIGTERM that lands in a __del__ is dropped (preview.interrupt.REPEAT_S).
+                        os.kill(process.pid, signal.SIGTERM)
         for conn, (process, index) in list(self.workers.items()):
             if process.is_alive():
                 process.kill()
             process.join()
             try:
                 if index is not None and conn.poll():
-                    self.handed_back[index] = conn.recv()
+                    self._receive(conn, hold=False)
             except (EOFError, OSError):
                 pass
             conn.close()

@@ -40,7 +40,7 @@ from .log import warn
 from .mp4 import Mp4Writer, even_size  # noqa: F401  (importable from here, as before)
 from .oserror import output_error
 from .sheet import MAX_SHEET_TILES, SheetWriter, sheet_layout  # noqa: F401
-from .swap import AtomicOutput, atomic_output, carry_over, fsync_directory
+from .swap import AtomicOutput, atomic_output, carry_over, current_staging, fsync_directory, remove_on_commit
 from .webp import WebpWriter
 from .writer import MAX_BUFFERED_BYTES, Writer  # noqa: F401
 
@@ -292,15 +292,19 @@ class PngWriter(Writer):
                 output.commit()
             self._pending = []
             for _, path in stale:
-                os.unlink(path)
+                remove_on_commit(path)      # with the new frames: in a batch, once every output is in
             directories = {os.path.dirname(os.path.abspath(self.name(i))) for i in {0, self.count - 1}}
             for directory in directories:
                 fsync_directory(directory)
         if stale:
             numbers = sorted(n for n, _ in stale)
-            warn(f"{self.target}: removed {len(stale)} frames of an earlier, longer run "
-                 f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
-                 f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
+            frames = (f"{len(stale)} frames of an earlier, longer run "
+                      f"({os.path.basename(self.name(numbers[0] - self.first_number))} … "
+                      f"{os.path.basename(self.name(numbers[-1] - self.first_number))})")
+            if current_staging() is None:
+                warn(f"{self.target}: removed {frames}")
+            else:                 # a batch's job: nothing is in place, or removed, until the batch is done
+                warn(f"{self.target}: {frames} go once the batch's outputs are in place")
 
     def _numbered(self):
         """A function of an :class:`os.DirEntry`: the frame number when the entry is a file named

@@ -191,3 +191,39 @@ def test_a_worker_that_dies_is_one_error_and_a_new_one_takes_the_next_job(tmp_pa
     assert results[0] is None
     assert results[1].status == OK, results[1]
     assert sorted(os.listdir(out))[-1] == "wolf_alert.gif"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("how", ["SIGTERM to the parent", "SIGINT to the group"])
+def test_a_batch_stopped_after_a_worker_finished_an_output_replaces_none(tmp_path, how):
+    """All or nothing with --jobs 2: two short motions and a long one; the long one is given out once a
+    worker has finished a short one (its output staged, handed back), and the batch is stopped while
+    it is drawn. No output is replaced, nothing staged stays, and the command ends within seconds."""
+    short = ROOT / "assets/motions/wolf_idle.mot"
+    a, b = tmp_path / "a.mot", tmp_path / "b.mot"
+    shutil.copy(short, a)
+    shutil.copy(short, b)
+    c = long_motion(tmp_path / "c.mot")
+    out = tmp_path / "out"
+    out.mkdir()
+    for name in ("a", "b", "c"):
+        (out / f"{name}.gif").write_bytes(f"earlier {name}".encode())
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    proc = subprocess.Popen([sys.executable, "-m", "preview", str(a), str(b), str(c), "--skeleton", str(WOLF), "-o",
+                             str(out), "--jobs", "2", "--size", "32x32"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        wait_until(lambda: any(p.startswith(".c.gif.") and p.endswith(".part") for p in os.listdir(out)), proc,
+                   "the long motion being written")
+        if how == "SIGTERM to the parent":
+            proc.send_signal(signal.SIGTERM)
+        else:
+            os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=HANG)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, (proc.returncode, stderr)
+    assert stderr.splitlines() == ["mot-preview: interrupted"], stderr
+    assert sorted(os.listdir(out)) == ["a.gif", "b.gif", "c.gif"], (sorted(os.listdir(out)), stderr)
+    assert all((out / f"{n}.gif").read_bytes() == f"earlier {n}".encode() for n in "abc"), stdout

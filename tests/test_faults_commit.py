@@ -152,9 +152,10 @@ def test_a_signal_before_the_commit_still_interrupts_and_keeps_the_earlier_outpu
     assert out.read_bytes() == b"earlier" and strays(tmp_path) == []
 
 
-def test_a_signal_once_every_worker_has_handed_back_its_result_is_a_success(tmp_path, monkeypatch):
-    """--jobs: the parent is signalled after the last job's output was written but before it read the
-    result: the results are in the pipes, so the batch is complete (exit 0) and says the signal came."""
+def test_a_signal_once_every_worker_has_handed_back_its_result_still_stops_the_batch(tmp_path, monkeypatch):
+    """--jobs: the parent is signalled after the last job's output was staged but before it read the
+    result: the batch has put nothing in place yet, so it stops (exit 130), the earlier output stays
+    and what the workers staged goes."""
     import multiprocessing.connection
     import time
 
@@ -174,7 +175,143 @@ def test_a_signal_once_every_worker_has_handed_back_its_result_is_a_success(tmp_
     monkeypatch.setattr(workers.multiprocessing.connection, "wait", wait)
     alert = ROOT / "assets/motions/wolf_alert.mot"
     out = tmp_path / "out"
+    out.mkdir()
+    (out / "wolf_idle.gif").write_bytes(b"earlier")
     proc = run_main(IDLE, alert, "--skeleton", WOLF, "-o", out, "--jobs", "2", "--size", "16x16", "--end", "1")
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc.stderr
+    assert sorted(os.listdir(out)) == ["wolf_idle.gif"] and (out / "wolf_idle.gif").read_bytes() == b"earlier"
+
+
+MOTIONS = [IDLE, ROOT / "assets/motions/wolf_alert.mot", ROOT / "assets/motions/wolf_trot.mot"]
+#: A batch of each kind: the command, with ``{}`` where each run's own options go.
+BATCHES = {
+    "gif": (*MOTIONS, "--skeleton", WOLF, "-o", "{out}", "--size", "16x16"),
+    "apng": (*MOTIONS, "--skeleton", WOLF, "-o", "{out}", "--size", "16x16", "--format", "apng"),
+    "png-dir": (*MOTIONS, "--skeleton", WOLF, "-o", "{out}", "--size", "16x16", "--format", "png-dir"),
+    "png-pattern": (*MOTIONS, "--skeleton", WOLF, "-o", "{out}", "--size", "16x16", "--format", "png-pattern"),
+    "check --update": ("check", *MOTIONS, "--skeleton", WOLF, "--golden", "{out}", "--update", "--size", "16x16"),
+}
+
+
+def batch(kind: str, out, *more, later: bool = False):
+    """Run the batch of ``kind`` into ``out``: frames 0–3, or ``later`` 0–1 (a PNG sequence then has
+    frames of the earlier, longer run to remove)."""
+    args = [out if a == "{out}" else a for a in BATCHES[kind]]
+    if kind == "check --update":
+        frames = ("--frames", "0,1" if later else "0,1,2,3")
+    else:
+        frames = ("--end", "1" if later else "3")
+    return run_main(*args, *frames, *more)
+
+
+def tree(directory) -> dict[str, bytes | None]:
+    """Every file under ``directory`` and its bytes (None: a directory), by relative path."""
+    found = {}
+    for root, dirs, files in os.walk(directory):
+        for name in dirs:
+            found[os.path.relpath(os.path.join(root, name), directory)] = None
+        for name in files:
+            path = os.path.join(root, name)
+            with open(path, "rb") as fh:
+                found[os.path.relpath(path, directory)] = fh.read()
+    return found
+
+
+def hidden(directory) -> list[str]:
+    """Hidden names anywhere under ``directory``: temporary files and directories (``.part``, ``.old``)."""
+    return sorted(p for p in tree(directory) if any(part.startswith(".") for part in p.split(os.sep)))
+
+
+@pytest.mark.parametrize("kind", list(BATCHES))
+def test_a_batch_stopped_once_its_first_output_is_finished_replaces_none(tmp_path, monkeypatch, kind):
+    """All or nothing: the first job's output is finished when the signal comes, the second job is
+    stopped, and the first one's output is not put in place either (nor a longer run's frames removed)."""
+    from preview import golden, writer
+
+    out = tmp_path / "out"
+    assert batch(kind, out).returncode == 0
+    before = tree(out)
+    if kind == "check --update":
+        signal_after(monkeypatch, golden, "save_golden")
+    else:
+        signal_after(monkeypatch, writer.Writer, "commit")
+    proc = batch(kind, out, later=True)
+    assert proc.returncode == 130, proc.stderr
+    lines = proc.stderr.splitlines()          # a PNG sequence's warning says what would have gone
+    assert lines[-1] == "mot-preview: interrupted" and not any("removed" in line for line in lines), lines
+    assert tree(out) == before
+    assert strays(tmp_path) == []
+
+
+@pytest.mark.parametrize("kind, where", [("gif", "os.replace"), ("png-dir", "exchange"),
+                                         ("check --update", "exchange")])
+def test_a_signal_while_a_batch_puts_its_outputs_in_place_is_held_until_all_are(tmp_path, monkeypatch, kind, where):
+    from preview import swap
+
+    out = tmp_path / "out"
+    assert batch(kind, out).returncode == 0
+    before = tree(out)
+    signal_after(monkeypatch, swap.os if where == "os.replace" else swap, where.split(".")[-1])
+    proc = batch(kind, out, later=True)
     assert proc.returncode == 0, proc.stderr
-    assert sorted(os.listdir(out)) == ["wolf_alert.gif", "wolf_idle.gif"]
-    assert "SIGTERM came after" in proc.stderr and "2 motions: 2 ok" in proc.stderr, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert lines[-2:] == ["mot-preview: 3 motions: 3 ok, 0 failed, 0 errors",
+                          f"mot-preview: SIGTERM came after {out} was written; it is complete"], lines
+    after = tree(out)
+    changed = {p.split(os.sep)[0] for p in set(before) | set(after) if before.get(p) != after.get(p)}
+    assert len(changed) == 3, changed                # every motion's output is the new one
+    assert hidden(out) == [] and strays(tmp_path) == []
+
+
+def test_a_batch_whose_outputs_the_encoding_process_writes_replaces_none_when_stopped(tmp_path, monkeypatch):
+    """The encoding process stages a batch's output too: handed to the batch, not renamed by the child."""
+    from preview import encoder
+
+    monkeypatch.setattr(encoder, "MIN_PIXELS", 1)
+    out = tmp_path / "out"
+    assert batch("gif", out).returncode == 0
+    before = tree(out)
+    real = encoder.EncodingProcess._receive
+
+    def receive(self):
+        reply = real(self)
+        if reply[0] == "done":         # the first output is finished, in the child
+            os.kill(os.getpid(), signal.SIGTERM)
+        return reply
+
+    monkeypatch.setattr(encoder.EncodingProcess, "_receive", receive)
+    proc = batch("gif", out, later=True)
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc.stderr
+    assert tree(out) == before and strays(tmp_path) == []
+    monkeypatch.setattr(encoder.EncodingProcess, "_receive", real)
+    proc = batch("gif", out, later=True)
+    assert proc.returncode == 0, proc.stderr
+    assert all(tree(out)[name] != before[name] for name in before) and strays(tmp_path) == []
+
+
+def test_a_batch_of_workers_stopped_once_the_first_has_handed_back_its_output_replaces_none(tmp_path, monkeypatch):
+    """--jobs 2: the parent is signalled as soon as the first result is in the pipe: the workers stop,
+    and the output the first one finished is dropped with the rest."""
+    import multiprocessing.connection
+    import time
+
+    from preview import workers
+
+    real_wait, sent = multiprocessing.connection.wait, []
+
+    def wait(conns, timeout=None):
+        if sent or not all(hasattr(c, "poll") for c in conns):          # a process's sentinel (join)
+            return real_wait(conns, timeout)
+        deadline = time.monotonic() + 60
+        while not real_wait(conns, 0) and time.monotonic() < deadline:
+            time.sleep(0.01)                     # until a worker has written its result
+        sent.append(os.kill(os.getpid(), signal.SIGTERM))
+        return real_wait(conns, timeout)
+
+    out = tmp_path / "out"
+    assert batch("gif", out).returncode == 0
+    before = tree(out)
+    monkeypatch.setattr(workers.multiprocessing.connection, "wait", wait)
+    proc = batch("gif", out, "--jobs", "2", later=True)
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc.stderr
+    assert tree(out) == before and strays(tmp_path) == []

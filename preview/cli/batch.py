@@ -1,6 +1,13 @@
 """Several motions in one command, as the command line runs them (preview.batch holds the jobs).
 
     motions ──job_arguments──▶ one job each ──run_job (here, or --jobs N workers)──▶ one summary line each
+            ──(every job done)──▶ all outputs put in place at once
+
+All or nothing: each job's output (a render, a golden set with --update) is
+staged beside its place (:func:`preview.swap.staging`), and once every job
+is done all of them go in place in one commit: a signal then is held until
+they are, and the batch succeeds. A batch stopped before that replaces no
+output, and every staged one goes, those the workers had handed back too.
 
 Exit status: 2 if any job had an error, else 1 if any check failed, else 0.
 """
@@ -11,7 +18,7 @@ import argparse
 import os
 import sys
 
-from ..batch import ERROR, FAIL, OK, JobResult, job_arguments, run_job
+from ..batch import ERROR, FAIL, OK, JobResult, job_arguments, run_job, run_staged_job
 from ..errors import UsageError
 from .common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
 from .parser import refuse_picture_options
@@ -32,7 +39,8 @@ def run_batch(args: argparse.Namespace, work) -> int:
 
     Checks what all jobs share first (the skeleton, the picture options, the
     output directory), so that a mistake there is one error, not one per
-    motion. Prints one summary line per motion and returns the exit status.
+    motion. Prints one summary line per motion as its job is done, puts every
+    output in place once all are (see the module's note), and returns the exit status.
     """
     if args.jobs < 1:
         raise UsageError(f"--jobs {args.jobs}: expected at least 1")
@@ -62,33 +70,30 @@ def _remove_if_empty(directory: str) -> None:
 
 
 def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
-    results: list[JobResult] = []
-    if args.jobs == 1 or not jobs:
-        for job in jobs:
-            results.append(run_job(job))
-            print(results[-1].line(), flush=True)
-    else:
-        from .. import interrupt
-        from ..workers import Pool
+    import secrets
 
-        done: dict[int, JobResult] = {}
-        pool = Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,))
-        try:
-            with pool:
-                for index, result in pool.run(jobs):
-                    done[index] = result or JobResult(jobs[index].motion, ERROR,
-                                                      "internal error: its worker process died")
-                    while len(results) in done:        # one line per motion, in the order given
-                        results.append(done[len(results)])
-                        print(results[-1].line(), flush=True)
-        except KeyboardInterrupt:
-            done.update(pool.handed_back)
-            if len(done) < len(jobs):
-                raise
-            interrupt.absorbed(args.output if args.command == "render" else args.golden)   # every job was done
-        while len(results) < len(jobs):
-            results.append(done[len(results)])
-            print(results[-1].line(), flush=True)
+    from ..swap import Staged
+
+    # The outputs (renders, golden sets) are staged by each job and put in place together once the
+    # last is done: a batch stopped before then replaces none of them (see run_batch).
+    staging = args.command == "render" or args.update
+    tag = f"b{secrets.token_hex(4)}"
+    for job in jobs:
+        job.staging, job.temporaries = staging, tag
+    staged = Staged()
+    try:
+        results = _results(args, jobs, staged)
+        if staged:
+            staged.commit(args.output if args.command == "render" else args.golden)
+        else:
+            from .. import interrupt
+
+            interrupt.resume()     # nothing to put in place: a signal that came meanwhile stops the batch
+    except BaseException:
+        staged.abort()
+        raise
+    finally:
+        _remove_leftovers(jobs, tag)
     if args.command == "check" and not args.update:
         from ..report import write_batch_report
 
@@ -101,3 +106,45 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
     if counts[ERROR]:
         return EXIT_USAGE
     return EXIT_MISMATCH if counts[FAIL] else EXIT_OK
+
+
+def _results(args: argparse.Namespace, jobs: list[argparse.Namespace], staged) -> list[JobResult]:
+    """Every job's result, in order, its line printed as soon as it and those before it are in;
+    what the jobs stage goes into ``staged`` (a :class:`preview.swap.Staged`), interrupted or not."""
+    results: list[JobResult] = []
+    if args.jobs == 1 or not jobs:
+        for job in jobs:
+            results.append(run_staged_job(job, staged) if job.staging else run_job(job))
+            print(results[-1].line(), flush=True)
+        return results
+    from ..workers import Pool
+
+    done: dict[int, JobResult] = {}
+    pool = Pool(min(args.jobs, len(jobs)), args.backend, preload=(jobs[0].work.__module__,))
+    try:
+        with pool:
+            for index, result in pool.run(jobs):
+                done[index] = result or JobResult(jobs[index].motion, ERROR, "internal error: its worker process died")
+                while len(results) in done:        # one line per motion, in the order given
+                    results.append(done[len(results)])
+                    print(results[-1].line(), flush=True)
+    finally:
+        for result in pool.handed_back.values():   # every worker stopped: what they handed back is ours
+            staged.take(result.staged)
+    return results
+
+
+def _remove_leftovers(jobs: list[argparse.Namespace], tag: str) -> None:
+    """What jobs tagged ``tag`` left beside their outputs and did not stage (a worker killed while
+    writing, or between staging its outputs and handing them back)."""
+    from ..swap import remove_tagged
+
+    directories = set()
+    for job in jobs:
+        target = (job.output if job.command == "render" else job.golden).rstrip(os.sep)
+        for place in (os.path.abspath(target), os.path.realpath(target)):
+            directories.add(os.path.dirname(place))
+            if job.command == "check" and job.golden_per_renderer:
+                directories.add(place)            # the renderer's folder is a set inside it
+    for directory in directories:
+        remove_tagged(directory, tag)
