@@ -187,11 +187,21 @@ def _stop_signals_blocked():
     a spawned worker, and the workers forked from the server) inherits them blocked: the kernel
     holds a group's signal until that process ignores it (:mod:`preview.preload`) or has its handler
     (:func:`worker_main`), instead of a KeyboardInterrupt traceback from its start-up. Here, a
-    signal that came meanwhile is delivered when the block ends."""
+    signal that came meanwhile is delivered when the block ends.
+
+    multiprocessing starts its resource tracker with the first process it starts (the forkserver,
+    or a spawned worker), and once the tracker is started it unblocks SIGINT and SIGTERM in this
+    process, whatever was blocked before (CPython 3.11's ``ResourceTracker.ensure_running``): the
+    process started right after would have them unblocked. So the tracker is started first, inside
+    the block, and the block is made again."""
+    from multiprocessing import resource_tracker
+
     from .interrupt import SIGNALS
 
     blocked = signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
     try:
+        resource_tracker.ensure_running()      # nothing if it runs; else started, unblocking two signals
+        signal.pthread_sigmask(signal.SIG_BLOCK, SIGNALS)
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, blocked)

@@ -134,3 +134,38 @@ def test_workers_and_their_server_start_with_the_stop_signals_blocked_and_unbloc
     assert seen and set(interrupt.SIGNALS) <= seen[0]                  # inherited by what starts
     assert not set(interrupt.SIGNALS) & set(signal.pthread_sigmask(signal.SIG_BLOCK, []))   # and given back
     assert not {int(s) for s in interrupt.SIGNALS} & during_job         # the worker has its handler now
+
+
+@pytest.mark.slow
+def test_the_first_pool_of_a_process_starts_its_server_with_the_stop_signals_blocked():
+    """multiprocessing starts its resource tracker with the first process, and then unblocks SIGINT and
+    SIGTERM in the parent: the forkserver started next had them unblocked, and a Ctrl-C to the group
+    while it imported was a KeyboardInterrupt traceback on the command's stderr. Each process
+    multiprocessing starts (the tracker, the server) is seen with all three still blocked."""
+    import json
+    import subprocess
+    import sys
+
+    from conftest import ROOT
+
+    script = (
+        "import json, signal\n"
+        "from multiprocessing import util\n"
+        "from preview import interrupt, workers\n"
+        "from support.workerprobe import whose_child\n"
+        "import argparse\n"
+        "seen, real = [], util.spawnv_passfds\n"
+        "def spawn(path, args, passfds):\n"
+        "    seen.append(sorted(int(s) for s in interrupt.SIGNALS\n"
+        "                       if s not in signal.pthread_sigmask(signal.SIG_BLOCK, [])))\n"
+        "    return real(path, args, passfds)\n"
+        "util.spawnv_passfds = spawn\n"
+        "with workers.Pool(1, 'osmesa') as pool:\n"
+        "    results = dict(pool.run([argparse.Namespace(motion='m', work=whose_child)]))\n"
+        "assert results[0] is not None, results\n"
+        "print(json.dumps(seen))\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), str(ROOT / "tests")]))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    seen = json.loads(proc.stdout)           # the signals left unblocked at each start
+    assert len(seen) >= 2 and seen == [[]] * len(seen), seen
