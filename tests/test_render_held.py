@@ -27,3 +27,33 @@ def test_held_and_streamed_gifs_are_the_same_bytes(tmp_path, monkeypatch, motion
     assert held.returncode == streamed.returncode == 0, held.stderr + streamed.stderr
     assert (tmp_path / "held.gif").read_bytes() == (tmp_path / "streamed.gif").read_bytes()
     assert held.stderr.replace("held.gif", "X") == streamed.stderr.replace("streamed.gif", "X")
+
+
+def test_a_writer_the_palette_thread_opened_goes_with_a_render_stopped_meanwhile(tmp_path, monkeypatch):
+    """The thread that chooses a short GIF's palette opens its writer; a render stopped while it does
+    drops what that writer has made, even a file made at its opening (here: its first frame added
+    there), however the stop and the opening interleave: the signal comes from inside the opening."""
+    import os
+    import signal
+    import time
+
+    import numpy as np
+
+    from preview import interrupt, write
+
+    real = write.open_writer
+
+    def opening(target, kind, **options):
+        writer = real(target, kind, **options)
+        writer.add(np.zeros((48, 64, 3), np.uint8))      # its temporary file is there now
+        os.kill(os.getpid(), signal.SIGTERM)
+        deadline = time.monotonic() + 60
+        while not interrupt.raised() and time.monotonic() < deadline:
+            time.sleep(0.001)                            # returns only once the render is stopping
+        return writer
+
+    monkeypatch.setattr(write, "open_writer", opening)
+    proc = run_main(ROOT / "assets/motions/wolf_trot.mot", "--skeleton", WOLF, "--size", "64x48",
+                    "-o", tmp_path / "out.gif")
+    assert proc.returncode == 130 and proc.stderr.splitlines() == ["mot-preview: interrupted"], proc.stderr
+    assert os.listdir(tmp_path) == []

@@ -133,29 +133,7 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
         if writer is not None:
             encoder.write_drawn(progress(renderer.drawn(), len(times), args.quiet, args.output), writer)
         elif held is not None:
-            # The writer chooses its palette (Pillow's quantizer, which releases the GIL) in a
-            # thread while the frames the palette did not take are drawn; once it has, the frames
-            # go out in order, the rest drawn as the writer takes them.
-            from concurrent.futures import ThreadPoolExecutor
-
-            rest = [i for i in range(len(times)) if i not in held]
-            drawing = zip(rest, progress(frames(rest), len(rest), args.quiet, args.output))
-            with ThreadPoolExecutor(1, thread_name_prefix="mot-preview-palette") as pool:
-                opened = pool.submit(open_writer, args.output, kind, **opening)
-                for i, frame in drawing:
-                    held[i] = frame
-                    if opened.done():
-                        break
-                writer = opened.result()
-
-            def in_order():
-                for i in range(len(times)):
-                    while i not in held:
-                        j, frame = next(drawing)
-                        held[j] = frame
-                    yield held.pop(i)
-
-            write_frames(in_order(), writer)
+            writer = _write_held(args, kind, opening, frames, held, len(times))
         else:
             writer = open_writer(args.output, kind, **opening)
             stream = frames(shown)
@@ -163,6 +141,54 @@ def _render(args, kind, writer_type, options, motion, skeleton, model, times, sh
                 stream = progress(stream, len(times), args.quiet, args.output)
             write_frames(stream, writer)
     return f"wrote {args.output}: {writer.summary(args.fps, loop)}"
+
+
+def _write_held(args, kind, opening: dict, frames, held: dict, count: int):
+    """A short GIF's frames to its writer, ``held``: the palette's frames already drawn (index →
+    pixels), ``frames(indices)`` draws the others. The writer chooses its palette (Pillow's
+    quantizer, which releases the GIL) in a thread while the frames the palette did not take are
+    drawn; once it has, the frames go out in order, the rest drawn as the writer takes them.
+    Returns the committed writer.
+
+    The writer the thread opens is this function's to drop from before the thread starts: on any
+    failure or interrupt, the thread is waited for and what it opened is aborted, so nothing the
+    writer made at its opening stays behind."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from ...write import open_writer, write_frames
+
+    opened: list = []     # the writer, once the thread has it
+
+    def open_it():
+        opened.append(open_writer(args.output, kind, **opening))
+        return opened[-1]
+
+    rest = [i for i in range(count) if i not in held]
+    drawing = zip(rest, progress(frames(rest), len(rest), args.quiet, args.output))
+    pool = ThreadPoolExecutor(1, thread_name_prefix="mot-preview-palette")
+    try:
+        opening_writer = pool.submit(open_it)
+        for i, frame in drawing:
+            held[i] = frame
+            if opening_writer.done():
+                break
+        writer = opening_writer.result()
+        pool.shutdown()
+
+        def in_order():
+            for i in range(count):
+                while i not in held:
+                    j, frame = next(drawing)
+                    held[j] = frame
+                yield held.pop(i)
+
+        write_frames(in_order(), writer)         # commits, or aborts and raises
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)   # the thread has opened the writer, or never will
+        for made in opened:
+            made.abort()
+        raise
+    return writer
 
 
 def cmd_render(args) -> int:
