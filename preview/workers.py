@@ -112,37 +112,39 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
         os.environ.clear()
         os.environ.update(environment)
     try:
-        interrupt.deliver()
-        _die_with_parent()
-        # tqdm makes a multiprocessing lock (a semaphore) for its bars unless given one; a worker
-        # draws no bar, and a semaphore of a stopped worker is what the resource tracker reports.
-        from tqdm import tqdm
+        try:
+            interrupt.deliver()
+            _die_with_parent()
+            # tqdm makes a multiprocessing lock (a semaphore) for its bars unless given one; a worker
+            # draws no bar, and a semaphore of a stopped worker is what the resource tracker reports.
+            from tqdm import tqdm
 
-        tqdm.set_lock(threading.RLock())
-        while True:
-            try:
-                job = conn.recv()
-            except EOFError:
-                return
-            if job is None:
-                return
-            staged = Staged()         # what the job stages is this worker's to remove until handed back
-            try:
-                result = run_staged_job(job, staged) if getattr(job, "staging", False) else run_job(job)
-                result.staged = staged or None
-                with interrupt.holding():     # the hand-back whole: a signal now waits until it is sent
-                    conn.send(result)
-                    staged = None             # the parent's now
-            finally:
-                if staged is not None:
-                    staged.abort()
-            interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
+            tqdm.set_lock(threading.RLock())
+            while True:
+                try:
+                    job = conn.recv()
+                except EOFError:
+                    return
+                if job is None:
+                    return
+                staged = Staged()         # what the job stages is this worker's to remove until handed back
+                try:
+                    result = run_staged_job(job, staged) if getattr(job, "staging", False) else run_job(job)
+                    result.staged = staged or None
+                    with interrupt.holding():     # the hand-back whole: a signal now waits until it is sent
+                        conn.send(result)
+                        staged = None             # the parent's now
+                finally:
+                    if staged is not None:
+                        staged.abort()
+                interrupt.resume()   # the job's output is the parent's now: a signal since stops this worker
+        finally:
+            interrupt.finish()   # the worker is ending: from here on a signal is only noted
+            conn.close()
     except KeyboardInterrupt:
         sys.exit(130)    # quietly: the writer has removed its temporary file on the way out
     except BrokenPipeError:
         sys.exit(130)    # the parent went away
-    finally:
-        conn.close()
 
 
 #: The backend this process's forkserver was started for (None: not started by a Pool). A process

@@ -169,3 +169,19 @@ def test_the_first_pool_of_a_process_starts_its_server_with_the_stop_signals_blo
     assert proc.returncode == 0, proc.stderr
     seen = json.loads(proc.stdout)           # the signals left unblocked at each start
     assert len(seen) >= 2 and seen == [[]] * len(seen), seen
+
+
+def test_a_signal_as_a_worker_closes_its_pipe_at_the_end_is_only_noted():
+    """A worker whose jobs are over (told to go, or its pipe closed) may still get a SIGTERM as it
+    closes its end (the parent stopping, multiprocessing's own clean-up at exit): no traceback then,
+    and its exit status is its ending's, not an error's."""
+    import argparse
+
+    from preview import workers
+    from support.workerprobe import signal_when_closing
+
+    backend = workers._server_backend or "osmesa"
+    with workers.Pool(1, backend) as pool:
+        assert run(pool, [argparse.Namespace(motion="m", work=signal_when_closing)])
+        processes = [process for process, _ in pool.workers.values()]
+    assert [p.exitcode for p in processes] == [0]

@@ -35,3 +35,19 @@ def blocked_signals(args) -> JobResult:
 
     blocked = sorted(signal.pthread_sigmask(signal.SIG_BLOCK, []))
     return JobResult(args.motion, OK, " ".join(str(int(s)) for s in blocked))
+
+
+def signal_when_closing(args) -> JobResult:
+    """From now on, closing a connection in this worker first sends it SIGTERM (its handler runs
+    inside the close): a signal that comes as the worker closes its pipe, its last step."""
+    import signal
+    from multiprocessing import connection
+
+    real = connection.Connection.close
+
+    def close(self):
+        os.kill(os.getpid(), signal.SIGTERM)
+        real(self)
+
+    connection.Connection.close = close
+    return JobResult(args.motion, OK, str(os.getpid()))
