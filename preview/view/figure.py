@@ -75,23 +75,34 @@ class Figure(NamedTuple):
 
     @property
     def frame_count(self) -> int:
-        p = self.positions
-        return int(p.frame_count) if hasattr(p, "chunk") else int(np.shape(p)[0])
+        return points_shape(self.positions)[0]
 
     @property
     def joint_count(self) -> int:
         return len(self.parents)
 
     def chunks(self, frames: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
-        """``(first frame, positions (n, D, 3))`` over every frame in order, ``frames`` frames each
-        (default: the source's own chunk size, or a bounded number of joint-frames of an array)."""
-        p = self.positions
-        if frames is None:
-            frames = p.chunk_frames if hasattr(p, "chunk") else max(1, CHUNK_JOINTS // max(self.joint_count, 1))
-        for first in range(0, self.frame_count, frames):
-            stop = min(first + frames, self.frame_count)
-            yield first, (p.chunk(first, stop) if hasattr(p, "chunk") else
-                          np.asarray(p[first:stop], dtype=np.float64))
+        """:func:`chunks_of` the figure's positions."""
+        return chunks_of(self.positions, frames)
+
+
+def points_shape(points) -> tuple[int, ...]:
+    """The shape of world points per frame, (F, N, 3) when well formed: an array's own, or a
+    :class:`JointSource`'s frame and joint counts."""
+    return (int(points.frame_count), int(points.joint_count), 3) if hasattr(points, "chunk") else np.shape(points)
+
+
+def chunks_of(points, frames: int | None = None) -> Iterator[tuple[int, np.ndarray]]:
+    """``(first frame, points (n, N, 3))`` of ``points`` ((F, N, 3) or a :class:`JointSource`) over every
+    frame in order, ``frames`` frames each (default: the source's own chunk size, or a bounded number of
+    point-frames of an array)."""
+    count, width = points_shape(points)[:2]
+    if frames is None:
+        frames = points.chunk_frames if hasattr(points, "chunk") else max(1, CHUNK_JOINTS // max(width, 1))
+    for first in range(0, count, frames):
+        stop = min(first + frames, count)
+        yield first, (points.chunk(first, stop) if hasattr(points, "chunk") else
+                      np.asarray(points[first:stop], dtype=np.float64))
 
 
 def as_figure(positions, parents=None, colors=None, radii=None) -> Figure:

@@ -2,6 +2,7 @@
 
     Figure + RenderOptions ──view_summary──▶ FigureSummary (one pass over the joints' chunks)
           ──plan_view──▶ View (cameras, clip planes, joint sizes, floor, light)
+    world points (F, N, 3) + radii (N,) ──frame_points──▶ View   (what plan_view does with the joints)
     View ──view_record──▶ JSON (a golden set's "view") ──pinned_view──▶ the same View again
 
 Camera placement itself is :mod:`preview.view.camera`; this module turns the
@@ -20,7 +21,7 @@ import numpy as np
 from preview.errors import RenderError
 from preview.view import camera as cam
 from preview.view import follow as follow_camera
-from preview.view.figure import as_figure, default_radii, figure_size, radii_from
+from preview.view.figure import as_figure, chunks_of, default_radii, figure_size, points_shape, radii_from
 from preview.view.ground import Ground, ground_grid, ground_quad, haze_color, horizon_ring
 from preview.view.options import RenderOptions, antialias_mode, check_size
 from preview.view.summary import FigureSummary, summarise
@@ -86,25 +87,36 @@ def summary_key(options: RenderOptions, joints: int) -> tuple:
 
 def view_summary(figure, options: RenderOptions, chunks=None) -> FigureSummary:
     """The reductions of ``figure``'s joints that :func:`plan_view` reads for ``options``, in one pass over
-    ``chunks`` (default: :meth:`Figure.chunks <preview.view.figure.Figure.chunks>`)."""
+    ``chunks`` (default: :meth:`Figure.chunks <preview.view.figure.Figure.chunks>`); with the bones'
+    lengths when some joint's radius is left to the default."""
     figure = as_figure(figure)
-    key = summary_key(options, figure.joint_count)
+    radii = figure.radii
+    lengths = radii is None or not np.isfinite(np.asarray(radii, dtype=np.float64)).all()
+    return points_summary(figure.positions, options, chunks, parents=figure.parents if lengths else None)
+
+
+def points_summary(points, options: RenderOptions, chunks=None, *, parents=None) -> FigureSummary:
+    """The reductions of ``points`` ((F, N, 3) or a :class:`~preview.view.figure.JointSource`) that
+    :func:`frame_points` reads for ``options``, in one pass over ``chunks`` (default:
+    :func:`~preview.view.figure.chunks_of` the points); the lengths of the bones ``parents`` (N,) draws
+    between them when given."""
+    key = summary_key(options, points_shape(points)[1])
     yfov, aspect, root = math.radians(key[2]), key[3], key[4]
     try:
         tangents = cam._tangents(yfov=yfov, aspect=aspect, zoom=options.zoom, margin=cam.DEFAULT_MARGIN,
                                  distance=options.distance)
         axes = cam.camera_axes(options.azimuth, options.elevation)
     except ValueError:
-        tangents = axes = None                          # plan_view says what is wrong, in its order
-    radii = figure.radii
-    lengths = radii is None or not np.isfinite(np.asarray(radii, dtype=np.float64)).all()
-    return summarise(figure.chunks() if chunks is None else chunks, figure.parents, root=root, axes=axes,
-                     tangents=tangents, lengths=lengths, key=key)
+        tangents = axes = None                          # frame_points says what is wrong, in its order
+    return summarise(chunks_of(points) if chunks is None else chunks, parents, root=root, axes=axes,
+                     tangents=tangents, key=key)
 
 
 def plan_view(positions, parents=None, colors=None, radii=None, options: RenderOptions | None = None, *,
           summary: FigureSummary | None = None) -> View:
-    """The view of a :class:`~preview.view.figure.Figure` (or its four arrays) for ``options``.
+    """The view of a :class:`~preview.view.figure.Figure` (or its four arrays) for ``options``: its joints
+    framed (:func:`frame_points`), each as large as the figure draws it (the given radii, the default
+    ones where NaN or None: :func:`~preview.view.figure.radii_from` its bones' lengths).
 
     The joints are read through a :class:`~preview.view.summary.FigureSummary`
     (``summary`` when it was made for these options, else one pass over the
@@ -113,16 +125,13 @@ def plan_view(positions, parents=None, colors=None, radii=None, options: RenderO
     """
     figure = as_figure(positions, parents, colors, radii)
     options = options if options is not None else RenderOptions()
-    width, height = check_size(options.size)
+    check_size(options.size)
     antialias_mode(options.antialias)
     positions, parents, colors, radii = figure
     parents = np.asarray(parents)
-    shape = (figure.frame_count, positions.joint_count, 3) if hasattr(positions, "chunk") else np.shape(positions)
-    if len(shape) != 3 or shape[-1] != 3 or shape[0] == 0:
-        raise RenderError(f"positions must be (F, B, 3) with F >= 1, got {tuple(shape)}")
-    if parents.shape != (shape[1],):
-        raise RenderError(f"parents must be ({shape[1]},), got {parents.shape}")
-    joints = shape[1]
+    joints = _check_points(positions)
+    if parents.shape != (joints,):
+        raise RenderError(f"parents must be ({joints},), got {parents.shape}")
     if np.any((parents < -1) | (parents >= joints) | (parents == np.arange(joints))):
         raise RenderError(f"parents must be -1 or another joint's index 0..{joints - 1}")
     if np.shape(colors) != (joints, 3):
@@ -132,15 +141,59 @@ def plan_view(positions, parents=None, colors=None, radii=None, options: RenderO
     if summary is None or summary.key != summary_key(options, joints) or (
             summary.lengths is None and (radii is None or not np.isfinite(radii).all())):
         summary = view_summary(figure, options)
+    _check_summary(summary, options, joints)
+    proxy = summary.proxy()
+    radii = default_radii(proxy, parents, radii) if summary.lengths is None else \
+        radii_from(summary.lengths, figure_size(proxy), parents, radii)
+    return _framed(positions, radii, summary, options)
+
+
+def frame_points(points, radii, options: RenderOptions | None = None, *,
+                 summary: FigureSummary | None = None) -> View:
+    """The view that frames ``points`` for ``options``, whatever draws them.
+
+    ``points``: (F, N, 3) float64 world points, metres, Y up, or a
+    :class:`~preview.view.figure.JointSource` of them, read a chunk at a time.
+    ``radii``: (N,) metres each point's drawing reaches around it (0: the
+    point itself). The camera sees every point with its radius in every
+    frame (a following one tracks point ``options.root``), the floor lies
+    under the lowest, the clip planes hold them all. ``summary``: the
+    points' :func:`points_summary` for these options, if made already.
+    """
+    options = options if options is not None else RenderOptions()
+    check_size(options.size)
+    antialias_mode(options.antialias)
+    count = _check_points(points)
+    radii = np.array(radii, dtype=np.float64)
+    if radii.shape != (count,) or not np.isfinite(radii).all():
+        raise RenderError(f"radii must be ({count},) finite metres, got {radii.shape}")
+    if summary is None or summary.key != summary_key(options, count):
+        summary = points_summary(points, options)
+    _check_summary(summary, options, count)
+    return _framed(points, radii, summary, options)
+
+
+def _check_points(points) -> int:
+    """How many points ``points`` holds a frame; RenderError unless it is (F, N, 3) with F >= 1."""
+    shape = points_shape(points)
+    if len(shape) != 3 or shape[-1] != 3 or shape[0] == 0:
+        raise RenderError(f"positions must be (F, B, 3) with F >= 1, got {tuple(shape)}")
+    return shape[1]
+
+
+def _check_summary(summary: FigureSummary, options: RenderOptions, count: int) -> None:
     if not summary.finite:
         raise RenderError("positions contain NaN or infinity")
-    if options.follow is not False and not 0 <= options.root < joints:
-        raise RenderError(f"root joint {options.root} out of range 0..{joints - 1}")
-    proxy = summary.proxy()                       # the joints' per-frame boxes and root path, (F, 3, 3)
+    if options.follow is not False and not 0 <= options.root < count:
+        raise RenderError(f"root joint {options.root} out of range 0..{count - 1}")
+
+
+def _framed(points, radii: np.ndarray, summary: FigureSummary, options: RenderOptions) -> View:
+    """The view of checked ``points`` drawn ``radii`` large, from their ``summary``."""
+    width, height = check_size(options.size)
+    proxy = summary.proxy()                       # the points' per-frame boxes and root path, (F, 3, 3)
     follow = cam.should_follow(proxy, 0) if options.follow is None else bool(options.follow)
     size = figure_size(proxy)
-    radii = default_radii(proxy, parents, radii) if summary.lengths is None else \
-        radii_from(summary.lengths, size, parents, radii)
     yfov = math.radians(options.yfov)
     pad = float(radii.max(initial=0.0))
     fit = dict(distance=options.distance, zoom=options.zoom, pad=pad)
@@ -155,7 +208,7 @@ def plan_view(positions, parents=None, colors=None, radii=None, options: RenderO
             poses = cam._pose(summary.reach.axes, cam.fit_reach(summary.reach, **fit))[None]
     except ValueError as exc:
         raise RenderError(f"camera: {exc}") from None
-    farthest, nearest = _joint_depths(poses, summary, figure, follow)
+    farthest, nearest = _point_depths(poses, summary, points, follow)
     ground = gy = None
     if options.ground:
         gy = float((summary.lowest - radii).min())
@@ -180,7 +233,7 @@ def plan_view(positions, parents=None, colors=None, radii=None, options: RenderO
         znear = max(min(znear, 0.9 * floor), zfar * 1e-3)
         zfar = max(zfar, 1.05 * float(cam.depths(poses, horizon[0]["position"]).max()))
     figure_depth = farthest + pad
-    # The joints' size on screen picks the sphere's level: no more triangles than the pixels can show.
+    # The points' size on screen picks the sphere's level: no more triangles than the pixels can show.
     dist = float(np.linalg.norm(poses[0, :3, 3] - summary.first.mean(axis=0)))
     radius_px = pad / (2.0 * dist * math.tan(yfov / 2.0)) * height
     level = 0 if radius_px < 4 else 1 if radius_px < 20 else 2
@@ -189,15 +242,15 @@ def plan_view(positions, parents=None, colors=None, radii=None, options: RenderO
                  reach, dist)
 
 
-def _joint_depths(poses: np.ndarray, summary: FigureSummary, figure, follow: bool) -> tuple[float, float]:
-    """The largest depth of any joint from its camera(s), and the least positive one (``inf`` if none).
+def _point_depths(poses: np.ndarray, summary: FigureSummary, points, follow: bool) -> tuple[float, float]:
+    """The largest depth of any point from its camera(s), and the least positive one (``inf`` if none).
 
-    A joint's depth is the camera's own depth along its back axis less the
-    joint's (the reach's ``w``), so the extremes give both while every joint
+    A point's depth is the camera's own depth along its back axis less the
+    point's (the reach's ``w``), so the extremes give both while every point
     is in front of its camera, the usual case (a fitted camera frames them
-    all). A camera placed among the joints (``--distance``, ``--zoom``) has
+    all). A camera placed among the points (``--distance``, ``--zoom``) has
     some behind it, and the least positive depth is then found from the
-    joints themselves, a chunk at a time.
+    points themselves, a chunk at a time.
     """
     back, origin = poses[:, :3, 2], poses[:, :3, 3]
     own = np.einsum("fk,fk->f", origin, back)                       # (P,) P = F or 1
@@ -210,7 +263,7 @@ def _joint_depths(poses: np.ndarray, summary: FigureSummary, figure, follow: boo
     if nearest > 0:
         return farthest, nearest
     nearest = math.inf
-    for first, chunk in figure.chunks():
+    for first, chunk in chunks_of(points):
         depth = cam.depths(poses[first:first + len(chunk)], chunk) if follow else \
             cam.depths(poses, chunk.reshape(-1, 3))
         ahead = depth[depth > 0]

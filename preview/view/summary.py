@@ -100,21 +100,20 @@ class _Lengths:
         return out
 
 
-def summarise(chunks: Iterable[tuple[int, np.ndarray]], parents, *, root: int | None = None,
+def summarise(chunks: Iterable[tuple[int, np.ndarray]], parents=None, *, root: int | None = None,
               axes: np.ndarray | None = None, tangents: tuple[float, float] | None = None,
               lengths: bool = True, key: tuple = ()) -> FigureSummary:
     """Reduce ``chunks`` (``(first frame, positions (n, D, 3))`` in order, covering every frame once).
 
-    ``parents``: (D,) the figure's hierarchy (for the bone lengths, skipped
-    without ``lengths``). ``root``: the joint whose path is kept (None:
-    none). ``axes``, ``tangents``: a camera orientation and its half-field
-    tangents, for the :class:`~preview.view.camera.Reach` (None: none).
+    ``parents``: (D,) the figure's hierarchy, for the bone lengths (skipped
+    without ``lengths``, and for points that no bones join: None). ``root``:
+    the joint whose path is kept (None: none). ``axes``, ``tangents``: a camera
+    orientation and its half-field tangents, for the :class:`~preview.view.camera.Reach` (None: none).
     """
-    parents = np.asarray(parents)
     boxes, paths, reaches, lowest = [], [], [], None
     first_frame = None
     finite = True
-    bones = _Lengths(parents) if lengths else None
+    bones = _Lengths(parents) if lengths and parents is not None else None
     frames = 0
     for first, chunk in chunks:
         chunk = np.asarray(chunk, dtype=np.float64)
@@ -138,6 +137,6 @@ def summarise(chunks: Iterable[tuple[int, np.ndarray]], parents, *, root: int | 
                 bones.add(chunk)
     if first_frame is None:
         raise ValueError("a figure needs at least one frame")
-    return FigureSummary(frames, len(parents), np.concatenate(boxes), np.concatenate(paths) if paths else None,
+    return FigureSummary(frames, len(first_frame), np.concatenate(boxes), np.concatenate(paths) if paths else None,
                          Reach.concatenate(reaches) if reaches else None, lowest,
                          bones.medians() if bones is not None else None, first_frame, finite, key)
