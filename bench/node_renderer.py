@@ -16,20 +16,22 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from preview.render.base import _material, _Renderer  # noqa: E402
+from preview.render.base import Floor, _material  # noqa: E402
 from preview.render.platform import gl_failure  # noqa: E402
+from preview.render.stick import FigureRenderer  # noqa: E402
 from preview.view.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
 from preview.view.plan import ground_gain, to_linear  # noqa: E402
 
 
-class NodeRenderer(_Renderer):
+class NodeRenderer(FigureRenderer):
     """The straightforward renderer, for comparison: one scene node per joint and per bone.
 
     Same camera, light, colours and ground as :class:`FigureRenderer` (no
     shadow), drawn the way pyrender is usually driven: every frame sets every
     node's pose, pyrender lights each pixel with its PBR shader and draws each
     node on its own, and ``pyrender.OffscreenRenderer.render`` reads back
-    colour and depth. Arguments as for :class:`FigureRenderer`.
+    colour and depth. Arguments as for :class:`FigureRenderer`, whose view it draws under
+    (its own layers and frame loop stand aside: :meth:`render` does it all).
     """
 
     def _start(self):
@@ -43,7 +45,7 @@ class NodeRenderer(_Renderer):
     def _stop(self):
         self._offscreen.delete()
 
-    def _build(self):
+    def _layers(self):
         pyrender, view = self._pyrender, self.view
         linear = to_linear(self.colors)
 
@@ -57,9 +59,10 @@ class NodeRenderer(_Renderer):
         self._bones = np.flatnonzero(self.parents >= 0)
         self._joint_nodes = [self.scene.add(mesh(sphere, linear[b])) for b in range(len(self.parents))]
         self._bone_nodes = [self.scene.add(mesh(bone, linear[b])) for b in self._bones]
-        self._add_ground(1.0 / ground_gain(view), linear=True)   # undo the lighting: the floor shows its colours
         self._width = BONE_WIDTH_OF_RADIUS * view.radii[self._bones]
         self._roll_reference = -view.poses[0, :3, 2]
+        # The floor undoes the lighting, so that it shows its colours.
+        return [Floor(pyrender, self.scene, view, 1.0 / ground_gain(view), linear=True)]
 
     def render(self, frame: int) -> np.ndarray:
         """Picture of frame ``frame``: (H, W, 3) uint8, top row first."""

@@ -4,9 +4,11 @@
 
 The only package that touches GL, one module per step:
 
-    RenderOptions (view.options) ──view.plan.plan_view──▶ View ──base._Renderer──▶ stick.FigureRenderer /
-        mesh.MeshRenderer; platform: load_pyrender, loaded_backend, the GL context; compat: every touch of
-        pyrender's and PyOpenGL's private names; drawlist: the replayed pass; antialias, labels: pixels
+    points to frame + RenderOptions (view.options) ──view.plan.frame_points──▶ View ──base.Renderer, a frame
+        loop over layers──▶ pixels. Layers: stick.StickLayer, mesh.SkinnedMesh, base.Floor, mesh.Overlay (a
+        layer drawn over the rest); renderers: stick.FigureRenderer (figure, floor), mesh.MeshRenderer (mesh,
+        floor, figure over it); platform: load_pyrender, loaded_backend, the GL context; compat: every touch
+        of pyrender's and PyOpenGL's private names; drawlist: the replayed pass; antialias, labels: pixels
         after drawing; motion: a motion (or a model's) rendered, for the CLI and library users
 
 pyrender, and with it PyOpenGL, is imported lazily by :func:`~preview.render.platform.load_pyrender`,

@@ -2,10 +2,10 @@
 
     Skin + skin matrices (F, J, 4, 4) ──MeshRenderer.render(frame)──▶ pixels (H, W, 3) uint8
 
-A model's meshes are drawn the way :class:`preview.render.stick.FigureRenderer`
-draws the stick figure, and share its GL context, camera fitting, ground,
-shadow and lighting (one directional key light plus ambient, computed per
-vertex in numpy, drawn with pyrender's flat shader):
+A model's meshes are a layer (:class:`SkinnedMesh`) of the frame loop that
+draws the stick figure (:class:`preview.render.base.Renderer`), with the same
+GL context, ground, shadow and lighting (one directional key light plus
+ambient, computed per vertex in numpy, drawn with pyrender's flat shader):
 
 * all meshes are one pyrender primitive; a frame skins the vertices on the
   CPU (:func:`preview.posing.skin.skin_vertices`), recomputes their normals from the
@@ -16,7 +16,8 @@ vertex in numpy, drawn with pyrender's flat shader):
   primitive of the same pyrender mesh, drawn from above only for a closed
   mesh and from both sides for an open one (whose triangles facing up
   leave cracks where it bends);
-* the camera is fitted to a cheap bound of the skinned mesh: the corners of
+* the camera is fitted to a cheap bound of the skinned mesh (:func:`framed_points`,
+  planned by :func:`preview.view.plan.frame_points`): the corners of
   each frame's axis-aligned box of all skinned vertices (skinned once for
   the whole motion, a few frames at a time). That can frame the mesh a
   little wider than its vertices would, never tighter; the floor sits under
@@ -30,8 +31,9 @@ vertex in numpy, drawn with pyrender's flat shader):
   closed one (:attr:`preview.posing.skin.Skin.closed`) never shows a back face, so
   back faces are culled: the same picture, about a fifth faster on llvmpipe;
 * with a stick figure given (``--bones``), it is drawn over the mesh as an
-  X-ray: a second pass draws only the figure over a key colour, and its
-  pixels replace the mesh picture's. Without antialiasing the key's pixels
+  X-ray (:class:`Overlay` of the stick figure's own layer,
+  :class:`preview.render.stick.StickLayer`): a second pass draws only the figure
+  over a key colour, and its pixels replace the mesh picture's. Without antialiasing the key's pixels
   are exact; with it, the figure's edges keep a trace of the key colour.
 """
 
@@ -43,12 +45,12 @@ import numpy as np
 
 from preview.errors import RenderError
 from preview.posing.skin import Skin, box_corners, skin_vertices, skinned_bounds
-from preview.render.base import _material
-from preview.render.compat import unmipped_texture, vertex_buffer
-from preview.render.stick import FigureRenderer
+from preview.render.base import Floor, Renderer, VertexBuffers, _material
+from preview.render.compat import unmipped_texture
+from preview.render.stick import StickLayer
 from preview.view.figure import VERTEX, Figure, StickFigure
 from preview.view.options import MODEL_AZIMUTH, RenderOptions
-from preview.view.plan import SHADOW_COLOR, plan_view, shade, shadow_lift, to_linear
+from preview.view.plan import SHADOW_COLOR, frame_points, plan_view, shade, shadow_lift, to_linear
 
 #: Display RGB of a mesh: a light clay, distinct from the floor and the background.
 MESH_COLOR = (0.80, 0.66, 0.50)
@@ -74,7 +76,150 @@ class TexturedPart:
     image: np.ndarray
 
 
-class MeshRenderer(FigureRenderer):
+class SkinnedMesh:
+    """A skinned mesh as a layer (:class:`preview.render.base.Layer`): its triangles one primitive in
+    ``scene`` (a :class:`TexturedPart` its own), skinned, given normals and lit towards ``view.light`` in
+    numpy each frame; with ``shadow``, the same triangles flattened onto ``view``'s floor. ``two_sided``:
+    draw the back faces too."""
+
+    static = False
+
+    def __init__(self, pyrender, scene, view, skin: Skin, matrices: np.ndarray, *, textures=(),
+                 two_sided: bool, shadow: bool):
+        self.skin, self.matrices, self.light = skin, matrices, view.light
+        self.vertices = v = np.zeros(skin.vertex_count, dtype=VERTEX)
+        self._base = to_linear(np.asarray(MESH_COLOR) * skin.colors)                # (V, 3) linear light
+        for part in textures:               # the image carries the colour: the clay tint is left out
+            self._base[part.first:part.stop] = to_linear(skin.colors[part.first:part.stop])
+        v["color"][:, 3] = 1.0
+        self._lit = v["color"][:, :3]
+        faces = skin.triangles.astype(np.uint32)
+        self._shadow = None
+        if shadow:
+            self._shadow = np.zeros(skin.vertex_count, dtype=VERTEX)
+            self._shadow["position"][:, 1] = view.ground_y + shadow_lift(view)
+            self._shadow["normal"] = (0.0, 1.0, 0.0)
+            self._shadow["color"] = (*SHADOW_COLOR, 1.0)
+        self._skinned = np.empty((skin.vertex_count, 3))
+        self._parts = []
+        self.update(0)
+        # The shadow is the same triangles flattened. A closed mesh's triangles that face up already
+        # cover its whole outline, so its shadow is drawn from above only, at half the cost; an open
+        # mesh's are not enough (the upper half of a bent open tube leaves hairline cracks where it
+        # bends), so its shadow is drawn from both sides, as the mesh itself is.
+        material = _material(pyrender)
+        material.doubleSided = two_sided
+        textured = np.zeros(len(faces), bool)
+        for part in textures:
+            textured[part.corner:part.corner_stop] = True
+        primitives, buffers = [], []
+        if not textured.all():
+            primitives.append(pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
+                                                 indices=faces[~textured], material=material))
+            buffers.append(v)
+        for part in textures:
+            primitive, buffer = self._textured_primitive(pyrender, part, faces, two_sided)
+            primitives.append(primitive)
+            buffers.append(buffer)
+        if self._shadow is not None:
+            w = self._shadow
+            flat = _material(pyrender)
+            flat.doubleSided = two_sided
+            primitives.append(pyrender.Primitive(positions=w["position"], normals=w["normal"], color_0=w["color"],
+                                                 indices=faces, material=flat))
+            buffers.append(w)
+        self.mesh = pyrender.Mesh(primitives)
+        scene.add(self.mesh)
+        self.meshes = (self.mesh,)
+        self._vertex_buffers = VertexBuffers(zip(primitives, buffers))
+
+    def _textured_primitive(self, pyrender, part: TexturedPart, faces: np.ndarray, two_sided: bool):
+        """A part's primitive: its own vertex buffer (rewritten each frame from the skin's) and its texture,
+        sampled bilinearly and repeating."""
+        from OpenGL import GL
+
+        buffer = np.zeros(part.stop - part.first, dtype=TEXTURED_VERTEX)
+        # pyrender puts the image's first row at t = 1 (it flips the rows for GL), so a UV's v, which runs
+        # down from the top row, is t = 1 − v.
+        buffer["uv"] = np.column_stack([part.uvs[:, 0], 1.0 - np.asarray(part.uvs[:, 1], dtype=np.float64)])
+        self._parts.append((part, buffer))
+        self._copy_part(part, buffer)
+        sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR, wrapS=GL.GL_REPEAT,
+                                   wrapT=GL.GL_REPEAT)
+        material = _material(pyrender)
+        material.doubleSided = two_sided
+        material.baseColorTexture = unmipped_texture(pyrender, source=np.ascontiguousarray(part.image),
+                                                     source_channels="RGBA", sampler=sampler)
+        indices = (faces[part.corner:part.corner_stop] - part.first).astype(np.uint32)
+        return pyrender.Primitive(positions=buffer["position"], normals=buffer["normal"], texcoord_0=buffer["uv"],
+                                  color_0=buffer["color"], indices=indices, material=material), buffer
+
+    def _copy_part(self, part: TexturedPart, buffer: np.ndarray):
+        for field in ("position", "normal", "color"):
+            buffer[field] = self.vertices[field][part.first:part.stop]
+
+    def update(self, frame: int) -> None:
+        p = skin_vertices(self.skin, self.matrices[frame], out=self._skinned)
+        n = self.skin.normals(p)
+        self.vertices["position"] = p
+        self.vertices["normal"] = n
+        shade(n, self._base, self.light, out=self._lit)
+        for part, buffer in self._parts:
+            self._copy_part(part, buffer)
+        if self._shadow is not None:
+            self._shadow["position"][:, 0::2] = p[:, 0::2]
+
+    def upload(self) -> None:
+        self._vertex_buffers.upload()
+
+    def drawn(self, pixels: np.ndarray) -> None:
+        self._vertex_buffers.found()        # the first pass put the primitives in the context
+
+
+class Overlay:
+    """A layer drawn over the picture of all the others, as an X-ray: ``layer`` (its meshes hidden in
+    the scene's own pass) is drawn in a second pass of ``gl`` (a
+    :class:`~preview.render.platform.GLContext`) over :data:`KEY_COLOR`, and its pixels (everything not
+    the key colour) replace the picture's."""
+
+    static = False
+
+    def __init__(self, layer, scene, gl):
+        self.layer, self.scene, self.gl = layer, scene, gl
+        self.meshes = layer.meshes
+        self._key = np.round(np.asarray(KEY_COLOR) * 255).astype(np.uint8)
+
+    def update(self, frame: int) -> None:
+        self.layer.update(frame)
+
+    def upload(self) -> None:
+        self.layer.upload()
+
+    def drawn(self, pixels: np.ndarray) -> None:
+        scene, own = self.scene, set(self.meshes)
+        hidden = [mesh for mesh in scene.meshes if mesh not in own and mesh.is_visible]
+        background = scene.bg_color.copy()
+        for mesh in hidden:
+            mesh.is_visible = False
+        for mesh in own:
+            mesh.is_visible = True
+        scene.bg_color = (*KEY_COLOR, 1.0)
+        try:
+            picture = self.gl.render(scene)
+        finally:
+            scene.bg_color = background
+            for mesh in own:
+                mesh.is_visible = False
+            for mesh in hidden:
+                mesh.is_visible = True
+        self.layer.drawn(picture)
+        # Channel by channel: np.any over a trailing axis of 3 is several times slower at these sizes.
+        key = self._key
+        mask = (picture[..., 0] != key[0]) | (picture[..., 1] != key[1]) | (picture[..., 2] != key[2])
+        np.copyto(pixels, picture, where=mask[..., None])
+
+
+class MeshRenderer(Renderer):
     """Renders a skinned mesh frame by frame, with one GL context and one scene.
 
     ``skin``: a :class:`preview.posing.skin.Skin` (V vertices, model units, Y up).
@@ -113,194 +258,47 @@ class MeshRenderer(FigureRenderer):
                 raise RenderError(f"a textured part's vertices {part.first}:{part.stop} and {len(part.uvs)} UVs "
                                   f"do not fit the skin's {skin.vertex_count} vertices")
         self.two_sided = (not skin.closed) if two_sided is None else bool(two_sided)
-        self._figure_input = figure = None if figure is None else Figure(*figure)
-        frames = len(matrices)
-        bounds = skinned_bounds(skin, matrices)                          # (F, 2, 3)
-        anchor = bounds.mean(axis=1) if root is None else np.array(root, dtype=np.float64).reshape(frames, 3)
-        anchor[:, 1] = bounds[:, 0, 1]                  # the root's place on the floor, never below the mesh
-        points = [anchor[:, None], box_corners(bounds)]
-        if figure is not None:
-            # The camera keeps the figure's joints in the picture too, but the floor stays under the
-            # mesh: a joint below the mesh (a root on the origin, say) counts at the mesh's lowest height.
-            joints = np.array(figure.positions, dtype=np.float64).reshape(frames, -1, 3)
-            joints[..., 1] = np.maximum(joints[..., 1], bounds[:, None, 0, 1])
-            points.append(joints)
-        points = np.concatenate(points, axis=1)           # what the camera, floor and clip planes must see
-        n = points.shape[1]
-        super().__init__(points, np.full(n, -1), np.zeros((n, 3)), np.zeros(n), dataclasses.replace(options, root=0),
-                         pin=pin)
+        #: The :class:`~preview.view.figure.Figure` drawn over the mesh, or None.
+        self.overlaid = figure = None if figure is None else Figure(*figure)
+        points = framed_points(skin, matrices, root, None if figure is None else figure.positions)
+        options = dataclasses.replace(options, root=0)       # a following camera tracks the first point, the root
+        fitted = frame_points(points, np.zeros(points.shape[1]), options)   # bad input refused before any GL
+        super().__init__(fitted, points, options, pin=pin)
 
-    def _build(self):
-        pyrender, view, options, skin = self._pyrender, self.view, self.options, self.skin
-        self.vertices = v = np.zeros(skin.vertex_count, dtype=VERTEX)
-        self._base = to_linear(np.asarray(MESH_COLOR) * skin.colors)                # (V, 3) linear light
-        for part in self.textures:          # the image carries the colour: the clay tint is left out
-            self._base[part.first:part.stop] = to_linear(skin.colors[part.first:part.stop])
-        v["color"][:, 3] = 1.0
-        self._lit = v["color"][:, :3]
-        faces = skin.triangles.astype(np.uint32)
-        self._shadow = None
-        if options.ground and options.shadow:
-            self._shadow = np.zeros(skin.vertex_count, dtype=VERTEX)
-            self._shadow["position"][:, 1] = view.ground_y + shadow_lift(view)
-            self._shadow["normal"] = (0.0, 1.0, 0.0)
-            self._shadow["color"] = (*SHADOW_COLOR, 1.0)
-        self._skinned = np.empty((skin.vertex_count, 3))
-        self._update_mesh(0)
-        # The shadow is the same triangles flattened. A closed mesh's triangles that face up already
-        # cover its whole outline, so its shadow is drawn from above only, at half the cost; an open
-        # mesh's are not enough (the upper half of a bent open tube leaves hairline cracks where it
-        # bends), so its shadow is drawn from both sides, as the mesh itself is.
-        material = _material(pyrender)
-        material.doubleSided = self.two_sided
-        textured = np.zeros(len(faces), bool)
-        for part in self.textures:
-            textured[part.corner:part.corner_stop] = True
-        primitives, buffers = [], []
-        if not textured.all():
-            primitives.append(pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
-                                                 indices=faces[~textured], material=material))
-            buffers.append(v)
-        self._parts = []
-        for part in self.textures:
-            primitive, buffer = self._textured_primitive(part, faces)
-            primitives.append(primitive)
-            buffers.append(buffer)
-        if self._shadow is not None:
-            w = self._shadow
-            flat = _material(pyrender)
-            flat.doubleSided = self.two_sided
-            primitives.append(pyrender.Primitive(positions=w["position"], normals=w["normal"], color_0=w["color"],
-                                                 indices=faces, material=flat))
-            buffers.append(w)
-        self._mesh = pyrender.Mesh(primitives)
-        self.scene.add(self._mesh)
-        before = set(self.scene.meshes)
-        self._add_ground(1.0)
-        self._ground_meshes = [m for m in self.scene.meshes if m not in before]
-        self._uploads = [(primitive, b.view(np.float32).reshape(-1)) for primitive, b in zip(primitives, buffers)]
-        self._vbos = None
-        self._overlay = None if self._figure_input is None else _Overlay(self, *self._figure_input)
-
-    def _textured_primitive(self, part: TexturedPart, faces: np.ndarray):
-        """A part's primitive: its own vertex buffer (rewritten each frame from the skin's) and its texture,
-        sampled bilinearly and repeating."""
-        from OpenGL import GL
-
-        pyrender = self._pyrender
-        buffer = np.zeros(part.stop - part.first, dtype=TEXTURED_VERTEX)
-        # pyrender puts the image's first row at t = 1 (it flips the rows for GL), so a UV's v, which runs
-        # down from the top row, is t = 1 − v.
-        buffer["uv"] = np.column_stack([part.uvs[:, 0], 1.0 - np.asarray(part.uvs[:, 1], dtype=np.float64)])
-        self._parts.append((part, buffer))
-        self._copy_part(part, buffer)
-        sampler = pyrender.Sampler(magFilter=GL.GL_LINEAR, minFilter=GL.GL_LINEAR, wrapS=GL.GL_REPEAT,
-                                   wrapT=GL.GL_REPEAT)
-        material = _material(pyrender)
-        material.doubleSided = self.two_sided
-        material.baseColorTexture = unmipped_texture(pyrender, source=np.ascontiguousarray(part.image),
-                                                     source_channels="RGBA", sampler=sampler)
-        indices = (faces[part.corner:part.corner_stop] - part.first).astype(np.uint32)
-        return pyrender.Primitive(positions=buffer["position"], normals=buffer["normal"], texcoord_0=buffer["uv"],
-                                  color_0=buffer["color"], indices=indices, material=material), buffer
-
-    def _copy_part(self, part: TexturedPart, buffer: np.ndarray):
-        for field in ("position", "normal", "color"):
-            buffer[field] = self.vertices[field][part.first:part.stop]
-
-    def _update_mesh(self, frame: int):
-        p = skin_vertices(self.skin, self.matrices[frame], out=self._skinned)
-        n = self.skin.normals(p)
-        self.vertices["position"] = p
-        self.vertices["normal"] = n
-        shade(n, self._base, self.view.light, out=self._lit)
-        for part, buffer in getattr(self, "_parts", ()):
-            self._copy_part(part, buffer)
-        if self._shadow is not None:
-            self._shadow["position"][:, 0::2] = p[:, 0::2]
-
-    def _draw(self, frame: int):
-        """Frame ``frame`` as GL drew it (the overlay included), and where its edges can be: the box of
-        the points the camera fits (:meth:`FigureRenderer._edge_box`); :meth:`render` and :meth:`frames`
-        smooth it as they do the stick figure's."""
-        frame = self._check_frame(frame)
-        self._update_mesh(frame)
-        self._gl.platform.make_current()
-        if self._vbos is not None:
-            for vbo, (_, floats) in zip(self._vbos, self._uploads):
-                _upload(vbo, floats)
-        if self._overlay is not None:
-            self._overlay.update(frame)
-        self._place_camera(frame)
-        pixels = self._gl.render(self.scene, self._static_meshes)
-        if self._vbos is None:        # the first render put the primitives in the context
-            self._vbos = [vertex_buffer(primitive, floats.nbytes, textured=primitive.texcoord_0 is not None)
-                          for primitive, floats in self._uploads]
-        if self._overlay is not None:
-            self._overlay.draw_over(pixels)
-        return pixels, (self._edge_box(frame) if self._smooth else None)
+    def _layers(self):
+        pyrender, view, options, scene = self._pyrender, self.view, self.options, self.scene
+        layers = [SkinnedMesh(pyrender, scene, view, self.skin, self.matrices, textures=self.textures,
+                              two_sided=self.two_sided, shadow=options.ground and options.shadow),
+                  Floor(pyrender, scene, view)]
+        if self.overlaid is not None:
+            figure = self.overlaid
+            # The figure's own plan gives its joint sizes and sphere detail, as FigureRenderer would draw it.
+            own = plan_view(figure, options=dataclasses.replace(options, follow=False))
+            drawn = StickFigure(figure.positions, figure.parents, to_linear(np.clip(figure.colors, 0.0, 1.0)),
+                                own.radii, sphere_subdivisions=own.sphere_subdivisions,
+                                roll_reference=-view.poses[0, :3, 2])
+            layers.append(Overlay(StickLayer(pyrender, scene, drawn, view.light, visible=False), scene, self._gl))
+        return layers
 
 
-class _Overlay:
-    """The stick figure drawn over the mesh: its own primitive in the same scene, hidden but in the
-    second pass, whose pixels (everything not the key colour) replace the mesh picture's."""
+def framed_points(skin: Skin, matrices: np.ndarray, root=None, joints=None) -> np.ndarray:
+    """What the camera, floor and clip planes of a skinned mesh must see: (F, N, 3) world points.
 
-    def __init__(self, owner: MeshRenderer, positions, parents, colors, radii):
-        self.owner = owner
-        pyrender, options = owner._pyrender, owner.options
-        # The figure's own plan gives its joint sizes and sphere detail, as FigureRenderer would draw it.
-        own = plan_view(Figure(positions, parents, colors, radii), options=dataclasses.replace(options, follow=False))
-        fig = self.figure = StickFigure(positions, parents, to_linear(np.clip(colors, 0.0, 1.0)), own.radii,
-                                        sphere_subdivisions=own.sphere_subdivisions,
-                                        roll_reference=-owner.view.poses[0, :3, 2])
-        v = fig.vertices
-        light = owner.view.light
-        lit = v["color"][:, :3]
-        self._bone_base = lit[fig.bone_vertices].astype(np.float64)
-        shade(v["normal"][fig.joint_vertices], lit[fig.joint_vertices].astype(np.float64), light,
-              out=lit[fig.joint_vertices])
-        self._bone_normals = v["normal"][fig.bone_vertices]
-        self._bone_colors = lit[fig.bone_vertices]
-        self._primitive = pyrender.Primitive(positions=v["position"], normals=v["normal"], color_0=v["color"],
-                                             indices=fig.faces, material=_material(pyrender))
-        self._mesh = pyrender.Mesh([self._primitive], is_visible=False)
-        owner.scene.add(self._mesh)
-        self._floats = v.view(np.float32).reshape(-1)
-        self._vbo = None
-        self._key = np.round(np.asarray(KEY_COLOR) * 255).astype(np.uint8)
-
-    def update(self, frame: int):
-        self.figure.update(frame)
-        shade(self._bone_normals, self._bone_base, self.owner.view.light, out=self._bone_colors)
-        if self._vbo is not None:
-            _upload(self._vbo, self._floats)
-
-    def draw_over(self, pixels: np.ndarray):
-        owner = self.owner
-        scene = owner.scene
-        hidden = [owner._mesh, *owner._ground_meshes]
-        background = scene.bg_color.copy()
-        for mesh in hidden:
-            mesh.is_visible = False
-        self._mesh.is_visible = True
-        scene.bg_color = (*KEY_COLOR, 1.0)
-        try:
-            figure = owner._gl.render(scene)
-        finally:
-            scene.bg_color = background
-            self._mesh.is_visible = False
-            for mesh in hidden:
-                mesh.is_visible = True
-        if self._vbo is None:
-            self._vbo = vertex_buffer(self._primitive, self._floats.nbytes)
-        # Channel by channel: np.any over a trailing axis of 3 is several times slower at these sizes.
-        key = self._key
-        mask = (figure[..., 0] != key[0]) | (figure[..., 1] != key[1]) | (figure[..., 2] != key[2])
-        np.copyto(pixels, figure, where=mask[..., None])
-
-
-def _upload(vbo: int, floats: np.ndarray):
-    from OpenGL import GL
-    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, vbo)
-    GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, floats.nbytes, floats)
-    GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+    Per frame: first the point a following camera tracks (``root`` (F, 3), default the middle of
+    the frame's box, on the floor: never below the mesh), then the eight corners of the axis-aligned
+    box of the skinned vertices (:func:`~preview.posing.skin.skinned_bounds`), then ``joints``
+    (F, D, 3) of a figure drawn over it, any below the mesh counted at the mesh's lowest height (so the
+    floor stays under the mesh).
+    """
+    frames = len(matrices)
+    bounds = skinned_bounds(skin, matrices)                          # (F, 2, 3)
+    anchor = bounds.mean(axis=1) if root is None else np.array(root, dtype=np.float64).reshape(frames, 3)
+    anchor[:, 1] = bounds[:, 0, 1]                  # the root's place on the floor, never below the mesh
+    points = [anchor[:, None], box_corners(bounds)]
+    if joints is not None:
+        # The camera keeps the figure's joints in the picture too, but the floor stays under the
+        # mesh: a joint below the mesh (a root on the origin, say) counts at the mesh's lowest height.
+        joints = np.array(joints, dtype=np.float64).reshape(frames, -1, 3)
+        joints[..., 1] = np.maximum(joints[..., 1], bounds[:, None, 0, 1])
+        points.append(joints)
+    return np.concatenate(points, axis=1)
