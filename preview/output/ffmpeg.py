@@ -1,29 +1,34 @@
 """ffmpeg (imageio-ffmpeg's binary) as a writer: frames streamed into its pipe, its log kept, so a
 failure is one line of ours.
 
-    FfmpegWriter (Mp4Writer, WebpWriter) ──imageio_ffmpeg.write_frames──▶ ffmpeg process ──stderr──▶ FfmpegLog
+    FfmpegWriter (Mp4Writer, WebpWriter) ──encoder: our ffmpeg process──▶ its stdin ──stderr──▶ FfmpegLog
 
 :class:`FfmpegWriter` is what the two kinds that ffmpeg encodes share: ffmpeg
 starts at the first frame (its size known), each frame goes down its pipe
 (nothing is held here, so memory does not grow with the motion's length),
 and commit waits for ffmpeg and puts its file in place only if it exited 0.
 
-imageio-ffmpeg lets ffmpeg write its log straight to our stderr: on a full
-disk that is several lines of muxer errors followed by our own "Broken
-pipe". :func:`encoder` starts the same encoder with ffmpeg's stderr read by a
-thread into an :class:`FfmpegLog` instead, and hands back the process, whose
-exit status imageio-ffmpeg does not check (a file ffmpeg could not finish
-must not be renamed into place). :func:`failure` turns what was kept into
-one line: ``disk full (No space left on device)`` when ffmpeg says so, else
-ffmpeg's first error line.
+imageio-ffmpeg gives the binary (:func:`imageio_ffmpeg.get_ffmpeg_exe`); the
+process is ours (:func:`encoder`). It is started with the arguments
+:func:`imageio_ffmpeg.write_frames` gives ffmpeg (:func:`ffmpeg_command`), in a
+process group of its own as write_frames starts it (a Ctrl-C at the terminal
+reaches us, and our clean-up ends ffmpeg), but with its stderr read by a thread
+into an :class:`FfmpegLog` instead of going straight to ours: on a full disk
+that would be several lines of muxer errors followed by our own "Broken pipe".
+Its exit status is checked (a file ffmpeg could not finish must not be renamed
+into place). :func:`failure` turns what was kept into one line: ``disk full
+(No space left on device)`` when ffmpeg says so, else ffmpeg's first error line.
 """
 
 from __future__ import annotations
 
 import collections
+import contextlib
+import os
 import subprocess
+import sys
 import threading
-import types
+from fractions import Fraction
 
 import numpy as np
 
@@ -58,40 +63,100 @@ class FfmpegLog:
         return "\n".join(self.lines)
 
 
-_started = threading.local()
+def ffmpeg_command(path, size, *, pix_fmt_in="rgb24", pix_fmt_out="yuv420p", fps=16, quality=5, bitrate=None,
+                   codec="libx264", macro_block_size=16, ffmpeg_log_level="warning", input_params=(),
+                   output_params=()) -> list[str]:
+    """ffmpeg's arguments for raw ``size`` (width, height) frames in ``pix_fmt_in`` on its stdin, encoded
+    with ``codec`` into ``path``: those :func:`imageio_ffmpeg.write_frames` gives it for the same keywords
+    (a rational frame rate; ``quality`` 1..10 as a CRF for libx264, a q:v otherwise, unless ``bitrate``;
+    a scale up to a multiple of ``macro_block_size``), without sound."""
+    width, height = (int(n) for n in size)
+    rate = fps if isinstance(fps, Fraction) else Fraction(fps).limit_denominator()
+    command = [_ffmpeg_exe(), "-y", "-f", "rawvideo", "-vcodec", "rawvideo", "-s", f"{width}x{height}",
+               "-pix_fmt", pix_fmt_in, "-r", str(rate), *input_params, "-i", "-", "-an",
+               "-vcodec", codec, "-pix_fmt", pix_fmt_out]
+    if bitrate is not None:
+        command += ["-b:v", str(bitrate)]
+    elif quality is not None:
+        worse = 1 - quality / 10.0
+        command += ["-crf", str(int(worse * 51))] if codec == "libx264" else ["-qscale:v", str(int(worse * 30) + 1)]
+    block = macro_block_size
+    if block > 1 and (width % block or height % block):
+        command += ["-vf", f"scale={-(-width // block) * block}:{-(-height // block) * block}"]
+    return [*command, "-v", ffmpeg_log_level, *output_params, str(path)]
 
 
-def _popen(*args, **kwargs):
-    if not getattr(_started, "capturing", False):   # imageio-ffmpeg's readers read stderr themselves
-        return subprocess.Popen(*args, **kwargs)
-    kwargs["stderr"] = subprocess.PIPE
-    process = subprocess.Popen(*args, **kwargs)
-    process.mot_preview_log = FfmpegLog(process.stderr)
-    _started.process = process
-    return process
+def _ffmpeg_exe() -> str:
+    import imageio_ffmpeg  # when a file is encoded, not when the package is imported
+
+    return imageio_ffmpeg.get_ffmpeg_exe()
 
 
-def encoder(*args, **kwargs):
-    """``imageio_ffmpeg.write_frames(*args, **kwargs)``, primed, and its ffmpeg process (which has
-    ``mot_preview_log``, an :class:`FfmpegLog`).
+class FfmpegPipe:
+    """The pipe to a started ffmpeg: :meth:`send` frames, :meth:`close` to let it finish the file.
 
-    The generator runs ``Popen`` in this thread at the priming ``send(None)``;
-    the module's ``subprocess`` name is pointed at a namespace whose
-    ``Popen`` pipes stderr (the real module is untouched).
+    As imageio-ffmpeg's generator does it: a failed write, or closing, shuts
+    ffmpeg's stdin and waits for it to end (``timeout`` seconds at most, None:
+    as long as it takes); an interrupt while writing or waiting kills it instead.
     """
-    import imageio_ffmpeg
-    import imageio_ffmpeg._io as io
 
-    if not getattr(io.subprocess, "mot_preview_capture", False):
-        names = {k: getattr(subprocess, k) for k in dir(subprocess) if not k.startswith("__")}
-        io.subprocess = types.SimpleNamespace(**{**names, "Popen": _popen, "mot_preview_capture": True})
-    _started.process, _started.capturing = None, True
-    try:
-        generator = imageio_ffmpeg.write_frames(*args, **kwargs)
-        generator.send(None)
-    finally:
-        _started.capturing = False
-    return generator, _started.process
+    def __init__(self, process: subprocess.Popen, timeout: float | None = None):
+        self.process = process
+        self.timeout = timeout or None
+        self._open = True
+
+    def send(self, frame) -> None:
+        """Write one frame (bytes, or a C-contiguous array) down ffmpeg's stdin."""
+        if not self._open:
+            raise OSError("ffmpeg's pipe is closed")
+        try:
+            self.process.stdin.write(frame)
+        except OSError:
+            self._stop(kill=False)
+            raise
+        except Exception as exc:
+            self._stop(kill=False)
+            raise OSError(str(exc)) from exc
+        except BaseException:
+            self._stop(kill=True)
+            raise
+
+    def close(self) -> None:
+        """No more frames: ffmpeg finishes the file and exits (waited for). Safe to call more than once."""
+        if self._open:
+            self._stop(kill=False)
+
+    def _stop(self, kill: bool) -> None:
+        self._open = False
+        process = self.process
+        try:
+            with contextlib.suppress(OSError, ValueError):     # what is left in the pipe has nowhere to go
+                process.stdin.close()
+            if not kill and process.poll() is None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    process.wait(self.timeout)
+        finally:                                   # a timeout, an interrupt while waiting, or ``kill``
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+
+
+def encoder(path, size, *, ffmpeg_timeout=None, **options):
+    """ffmpeg started to encode frames of ``size`` into ``path`` (:func:`ffmpeg_command`'s keywords), as
+    ``(pipe, process)``: an :class:`FfmpegPipe` to send the frames down, and the process, whose
+    ``mot_preview_log`` is the :class:`FfmpegLog` of its stderr.
+
+    Raises OSError when ffmpeg cannot be started, RuntimeError when imageio-ffmpeg finds no binary.
+    """
+    command = ffmpeg_command(path, size, **options)
+    # Its own process group, as imageio-ffmpeg starts it: a Ctrl-C at the terminal goes to us alone,
+    # and our clean-up (FfmpegPipe) stops ffmpeg; it is not cut short half-way through a write.
+    group = {} if os.name != "posix" else {"process_group": 0} if sys.version_info >= (3, 11) else \
+        {"preexec_fn": os.setpgrp}
+    process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               **group)
+    process.mot_preview_log = FfmpegLog(process.stderr)
+    return FfmpegPipe(process, ffmpeg_timeout), process
 
 
 def failure(process, fallback: str) -> str:
@@ -130,7 +195,7 @@ class FfmpegWriter(Writer):
         return cls(target, fps, loop)
 
     def ffmpeg_options(self) -> dict:
-        """``codec``, ``pix_fmt_out`` and ``output_params`` for :func:`imageio_ffmpeg.write_frames`."""
+        """``codec``, ``pix_fmt_out`` and ``output_params`` for :func:`ffmpeg_command`."""
         raise NotImplementedError
 
     def encoded_size(self, width: int, height: int) -> tuple[int, int]:
