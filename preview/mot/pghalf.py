@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 # pghalf: 1 sign bit, 6 exponent bits, 9 mantissa bits, bias 47.
@@ -32,14 +34,12 @@ def pghalf_to_float(h) -> np.ndarray:
 _PGHALF_MAX_CODE = 0x7FFF
 
 
+@functools.cache
 def _pghalf_table() -> np.ndarray:
-    global _PGHALF_TABLE
-    if _PGHALF_TABLE is None:
-        _PGHALF_TABLE = pghalf_to_float(np.arange(_PGHALF_MAX_CODE + 1, dtype=np.uint16))
-    return _PGHALF_TABLE
-
-
-_PGHALF_TABLE = None
+    """The values of every positive pghalf code, 0 … :data:`_PGHALF_MAX_CODE` (made once, read only)."""
+    table = pghalf_to_float(np.arange(_PGHALF_MAX_CODE + 1, dtype=np.uint16))
+    table.flags.writeable = False
+    return table
 
 
 def float_to_pghalf(x) -> np.ndarray:
