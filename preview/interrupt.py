@@ -51,13 +51,19 @@ _IMPORT_MACHINERY = ("<frozen importlib._bootstrap>", "<frozen importlib._bootst
 #: Functions Python runs where a raised exception is printed and dropped, not propagated.
 _FINALIZERS = ("__del__",)
 
-_pending: int | None = None
-_live = False
-_raised = 0.0          # when KeyboardInterrupt was last raised (time.monotonic), 0: not yet
+class _State:
+    """Where this process's command stands with the signals (one per process, as the handlers are)."""
+
+    pending: int | None = None    # a signal noted, not raised yet
+    live = False                  # signals raise KeyboardInterrupt (deliver() has run)
+    raised = 0.0                  # when KeyboardInterrupt was last raised (time.monotonic), 0: not yet
+    held = 0                      # how many committing() blocks the main thread is inside
+    settled: str | None = None    # the output just committed (signals are only noted until resume())
+    last: int | None = None       # the signal last raised as KeyboardInterrupt
+
+
+_state = _State()
 _retrying = threading.Event()
-_held = 0              # how many committing() blocks the main thread is inside
-_settled: str | None = None   # the output just committed (signals are only noted until resume())
-_last: int | None = None      # the signal last raised as KeyboardInterrupt
 
 
 def arm() -> None:
@@ -65,8 +71,7 @@ def arm() -> None:
 
     A signal noted before (during start-up) stays noted for :func:`deliver`.
     """
-    global _live, _raised, _held, _settled
-    _live, _raised, _held, _settled = False, 0.0, 0, None
+    _state.live, _state.raised, _state.held, _state.settled = False, 0.0, 0, None
     if threading.current_thread() is not threading.main_thread():
         return
     for signum in SIGNALS:
@@ -87,10 +92,9 @@ def catch(signum: int):
 
 def deliver() -> None:
     """From here on a signal raises KeyboardInterrupt; one that came earlier is raised now."""
-    global _live, _pending, _raised
-    _live = True
-    if _pending is not None:
-        _pending, _raised = None, time.monotonic()
+    _state.live = True
+    if _state.pending is not None:
+        _state.pending, _state.raised = None, time.monotonic()
         raise KeyboardInterrupt
 
 
@@ -122,7 +126,7 @@ def in_argument_conversion(frame) -> bool:
 
 def raised() -> bool:
     """Whether KeyboardInterrupt has been raised in this run (the process is stopping)."""
-    return bool(_raised)
+    return bool(_state.raised)
 
 
 def check() -> None:
@@ -131,9 +135,9 @@ def check() -> None:
     Called once a frame by the loops that render and write: reaching it after an
     interrupt was raised means something between swallowed it.
     """
-    if _live and _raised:
+    if _state.live and _state.raised:
         raise KeyboardInterrupt
-    if _settled is not None and not _held:
+    if _state.settled is not None and not _state.held:
         resume()
 
 
@@ -156,27 +160,24 @@ class _Committing:
         self.target = target
 
     def __enter__(self):
-        global _held
         check()
-        _held += 1
+        _state.held += 1
         return self
 
     def __exit__(self, kind, value, traceback):
-        global _held, _settled
-        if _held == 1 and kind is None:
-            _settled = str(self.target)      # before the hold ends: a signal now finds it written
-        _held = max(0, _held - 1)
+        if _state.held == 1 and kind is None:
+            _state.settled = str(self.target)      # before the hold ends: a signal now finds it written
+        _state.held = max(0, _state.held - 1)
 
 
 def resume() -> None:
     """Back to work after a commit: a signal noted since is raised now (KeyboardInterrupt), later
     ones as usual. Nothing happens inside a :class:`committing` block."""
-    global _settled, _pending, _raised
-    if _held:
+    if _state.held:
         return
-    _settled = None
-    if _live and _pending is not None:
-        _pending, _raised = None, time.monotonic()
+    _state.settled = None
+    if _state.live and _state.pending is not None:
+        _state.pending, _state.raised = None, time.monotonic()
         raise KeyboardInterrupt
 
 
@@ -184,8 +185,7 @@ def absorbed(target: str) -> None:
     """The KeyboardInterrupt just raised came once ``target`` was complete after all (a batch whose
     workers had every result handed back when it stopped): the command ends as a success, and
     :func:`finish` says the signal came after ``target`` was written."""
-    global _settled, _pending, _raised
-    _settled, _pending, _raised = str(target), _last or signal.SIGTERM, 0.0
+    _state.settled, _state.pending, _state.raised = str(target), _state.last or signal.SIGTERM, 0.0
 
 
 def finish() -> str | None:
@@ -195,27 +195,26 @@ def finish() -> str | None:
     Returns a line for the user when a signal came once the command's output
     was committed (the command still succeeds: the output is whole and new), else None.
     """
-    global _pending, _settled, _live, _raised
-    late = _pending if _settled is not None else None
-    line = f"{signal.Signals(late).name} came after {_settled} was written; it is complete" if late else None
-    _live, _raised, _settled, _pending = False, 0.0, None, None
+    late = _state.pending if _state.settled is not None else None
+    line = f"{signal.Signals(late).name} came after {_state.settled} was written; it is complete" if late else None
+    _state.live, _state.raised, _state.settled, _state.pending = False, 0.0, None, None
     return line
 
 
 def _handler(signum, frame):
-    global _pending, _raised, _last
-    if _held or _settled is not None:
-        _pending = signum      # a commit is under way or done: noted, raised by the next resume()
+    state = _state
+    if state.held or state.settled is not None:
+        state.pending = signum      # a commit is under way or done: noted, raised by the next resume()
         return
-    if _raised and time.monotonic() - _raised < REPEAT_S:
+    if state.raised and time.monotonic() - state.raised < REPEAT_S:
         return  # already stopping: a second signal right after the first must not cut the clean-up short
-    if _live and not in_import(frame) and not in_finalizer(frame) and not in_argument_conversion(frame):
+    if state.live and not in_import(frame) and not in_finalizer(frame) and not in_argument_conversion(frame):
         # A later one is raised again: the first may have landed in a __del__, where Python
         # prints and drops exceptions.
-        _pending, _raised, _last = None, time.monotonic(), signum
+        state.pending, state.raised, state.last = None, time.monotonic(), signum
         raise KeyboardInterrupt
-    _pending = signum
-    if _live and not _retrying.is_set():
+    state.pending = signum
+    if state.live and not _retrying.is_set():
         _retrying.set()
         threading.Thread(target=_redeliver, name="mot-preview-interrupt", daemon=True).start()
 
@@ -223,9 +222,10 @@ def _handler(signum, frame):
 def _redeliver():
     # Sends the noted signal again until the handler has raised it (outside the import).
     try:
-        while _pending is not None and not _held and _settled is None:
+        state = _state
+        while state.pending is not None and not state.held and state.settled is None:
             time.sleep(RETRY_S)
-            if _pending is not None and not _held and _settled is None:
-                os.kill(os.getpid(), _pending)
+            if state.pending is not None and not state.held and state.settled is None:
+                os.kill(os.getpid(), state.pending)
     finally:
         _retrying.clear()

@@ -32,7 +32,7 @@ def armed():
     yield
     for s, handler in saved.items():
         signal.signal(s, handler)
-    interrupt._pending = None
+    interrupt._state.pending = None
     interrupt.finish()          # the interrupt raised here is not the next test's
 
 
@@ -72,13 +72,13 @@ def armed_recording(monkeypatch):
     """The handler installed and live as in a command; redelivery recorded instead of signalling."""
     old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
     resent = []
-    interrupt._pending = None              # a redelivery left running by an earlier test stops
+    interrupt._state.pending = None              # a redelivery left running by an earlier test stops
     interrupt._retrying.clear()
-    monkeypatch.setattr(interrupt, "_redeliver", lambda: resent.append(interrupt._pending))
+    monkeypatch.setattr(interrupt, "_redeliver", lambda: resent.append(interrupt._state.pending))
     interrupt.arm()
     interrupt.deliver()
     yield resent
-    interrupt._pending = None
+    interrupt._state.pending = None
     interrupt._retrying.clear()
     interrupt.arm()            # back to a clean state for the next test
     interrupt.finish()
@@ -112,7 +112,7 @@ def test_a_signal_inside_a_finalizer_is_held_not_dropped(armed_recording):
                 raised.append(True)   # Python would print this as "Exception ignored" and drop it
 
     Finalized()       # collected at once: its __del__ runs here
-    assert raised == [] and interrupt._pending == signal.SIGTERM
+    assert raised == [] and interrupt._state.pending == signal.SIGTERM
     deadline = time.monotonic() + 10           # the redelivery runs in a thread of its own
     while not armed_recording and time.monotonic() < deadline:
         time.sleep(0.01)

@@ -26,7 +26,7 @@ def run(pool, jobs) -> list[list[str]]:
 def test_workers_are_forked_with_pyrender_loaded_for_their_backend_or_spawned_for_another():
     from preview.batch import workers
 
-    first = workers._server_backend or "osmesa"      # this process's server, or the one about to start
+    first = workers._FORKSERVER.backend or "osmesa"      # this process's server, or the one about to start
     other = "egl" if first == "osmesa" else "osmesa"
     with workers.Pool(2, first) as pool:
         forked = run(pool, probe_jobs(first, 4))
@@ -47,7 +47,7 @@ def test_the_server_outlives_the_signals_a_group_gets():
     the batch's own process is done: the batch learns of its workers' ends through it."""
     from preview.batch import workers
 
-    backend = workers._server_backend or "osmesa"
+    backend = workers._FORKSERVER.backend or "osmesa"
     with workers.Pool(1, backend) as pool:
         server = int(run(pool, probe_jobs(backend, 1))[0][3])
     os.kill(server, signal.SIGTERM)
@@ -61,7 +61,7 @@ def test_a_worker_has_the_environment_of_its_start_not_of_the_servers(monkeypatc
     """As a spawned worker would: a variable set (or removed) after the server started is seen so."""
     from preview.batch import workers
 
-    backend = workers._server_backend or "osmesa"
+    backend = workers._FORKSERVER.backend or "osmesa"
     with workers.Pool(1, backend) as pool:       # the server is started by now
         run(pool, probe_jobs(backend, 1))
     monkeypatch.setenv("MOT_PREVIEW_WORKER_PROBE", "set after the server started")
@@ -77,7 +77,7 @@ def test_a_forkserver_that_cannot_start_workers_is_a_warning_and_they_are_spawne
 
     from preview.batch import workers
 
-    backend = workers._server_backend or "osmesa"
+    backend = workers._FORKSERVER.backend or "osmesa"
 
     def refused(*args, **kwargs):
         raise OSError("No usable temporary directory found")
@@ -129,7 +129,7 @@ def test_workers_and_their_server_start_with_the_stop_signals_blocked_and_unbloc
             yield
 
     monkeypatch.setattr(workers, "_server_environment", environment)
-    backend = workers._server_backend or "osmesa"
+    backend = workers._FORKSERVER.backend or "osmesa"
     with workers.Pool(1, backend) as pool:
         jobs = [argparse.Namespace(motion="m", backend=backend, work=blocked_signals)]
         during_job = set(map(int, run(pool, jobs)[0]))

@@ -129,21 +129,26 @@ def worker_main(conn, environment: dict[str, str] | None = None) -> None:
         conn.close()
 
 
-#: The backend this process's forkserver was started for (None: not started by a Pool). A process
-#: has one forkserver, and its imports are fixed when it starts.
-_server_backend: str | None = None
+class _Forkserver:
+    """This process's forkserver: a process has one, and its imports are fixed when it starts."""
+
+    #: The backend it was started for (None: not started by a Pool).
+    backend: str | None = None
+
+
+_FORKSERVER = _Forkserver()
 
 
 def _context(backend: str, preload: tuple[str, ...]):
     """The forkserver context where there is one and it was not started for another backend, else spawn.
     ``preload``: more modules for a server that has yet to start to import (the jobs' work)."""
-    global _server_backend
-    if "forkserver" not in multiprocessing.get_all_start_methods() or _server_backend not in (None, backend):
+    server = _FORKSERVER
+    if "forkserver" not in multiprocessing.get_all_start_methods() or server.backend not in (None, backend):
         return multiprocessing.get_context("spawn")
     context = multiprocessing.get_context("forkserver")
-    if _server_backend is None:
+    if server.backend is None:
         context.set_forkserver_preload(["preview.batch.preload", *preload])
-        _server_backend = backend
+        server.backend = backend
     return context
 
 
@@ -155,7 +160,7 @@ def _server_environment(context):
         yield
         return
     before = os.environ.get("PYOPENGL_PLATFORM")
-    os.environ["PYOPENGL_PLATFORM"] = _server_backend
+    os.environ["PYOPENGL_PLATFORM"] = _FORKSERVER.backend
     try:
         yield
     finally:

@@ -57,16 +57,21 @@ def exchange(a: str, b: str) -> bool:
     raise OSError(code, os.strerror(code), b)
 
 
-#: Put into the name of every temporary file or directory this process makes (see :func:`tag_temporaries`).
-_tag = ""
+class _Temporaries:
+    """How this process names its temporary files and directories (see :func:`tag_temporaries`)."""
+
+    #: Put into the name of every one (empty: no tag).
+    tag = ""
+
+
+_TEMPORARIES = _Temporaries()
 
 
 def tag_temporaries(tag: str) -> None:
     """Name every temporary output this process makes from now on with ``tag`` as well
     (``.<name>.<tag>-<random>….part``): the encoding process is started with its parent's tag,
     so that the parent can remove what it left should it die (:func:`remove_tagged`)."""
-    global _tag
-    _tag = f"{tag}-"
+    _TEMPORARIES.tag = f"{tag}-"
 
 
 def remove_tagged(directory: str, tag: str) -> None:
@@ -137,12 +142,13 @@ class AtomicOutput:
         # A directory reached through a symlink is replaced where it lives; the link stays a link.
         self._place = os.path.realpath(target) if directory else os.path.abspath(target)
         parent, name = os.path.split(self._place)
+        prefix = f".{name}.{_TEMPORARIES.tag}"
         if directory:
             os.makedirs(parent, exist_ok=True)
-            self.path = tempfile.mkdtemp(prefix=f".{name}.{_tag}", suffix=TEMP_SUFFIX, dir=parent)
+            self.path = tempfile.mkdtemp(prefix=prefix, suffix=TEMP_SUFFIX, dir=parent)
             os.chmod(self.path, 0o777 & ~_umask())   # mkdtemp makes it 0700; a plain mkdir would not
         else:
-            fd, self.path = tempfile.mkstemp(prefix=f".{name}.{_tag}", suffix=suffix + TEMP_SUFFIX, dir=parent)
+            fd, self.path = tempfile.mkstemp(prefix=prefix, suffix=suffix + TEMP_SUFFIX, dir=parent)
             try:
                 os.fchmod(fd, 0o666 & ~_umask())     # mkstemp makes it 0600; a plain open() would not
             finally:

@@ -126,8 +126,14 @@ LIBRARIES = {name: p.libraries for name, p in PLATFORMS.items()}
 # --------------------------------------------------------------------------- loading
 
 
-#: The backend :func:`load_pyrender` loaded in this process (a forked child inherits it).
-_loaded: str | None = None
+class _Loaded:
+    """What :func:`load_pyrender` loaded in this process (a forked child inherits it)."""
+
+    #: The backend, None before the first load.
+    backend: str | None = None
+
+
+_LOADED = _Loaded()
 
 
 def loaded_backend() -> str | None:
@@ -138,8 +144,8 @@ def loaded_backend() -> str | None:
     (``OpenGL.plugins.PlatformPlugin``, whose ``name`` is the key it matched: ``"egl"`` for
     ``PYOPENGL_PLATFORM=egl`` on 3.1 and 4.0 alike, though 4.0 serves it from its ``linux`` class).
     """
-    if _loaded is not None:
-        return _loaded
+    if _LOADED.backend is not None:
+        return _LOADED.backend
     if "OpenGL.platform" not in sys.modules:
         return None
     from OpenGL.plugins import PlatformPlugin
@@ -158,7 +164,6 @@ def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
     raises RenderError, with the package to install, and so does a pyrender
     that lacks a name :mod:`preview.render.compat` relies on.
     """
-    global _loaded
     if backend not in BACKENDS:
         raise RenderError(f"unknown backend {backend!r}, expected one of {', '.join(BACKENDS)}")
     active = loaded_backend()
@@ -169,7 +174,7 @@ def load_pyrender(backend: str = "osmesa") -> types.ModuleType:
         os.environ["PYOPENGL_PLATFORM"] = backend
     compat.plain_error_checks()
     _probe_libraries(backend)
-    _loaded = backend             # OpenGL.platform is loaded now, for this backend
+    _LOADED.backend = backend     # OpenGL.platform is loaded now, for this backend
     try:
         import pyrender
         PLATFORMS[backend].import_modules()
