@@ -46,25 +46,25 @@ def test_the_options_built_from_the_defaults_are_render_options_defaults():
 
 
 def test_the_backends_are_the_platforms_and_the_frame_rates_the_motions():
-    from preview.cli.parser import SUBCOMMANDS, build_parser
+    from preview.cli.parser import build_parser
     from preview.mot.layout import FPS
     from preview.render.platform import BACKENDS
 
-    build_parser()
-    render = SUBCOMMANDS["render"]
+    subcommands = build_parser().subcommands
+    render = subcommands["render"]
     backend = next(a for a in render._actions if a.dest == "backend")
     assert tuple(backend.choices) == BACKENDS
     assert render.get_default("fps") is FPS
-    assert SUBCOMMANDS["encode"].get_default("fps") is FPS
+    assert subcommands["encode"].get_default("fps") is FPS
 
 
 def test_the_check_and_encode_defaults_are_the_library_objects():
     from preview.checks import compare
-    from preview.cli.parser import SUBCOMMANDS, build_parser
+    from preview.cli.parser import build_parser
     from preview.convert import encode
 
-    build_parser()
-    check, enc = SUBCOMMANDS["check"], SUBCOMMANDS["encode"]
+    subcommands = build_parser().subcommands
+    check, enc = subcommands["check"], subcommands["encode"]
     assert check.get_default("tolerance") is compare.DEFAULT_TOLERANCE
     assert check.get_default("max_share") is compare.DEFAULT_MAX_SHARE
     assert check.get_default("min_ssim") is compare.DEFAULT_MIN_SSIM

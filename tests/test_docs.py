@@ -21,7 +21,7 @@ import shlex
 import pytest
 
 from conftest import ROOT
-from preview.cli.parser import SUBCOMMANDS, build_parser
+from preview.cli.parser import build_parser
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 IDS = [str(p.relative_to(ROOT)) for p in PAGES]
@@ -108,15 +108,15 @@ def words(line: str) -> list[str]:
 
 def the_parser(argv: list[str]):
     """(parser of the command ``argv`` names, argv as ``main`` hands it to argparse)."""
-    build_parser()
+    top = build_parser()
     argv = list(argv)
     if argv and argv[0] in ("[render]", "render"):
         argv[0] = "render"
-    elif argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
+    elif argv and not argv[0].startswith("-") and argv[0] not in top.subcommands:
         argv.insert(0, "render")
     if not argv or argv[0].startswith("-"):
-        return build_parser(), argv
-    parser = SUBCOMMANDS[argv[0]]
+        return top, argv
+    parser = top.subcommands[argv[0]]
     for action in parser._actions:                     # report merge, skeleton convert / show
         if action.__class__.__name__ == "_SubParsersAction" and len(argv) > 1 and argv[1] in action.choices:
             parser = action.choices[argv[1]]
@@ -190,7 +190,8 @@ def test_the_manual_shows_a_command_of_every_kind():
     lines = list(all_command_lines())
     assert len(lines) > 60
     seen = {the_parser(words(line)[1:])[1][0] for _, line in lines if words(line)[1:]}
-    assert seen >= set(SUBCOMMANDS), set(SUBCOMMANDS) - seen
+    commands = set(build_parser().subcommands)
+    assert seen >= commands, commands - seen
     first = command_lines(text_of(ROOT / "README.md"), "mot-preview")
     assert "mot-preview assets/motions/wolf_trot.mot --skeleton assets/skeletons/wolf.json -o trot.gif" in first
 

@@ -14,7 +14,7 @@ import sys
 
 from preview.cli.commands import archive, check, encode, export, inspect, render, report, skeleton, watch
 from preview.cli.common import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, PROG, failure_line, printing_warnings
-from preview.cli.parser import SUBCOMMANDS, build_parser
+from preview.cli.parser import Parser, build_parser
 from preview.errors import PreviewError
 from preview.files.oserror import one_line
 
@@ -26,10 +26,10 @@ COMMANDS = {f.__name__: f for f in (
     watch.cmd_watch)}
 
 
-def command_typo(parser: argparse.ArgumentParser, word: str) -> None:
+def command_typo(parser: Parser, word: str) -> None:
     """A first word that is no file and spelt nearly as a command is refused, naming the command
     (``chek`` would otherwise be read as the motion of a render)."""
-    close = difflib.get_close_matches(word, list(SUBCOMMANDS), n=1, cutoff=0.75)
+    close = difflib.get_close_matches(word, list(parser.subcommands), n=1, cutoff=0.75)
     if close and not os.path.exists(word) and not os.path.splitext(word)[1] and ":" not in word:
         parser.error(f"unknown command {word!r}; did you mean {close[0]!r}?")
 
@@ -65,7 +65,7 @@ def main(argv=None) -> int:
     try:
         interrupt.deliver()
         parser = build_parser()
-        if argv and not argv[0].startswith("-") and argv[0] not in SUBCOMMANDS:
+        if argv and not argv[0].startswith("-") and argv[0] not in parser.subcommands:
             command_typo(parser, argv[0])
             argv.insert(0, "render")
         args, extras = parser.parse_known_args(argv)

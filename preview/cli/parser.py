@@ -22,12 +22,20 @@ from preview.output.registry import FORMATS
 from preview.render.platform import BACKENDS
 from preview.view.options import MODEL_AZIMUTH, RenderOptions
 
-SUBCOMMANDS = {}
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser that keeps the parsers of the commands :func:`build_parser` gives it:
+    ``subcommands``, name → parser (``render``, ``check`` …; a command's own parser keeps none)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.subcommands: dict[str, argparse.ArgumentParser] = {}
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser() -> Parser:
+    """The command line's parser, made anew each call; its sub-commands are its ``subcommands``."""
     # allow_abbrev=False everywhere: an abbreviation (--azim) must not reach an option under another spelling.
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog=PROG, allow_abbrev=False,
         description="Preview Okami .mot skeletal animations headlessly. "
                     f"'{PROG} anim.mot --skeleton bones.json -o out.gif' renders; "
@@ -40,7 +48,7 @@ def build_parser() -> argparse.ArgumentParser:
     def command(name, func, help_):
         p = sub.add_parser(name, help=help_, description=help_, allow_abbrev=False)
         p.set_defaults(func=func)
-        SUBCOMMANDS[name] = p
+        parser.subcommands[name] = p
         return p
 
     def skeleton_args(p, help_="the bone hierarchy: our JSON (docs/skeletons.md), .bvh, .glb, .gltf, .vrm, or a game "
@@ -310,9 +318,7 @@ def refuse_picture_options(args) -> None:
     with the default value) or its parsed value differs from the default, so
     no spelling argparse accepts can slip through.
     """
-    if "check" not in SUBCOMMANDS:
-        build_parser()
-    check = SUBCOMMANDS["check"]
+    check = build_parser().subcommands["check"]
     argv = getattr(args, "argv", [])
     dest = {flag: action.dest for action in check._actions for flag in action.option_strings}
     on_line = [flag for flag in PICTURE_OPTIONS if any(a == flag or a.startswith(flag + "=") for a in argv)]
