@@ -13,12 +13,11 @@ its own set in a subfolder named by :func:`renderer_key`
 
 from __future__ import annotations
 
+import functools
 import os
 import re
 
 from preview.errors import PreviewError
-
-_CACHE: dict[str, dict] = {}
 
 
 def parse_gl_strings(vendor: str, renderer: str, version: str) -> dict:
@@ -34,22 +33,25 @@ def gl_info(backend: str = "osmesa") -> dict:
     """GL_VENDOR, GL_RENDERER, GL_VERSION of ``backend`` on this machine (and the Mesa version), once per process.
 
     A 16×16 context is made and dropped for the question; RenderError when
-    no context can be made (as rendering would raise).
+    no context can be made (as rendering would raise), asked again next time.
     """
-    if backend not in _CACHE:
-        from preview.render.platform import GLContext, load_pyrender
+    return dict(_asked(backend))
 
-        pyrender = load_pyrender(backend)
-        context = GLContext(pyrender, backend, 16, 16, multisample=False)
-        try:
-            from OpenGL import GL
 
-            context.platform.make_current()
-            strings = [GL.glGetString(name) for name in (GL.GL_VENDOR, GL.GL_RENDERER, GL.GL_VERSION)]
-        finally:
-            context.close()
-        _CACHE[backend] = parse_gl_strings(*(s.decode("utf-8", "replace") if s else "" for s in strings))
-    return dict(_CACHE[backend])
+@functools.cache
+def _asked(backend: str) -> dict:
+    from preview.render.platform import GLContext, load_pyrender
+
+    pyrender = load_pyrender(backend)
+    context = GLContext(pyrender, backend, 16, 16, multisample=False)
+    try:
+        from OpenGL import GL
+
+        context.platform.make_current()
+        strings = [GL.glGetString(name) for name in (GL.GL_VENDOR, GL.GL_RENDERER, GL.GL_VERSION)]
+    finally:
+        context.close()
+    return parse_gl_strings(*(s.decode("utf-8", "replace") if s else "" for s in strings))
 
 
 def renderer_key(info: dict) -> str:
