@@ -65,8 +65,16 @@ def exchange(a: str, b: str) -> bool:
     raise OSError(code, os.strerror(code), b)
 
 
-#: Put into the name of every temporary file or directory this process makes (see :func:`tag_temporaries`).
-_tag = ""
+class _Temporaries:
+    """How this process names its temporary files and directories (see :func:`tag_temporaries`)."""
+
+    #: Put into the name of every one (empty: no tag).
+    tag = ""
+    #: Where :meth:`AtomicOutput.commit` hands its output inside :func:`staging` (None: into place).
+    stage: Staged | None = None
+
+
+_TEMPORARIES = _Temporaries()
 
 
 def tag_temporaries(tag: str) -> None:
@@ -74,20 +82,18 @@ def tag_temporaries(tag: str) -> None:
     (``.<name>.<tag>-<random>….part``): the encoding process, and each job of a batch
     (:func:`tagged`), makes its temporaries under a tag its parent chose, so that the parent can
     remove what they left should they die (:func:`remove_tagged`). An empty ``tag``: none."""
-    global _tag
-    _tag = f"{tag}-" if tag else ""
+    _TEMPORARIES.tag = f"{tag}-" if tag else ""
 
 
 @contextlib.contextmanager
 def tagged(tag: str):
     """``with tagged(tag):`` :func:`tag_temporaries` inside the block, the tag before it back after."""
-    global _tag
-    before = _tag
+    before = _TEMPORARIES.tag
     tag_temporaries(tag)
     try:
         yield
     finally:
-        _tag = before
+        _TEMPORARIES.tag = before
 
 
 def remove_tagged(directory: str, tag: str, keep: set[str] = frozenset()) -> None:
@@ -159,12 +165,13 @@ class AtomicOutput:
         # A directory reached through a symlink is replaced where it lives; the link stays a link.
         self._place = os.path.realpath(target) if directory else os.path.abspath(target)
         parent, name = os.path.split(self._place)
+        prefix = f".{name}.{_TEMPORARIES.tag}"
         if directory:
             os.makedirs(parent, exist_ok=True)
-            self.path = tempfile.mkdtemp(prefix=f".{name}.{_tag}", suffix=TEMP_SUFFIX, dir=parent)
+            self.path = tempfile.mkdtemp(prefix=prefix, suffix=TEMP_SUFFIX, dir=parent)
             os.chmod(self.path, 0o777 & ~_umask())   # mkdtemp makes it 0700; a plain mkdir would not
         else:
-            fd, self.path = tempfile.mkstemp(prefix=f".{name}.{_tag}", suffix=suffix + TEMP_SUFFIX, dir=parent)
+            fd, self.path = tempfile.mkstemp(prefix=prefix, suffix=suffix + TEMP_SUFFIX, dir=parent)
             try:
                 os.fchmod(fd, 0o666 & ~_umask())     # mkstemp makes it 0600; a plain open() would not
             finally:
@@ -190,8 +197,8 @@ class AtomicOutput:
                     file.close()
                 if self.fsync:
                     self._flush()
-                if _stage is not None:
-                    _stage.outputs.append(self)
+                if _TEMPORARIES.stage is not None:
+                    _TEMPORARIES.stage.outputs.append(self)
                     return
                 self.put_in_place()
             except BaseException:
@@ -320,34 +327,29 @@ class Staged:
         return {o.path for o in self.outputs if not o.done}
 
 
-#: Where :meth:`AtomicOutput.commit` hands its output inside :func:`staging` (None: into place).
-_stage: Staged | None = None
-
-
 @contextlib.contextmanager
 def staging(into: Staged | None):
     """``with staging(staged):`` every output committed inside the block is finished beside its
     target and added to ``staged`` instead of being put in place (:meth:`Staged.commit` does that
     later, for all of them at once), and files a commit would remove (:func:`remove_on_commit`)
     are added to its removals. ``None``: outputs are committed as usual."""
-    global _stage
-    before, _stage = _stage, into
+    before, _TEMPORARIES.stage = _TEMPORARIES.stage, into
     try:
         yield into
     finally:
-        _stage = before
+        _TEMPORARIES.stage = before
 
 
 def current_staging() -> Staged | None:
     """The :class:`Staged` outputs of the :func:`staging` block this process is in (None: outside one)."""
-    return _stage
+    return _TEMPORARIES.stage
 
 
 def remove_on_commit(path: str) -> None:
     """Remove ``path``, a file the output being committed replaces (a longer run's frame); inside
     :func:`staging`, once the staged outputs are in place."""
-    if _stage is not None:
-        _stage.removals.append(path)
+    if _TEMPORARIES.stage is not None:
+        _TEMPORARIES.stage.removals.append(path)
     else:
         os.unlink(path)
 
