@@ -1,9 +1,9 @@
 """Several motions in one command: ``render a.mot b.mot -o out/`` and ``check a.mot b.mot --golden DIR``.
 
-    motions ──job_arguments──▶ one job each ──run_job (in this process, or --jobs N worker processes)──▶ JobResult
+    motions ──job_arguments──▶ one Job each ──run_job (in this process, or --jobs N worker processes)──▶ JobResult
 
 The jobs and their results live here; the command line's runner
-(:mod:`preview.cli.batch`) gives each job its ``work`` and prints the lines.
+(:mod:`preview.cli.batch`) gives each job its ``work`` and ``task`` and prints the lines.
 
 Each motion is a job of its own: a broken file, a failed check or even a bug
 in one job is reported on that job's line and the others carry on. Worker
@@ -22,10 +22,11 @@ The command exits 2 if any job had an error, else 1 if any check failed, else 0.
 
 from __future__ import annotations
 
-import argparse
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from preview.checks.verdict import ERROR
 from preview.errors import PreviewError, UsageError
@@ -47,6 +48,24 @@ class JobResult:
         if self.status == ERROR:
             return one_line(f"{self.motion}: error: {self.text}")
         return one_line(f"{self.motion}: {self.status} ({self.text})")
+
+
+@dataclass(frozen=True)
+class Job:
+    """One motion of a batch, and what it writes: a render's ``output`` file, or a check's golden
+    set and report directory.
+
+    ``work(job)`` does it and returns its :class:`JobResult` (a module-level function, so a worker
+    process finds it by name); ``task`` is what it works from (a check's
+    :class:`preview.checks.check.CheckRequest`, a render's settings).
+    """
+
+    motion: str
+    output: str | None = None        # render: the file it writes
+    golden: str | None = None        # check: the motion's golden set
+    report: str | None = None        # check: its report directory
+    work: Callable[[Job], JobResult] | None = None
+    task: Any = None
 
 
 def batch_outputs(motions: list[str], output: str, kind: str) -> list[str]:
@@ -108,12 +127,10 @@ def prepare_output_directory(output: str) -> None:
     make_output_directory(output)
 
 
-def run_job(args: argparse.Namespace) -> JobResult:
-    """One motion of a batch (``args.motion`` and its output / golden set already set). Never raises
-    for a problem of that motion: it becomes an error result.
+def run_job(job: Job) -> JobResult:
+    """One motion of a batch. Never raises for a problem of that motion: it becomes an error result.
 
-    ``args.work`` does the job and returns its :class:`JobResult` (the command line sets it: a
-    module-level function, so a worker process finds it by name)."""
+    ``job.work(job)`` does the job and returns its :class:`JobResult`."""
     import dataclasses
     import time
 
@@ -122,38 +139,30 @@ def run_job(args: argparse.Namespace) -> JobResult:
     interrupt.resume()        # a signal that came once the last job's output was written stops this one
     start = time.perf_counter()
     try:
-        return dataclasses.replace(args.work(args), seconds=time.perf_counter() - start)
+        return dataclasses.replace(job.work(job), seconds=time.perf_counter() - start)
     except PreviewError as exc:
-        parts = [exc.where, exc.message] if exc.file == args.motion else [str(exc)]
-        return JobResult(args.motion, ERROR, ": ".join(p for p in parts if p))
+        parts = [exc.where, exc.message] if exc.file == job.motion else [str(exc)]
+        return JobResult(job.motion, ERROR, ": ".join(p for p in parts if p))
     except OSError as exc:  # a write that failed midway: name what was being written, not the .mot
         from preview.files.oserror import describe
 
-        written = args.output if args.command == "render" else args.golden
-        return JobResult(args.motion, ERROR, f"{exc.filename or written}: {describe(exc)}")
+        written = job.output if job.output is not None else job.golden
+        return JobResult(job.motion, ERROR, f"{exc.filename or written}: {describe(exc)}")
     except Exception as exc:  # a bug; it must not stop the other motions
-        return JobResult(args.motion, ERROR, f"internal error: {type(exc).__name__}: {exc}")
+        return JobResult(job.motion, ERROR, f"internal error: {type(exc).__name__}: {exc}")
 
 
-def job_arguments(args: argparse.Namespace) -> list[argparse.Namespace]:
-    """One argument set per motion: its output file, or its golden set and report directory."""
+def job_arguments(motions: list[str], *, output: str | None = None, kind: str | None = None,
+                  golden: str | None = None, report: str | None = None) -> list[Job]:
+    """One job per motion: with ``output`` (a render), the file of ``kind`` it writes in that directory;
+    else (a check) its golden set and report directory in ``golden`` and ``report``."""
     jobs = []
-    if args.command == "render":
-        from preview.output.registry import output_kind
-
-        kind = "sheet" if args.sheet is not None else output_kind("batch", args.format or "gif")
-        prepare_output_directory(args.output)
-        outputs = batch_outputs(args.motions, args.output, kind)
-        for motion, output in zip(args.motions, outputs):
-            job = argparse.Namespace(**vars(args))
-            job.motion, job.output, job.quiet = motion, output, True
-            job.format = None if kind == "sheet" else kind
-            jobs.append(job)
+    if output is not None:
+        prepare_output_directory(output)
+        outputs = batch_outputs(motions, output, kind)
+        for motion, path in zip(motions, outputs):
+            jobs.append(Job(motion, output=path))
         return jobs
-    for motion, stem in zip(args.motions, _stems(args.motions)):
-        job = argparse.Namespace(**vars(args))
-        job.motion, job.quiet = motion, True              # no progress bar per motion in a batch
-        job.golden = os.path.join(args.golden, stem)
-        job.report = os.path.join(args.report, stem)
-        jobs.append(job)
+    for motion, stem in zip(motions, _stems(motions)):
+        jobs.append(Job(motion, golden=os.path.join(golden, stem), report=os.path.join(report, stem)))
     return jobs

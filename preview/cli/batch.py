@@ -10,26 +10,40 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import replace
 
-from preview.batch.jobs import JobResult, job_arguments, run_job
+from preview.batch.jobs import Job, JobResult, job_arguments, run_job
 from preview.checks.verdict import ERROR, FAIL, OK
 from preview.cli.common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
 from preview.cli.parser import refuse_picture_options
 from preview.errors import UsageError
 
 
-def batch_jobs(args: argparse.Namespace, work) -> list[argparse.Namespace]:
+def batch_jobs(args: argparse.Namespace, work, task=None) -> list[Job]:
     """:func:`preview.batch.jobs.job_arguments`, each job told what to do: ``work``, a module-level function
-    of one job's arguments returning its :class:`JobResult` (a worker process finds it by name)."""
-    jobs = job_arguments(args)
-    for job in jobs:
-        job.work = work
-    return jobs
+    of the job returning its :class:`JobResult` (a worker process finds it by name), from ``task(job)``;
+    by default a copy of ``args`` for the job's motion and its output, or its golden set and report."""
+    if args.command == "render":
+        from preview.output.registry import output_kind
+
+        kind = "sheet" if args.sheet is not None else output_kind("batch", args.format or "gif")
+        jobs = job_arguments(args.motions, output=args.output, kind=kind)
+        if task is None:
+            def task(job):
+                return argparse.Namespace(**{**vars(args), "motion": job.motion, "output": job.output,
+                                             "quiet": True, "format": None if kind == "sheet" else kind})
+    else:
+        jobs = job_arguments(args.motions, golden=args.golden, report=args.report)
+        if task is None:
+            def task(job):            # no progress bar per motion in a batch
+                return argparse.Namespace(**{**vars(args), "motion": job.motion, "golden": job.golden,
+                                             "report": job.report, "quiet": True})
+    return [replace(job, work=work, task=task(job)) for job in jobs]
 
 
-def run_batch(args: argparse.Namespace, work) -> int:
+def run_batch(args: argparse.Namespace, work, task=None) -> int:
     """Run ``render`` or ``check`` (``args.command``) for every motion of ``args.motions``, each by ``work``
-    (see :func:`batch_jobs`).
+    from ``task(job)`` (see :func:`batch_jobs`).
 
     Checks what all jobs share first (the skeleton, the picture options, the
     output directory), so that a mistake there is one error, not one per
@@ -42,7 +56,7 @@ def run_batch(args: argparse.Namespace, work) -> int:
     render_options(args)                                       # a bad --size fails once, here
     load_drawn(args)                                           # so does a bad skeleton or model
     made = args.command == "render" and not os.path.isdir(args.output)
-    jobs = batch_jobs(args, work)
+    jobs = batch_jobs(args, work, task)
     if getattr(args, "shard", None):
         from preview.batch.shard import shard_jobs
 
@@ -62,7 +76,7 @@ def _remove_if_empty(directory: str) -> None:
         pass   # not empty, or already gone
 
 
-def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
+def _run_jobs(args: argparse.Namespace, jobs: list[Job]) -> int:
     results: list[JobResult] = []
     if args.jobs == 1 or not jobs:
         for job in jobs:

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from preview.batch.jobs import JobResult
+from preview.batch.jobs import Job, JobResult
 from preview.checks.verdict import FAIL, OK
 from preview.cli.common import (
     EXIT_MISMATCH,
@@ -298,9 +298,10 @@ def cmd_check(args) -> int:
     return EXIT_OK if passed else EXIT_MISMATCH
 
 
-def check_job(args) -> JobResult:
-    """A batch's ``check`` (or ``check --update``) of one motion (preview.cli.batch); its warnings name
-    the motion."""
-    with printing_warnings(args.motion):
+def check_job(job: Job) -> JobResult:
+    """A batch's ``check`` (or ``check --update``) of one motion (preview.cli.batch): ``job.task``, the
+    command's arguments for that motion, its golden set and report; its warnings name the motion."""
+    args = job.task
+    with printing_warnings(job.motion):
         passed, _, summary = check_file(args)
-    return JobResult(args.motion, OK if passed else FAIL, summary, golden=args.golden)
+    return JobResult(job.motion, OK if passed else FAIL, summary, golden=args.golden)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import sys
 
-from preview.batch.jobs import JobResult
+from preview.batch.jobs import Job, JobResult
 from preview.checks.verdict import OK
 from preview.cli.common import (
     EXIT_OK,
@@ -192,7 +192,8 @@ def cmd_render(args) -> int:
     return EXIT_OK
 
 
-def render_job(args) -> JobResult:
-    """A batch's ``render`` of one motion (preview.cli.batch); its warnings name the motion."""
-    with printing_warnings(args.motion):
-        return JobResult(args.motion, OK, render_file(args))
+def render_job(job: Job) -> JobResult:
+    """A batch's ``render`` of one motion (preview.cli.batch): ``job.task``, the command's arguments for
+    that motion and its output; its warnings name the motion."""
+    with printing_warnings(job.motion):
+        return JobResult(job.motion, OK, render_file(job.task))
