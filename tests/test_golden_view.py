@@ -225,7 +225,7 @@ def test_check_shows_a_progress_bar_on_a_terminal_and_none_under_q(tmp_path, qui
 
 
 def test_more_joints_than_golden_json_keeps_are_left_out_with_a_warning(tmp_path, monkeypatch):
-    import preview.cli.commands.check as check
+    import preview.checks.check as check
 
     monkeypatch.setattr(check, "MAX_RECORDED_JOINTS", 50)              # 2 frames of 29 bones are 58
     golden = tmp_path / "golden"

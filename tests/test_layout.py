@@ -111,9 +111,9 @@ def test_imports_form_a_dag():
 
 
 def test_no_library_module_imports_the_command_line():
-    """Only the two entry points (``python -m preview`` and the pytest plugin) reach into preview.cli."""
+    """Only the entry point ``python -m preview`` reaches into preview.cli (the pytest plugin calls the library)."""
     library = {a for a, b in package_edges() if b.startswith("preview.cli") and not a.startswith("preview.cli")}
-    assert library <= {"preview.__main__", "preview.checks.pytest_plugin"}, library
+    assert library <= {"preview.__main__"}, library
 
 
 def test_the_command_line_is_found_as_python_resolves_it():
@@ -199,9 +199,6 @@ TOP_MODULES = {"preview", "preview.__main__", "preview.errors", "preview.log", "
 
 MAX_MODULE_LINES = 450
 
-#: Modules still reaching up a layer, each until its change lands: the pytest plugin builds argv
-#: for the command line instead of calling the check as a library function.
-UPWARD_FOR_NOW = {"preview.checks.pytest_plugin"}
 
 
 def package_of(module: str) -> str:
@@ -218,7 +215,7 @@ def test_every_package_has_a_layer_and_imports_only_its_own_or_lower_ones():
     packages = {package_of(name) for name in modules()}
     assert packages - set(LAYER) == set(), f"packages without a layer in LAYERS: {packages - set(LAYER)}"
     upward = sorted((a, b) for a, b in package_edges()
-                    if LAYER[package_of(b)] > LAYER[package_of(a)] and a not in UPWARD_FOR_NOW)
+                    if LAYER[package_of(b)] > LAYER[package_of(a)])
     assert not upward, "imports up the layers:\n" + "\n".join(f"    {a} → {b}" for a, b in upward)
 
 

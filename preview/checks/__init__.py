@@ -1,5 +1,7 @@
 """Pictures against golden sets: the check, its findings and its reports.
 
+    check.py     CheckRequest ──check──▶ CheckResult: one motion against its golden set, or the set written
+    draw.py      a request's motion, skeleton or model ──check_frames──▶ the pictures a check compares
     golden.py    golden set (PNGs + golden.json) ──load_meta, iter_frames──▶ options, view, frames; save_golden
     compare.py   expected, actual ──compare_sequences──▶ Comparison (diff pictures, boxes)
     findings.py  recorded and fitted views, golden and actual joints ──▶ what changed, in words

@@ -1,12 +1,13 @@
 """A pytest plugin: golden-image checks of motions as ordinary tests (entry point ``pytest11``).
 
-    test ──mot_golden("walk.mot", skeleton="bones.json")──▶ `mot-preview check` against <golden dir>/<name>/
+    test ──mot_golden("walk.mot", skeleton="bones.json")──▶ preview.checks.check.check against <golden dir>/<name>/
          ──mismatch──▶ the test fails; its report lies under <results dir>/<test>/, a page for all in index.html
 
-The fixture runs exactly what ``mot-preview check`` runs (the same parser,
-the same :func:`preview.cli.commands.check.check_file`), so a golden set written by
-``pytest --mot-update`` and one written by ``mot-preview check --update``
-are the same thing, and each can check the other's.
+The fixture makes a :class:`~preview.checks.check.CheckRequest` of its
+keywords and calls :func:`~preview.checks.check.check`, what ``mot-preview
+check`` calls too, so a golden set written by ``pytest --mot-update`` and
+one written by ``mot-preview check --update`` are the same thing, and each
+can check the other's.
 
 Options (command line, or the ini file):
 
@@ -18,8 +19,8 @@ Options (command line, or the ini file):
 - ``--mot-update``: write the golden sets instead of checking them (those tests pass).
 
 Ini paths are relative to the ini file's directory, command-line ones to the
-current directory; the motion and skeleton paths a test gives are relative to
-the test file.
+current directory; the motion, skeleton and index map paths a test gives
+are relative to the test file.
 """
 
 from __future__ import annotations
@@ -30,9 +31,14 @@ import re
 import pytest
 
 _RUN = pytest.StashKey[dict]()
+#: The picture options, as ``mot-preview check`` names them.
 PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "backend")
+#: The keywords that are fields of CheckRequest of the same name (and options of ``mot-preview check``).
+REQUEST_KEYS = ("frames", "tolerance", "max_share", "min_ssim", "index_map")
 #: Every keyword ``mot_golden`` takes besides the motion and ``skeleton``.
 KEYWORDS = ("name", "frames", *PICTURE_KEYS, "tolerance", "max_share", "min_ssim", "index_map")
+#: Keywords that are paths, relative to the test file.
+PATH_KEYS = ("skeleton", "index_map")
 
 
 def _check_keywords(options: dict) -> None:
@@ -77,37 +83,61 @@ def _slug(nodeid: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", nodeid).strip("_")[:150]
 
 
-def _argv(motion: str, skeleton: str, golden: str, report: str, update: bool, options: dict) -> list[str]:
-    argv = ["check", motion, "--skeleton", skeleton, "--golden", golden, "--report", report]
-    if options.get("index_map"):
-        argv += ["--index-map", options["index_map"]]
-    for key in ("tolerance", "max_share", "min_ssim"):
-        if options.get(key) is not None:
-            argv += [f"--{key.replace('_', '-')}", str(options[key])]
-    if update:
-        argv.append("--update")
-        if options.get("frames") is not None:
-            argv += ["--frames", ",".join(f"{float(t):g}" for t in options["frames"])]
-        for key in PICTURE_KEYS:
-            value = options.get(key)
-            if value is None or value is False:
-                continue
-            flag = f"--{key.replace('_', '-')}"
-            argv += [flag] if value is True else [flag, str(value)]
-    return argv
+def _size(value) -> tuple[int, int]:
+    """``size=``: ``"WxH"`` or ``(W, H)``, checked against the renderer's limits."""
+    from preview.errors import PreviewError
+    from preview.view.options import check_size
+
+    given = value
+    if isinstance(value, str):
+        try:
+            value = tuple(int(v) for v in value.lower().replace("×", "x").split("x"))
+        except ValueError:
+            raise ValueError(f"mot_golden(size={given!r}): expected 'WIDTHxHEIGHT', e.g. '480x480'") from None
+    try:
+        return check_size(value)
+    except PreviewError as exc:
+        raise ValueError(f"mot_golden(size={given!r}): {exc.message}") from None
 
 
-def _stale_settings(args, golden: str, frames) -> str | None:
-    """What the test asks for that its golden set was not made with, in words; None when they agree."""
-    from preview.checks.golden import load_meta, options_from_settings
-    from preview.cli.common import render_options
+def _picture(options: dict):
+    """The RenderOptions of the picture keywords; without ``azimuth``, a model is seen from its
+    three-quarter view, as ``mot-preview check --update`` sees it."""
+    from preview.errors import RenderError
+    from preview.view.options import RenderOptions, default_azimuth
 
-    meta = load_meta(golden)
-    wanted, made = render_options(args), options_from_settings(meta["render"])
-    differ = [k for k in wanted.__dataclass_fields__ if getattr(wanted, k) != getattr(made, k)]
-    if frames is not None and [float(t) for t in frames] != [float(e["time"]) for e in meta["frames"]]:
-        differ.append("frames")
-    return ", ".join(differ) or None
+    given = {key: options[key] for key in PICTURE_KEYS if options.get(key) is not None}
+    picture = {"azimuth": default_azimuth(bool(options.get("model")))}
+    picture.update({key: given[key] for key in ("azimuth", "elevation", "distance", "zoom", "follow", "backend")
+                    if key in given})
+    if "size" in given:
+        picture["size"] = _size(given["size"])
+    if given.get("no_ground"):
+        picture["ground"] = False
+    if given.get("no_antialias"):
+        picture["antialias"] = "none"
+    if "fps" in given:
+        picture["frame_rate"] = given["fps"]
+    try:
+        return RenderOptions(**picture)
+    except RenderError as exc:
+        key = "fps" if exc.where == "frame_rate" else exc.where
+        raise ValueError(f"mot_golden({key}={given.get(key)!r}): {exc.message}") from None
+
+
+def _request(motion: str, golden: str, report: str, update: bool, options: dict):
+    """The CheckRequest of one ``mot_golden`` call (its paths already made relative to the test file)."""
+    from preview.checks.check import CheckRequest
+    from preview.errors import PreviewError
+
+    fields = {key: options[key] for key in REQUEST_KEYS if options.get(key) is not None}
+    if "frames" in fields:
+        fields["frames"] = tuple(fields["frames"])
+    try:
+        return CheckRequest(motion, golden, skeleton=options.get("skeleton"), report=report, update=update,
+                            options=_picture(options), **fields)
+    except PreviewError as exc:
+        raise ValueError(f"mot_golden(): {exc.message}") from None
 
 
 @pytest.fixture
@@ -119,73 +149,66 @@ def mot_golden(request):
     ``size`` ("WxH"), ``azimuth``, ``elevation``, ``distance``, ``zoom``,
     ``follow``, ``no_ground``, ``backend``, and the limits ``tolerance``,
     ``max_share``, ``min_ssim``, ``index_map``; any other is a TypeError that
-    names the keyword meant. The picture options and frames are what
-    ``--mot-update`` writes; a check fails when they no longer match the
-    golden set's. Returns the verdict (``3/3 frames within tolerance``); a
-    failure's first line is the motion as given and the verdict.
+    names the keyword meant, a value out of range a ValueError. The picture
+    options and frames are what ``--mot-update`` writes; a check fails when
+    they no longer match the golden set's. Returns the verdict (``3/3 frames
+    within tolerance``); a failure's first line is the motion as given and the verdict.
     """
+    from preview.checks.check import StaleGoldenError, check
     from preview.checks.report import motion_entry, write_single_report
     from preview.checks.verdict import FAIL, OK
-    from preview.cli.commands.check import check_file
-    from preview.cli.parser import build_parser
     from preview.errors import PreviewError
 
     run = request.config.stash[_RUN]
     here = str(request.path.parent)
     used = set()
 
-    def check(motion, *, skeleton, name=None, **options):
+    def check_motion(motion, *, skeleton, name=None, **options):
         from pathlib import Path
 
         _check_keywords(options)
         given = os.fspath(motion)
         motion = os.path.join(here, given)
-        skeleton = os.path.join(here, os.fspath(skeleton))
-        if options.get("index_map"):
-            options["index_map"] = os.path.join(here, os.fspath(options["index_map"]))
+        options["skeleton"] = skeleton
+        for key in PATH_KEYS:
+            if options.get(key):
+                options[key] = os.path.join(here, os.fspath(options[key]))
         name = name or Path(motion).stem
         if name in used:
             raise ValueError(f"mot_golden: {name!r} is checked twice in one test; give each check its own name=")
         used.add(name)
         golden = os.path.join(run["golden"], name)
         report = os.path.join(run["results"], _slug(request.node.nodeid), name)
-        argv = _argv(motion, skeleton, golden, report, run["update"], options)
-        args = build_parser().parse_args(argv)
-        args.argv, args.motion = argv, motion
+        checking = _request(motion, golden, report, run["update"], options)
         problem = None
         try:
-            if not run["update"]:
-                stale = _stale_settings(build_parser().parse_args(_argv(motion, skeleton, golden, report, True,
-                                                                        options)), golden, options.get("frames"))
-                if stale:
-                    problem = (f"{motion}: the golden set {golden} was made with other settings ({stale}); "
-                               "run pytest --mot-update to rewrite it")
-            if not problem:
-                passed, lines, summary = check_file(args)
+            result = check(checking)
+        except StaleGoldenError as exc:
+            problem = f"{exc}; run pytest --mot-update to rewrite it"
         except PreviewError as exc:
             problem = f"{exc}" + ("" if run["update"] else " (pytest --mot-update writes the golden set)")
         if problem:
             pytest.fail(problem, pytrace=False)
         if run["update"]:
-            run["updated"].append(golden)
-            return summary
-        if passed:   # a passing test keeps no report; one from an earlier failing run would mislead
+            run["updated"].append(result.golden)
+            return result.summary
+        if result.passed:   # a passing test keeps no report; one from an earlier failing run would mislead
             for stale in ("index.html", "report.json"):
                 if os.path.isfile(os.path.join(report, stale)):
                     os.unlink(os.path.join(report, stale))
         else:
-            write_single_report(motion, passed, summary, report_dir=report, golden=args.golden)
-        entry = motion_entry(motion, OK if passed else FAIL, summary, report, ".", golden)
+            write_single_report(motion, result.passed, result.summary, report_dir=report, golden=result.golden)
+        entry = motion_entry(motion, OK if result.passed else FAIL, result.summary, report, ".", result.golden)
         run["entries"].append({**entry, "dir": os.path.relpath(report, run["results"]),
                                "motion": f"{request.node.nodeid}: {os.path.relpath(motion)}"})
-        if not passed:
+        if not result.passed:
             # The first line is what `pytest -ra` shows: the motion as the test names it, then the verdict.
-            lines = [line.replace(motion, given, 1) for line in lines]
-            verdict = f"MISMATCH {given}: {summary.split('; report in ')[0]}"
+            lines = [line.replace(motion, given, 1) for line in result.lines]
+            verdict = f"MISMATCH {given}: {result.summary.split('; report in ')[0]}"
             pytest.fail("\n".join([verdict, *lines, f"report: {os.path.join(report, 'index.html')}"]), pytrace=False)
-        return summary
+        return result.summary
 
-    return check
+    return check_motion
 
 
 def pytest_sessionfinish(session):

@@ -21,8 +21,8 @@ from preview.errors import UsageError
 
 def batch_jobs(args: argparse.Namespace, work, task=None) -> list[Job]:
     """:func:`preview.batch.jobs.job_arguments`, each job told what to do: ``work``, a module-level function
-    of the job returning its :class:`JobResult` (a worker process finds it by name), from ``task(job)``;
-    by default a copy of ``args`` for the job's motion and its output, or its golden set and report."""
+    of the job returning its :class:`JobResult` (a worker process finds it by name), from ``task(job)``
+    (a check's CheckRequest); a render's task is a copy of ``args`` for its motion and output."""
     if args.command == "render":
         from preview.output.registry import output_kind
 
@@ -34,10 +34,6 @@ def batch_jobs(args: argparse.Namespace, work, task=None) -> list[Job]:
                                              "quiet": True, "format": None if kind == "sheet" else kind})
     else:
         jobs = job_arguments(args.motions, golden=args.golden, report=args.report)
-        if task is None:
-            def task(job):            # no progress bar per motion in a batch
-                return argparse.Namespace(**{**vars(args), "motion": job.motion, "golden": job.golden,
-                                             "report": job.report, "quiet": True})
     return [replace(job, work=work, task=task(job)) for job in jobs]
 
 
