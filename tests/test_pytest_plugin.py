@@ -1,4 +1,5 @@
-"""The pytest plugin: the README's example test passes, fails after the motion changes, passes after --mot-update."""
+"""The pytest plugin: the README's example test passes, fails after the motion changes, passes after --mot-update;
+every option of check is a keyword."""
 
 from __future__ import annotations
 
@@ -117,3 +118,59 @@ def test_a_misspelt_keyword_fails_naming_the_one_meant(pytester):
     result.assert_outcomes(failed=1)
     result.stdout.fnmatch_lines(["*unexpected keyword argument 'azimut'; did you mean 'azimuth'?*"])
     assert not (pytester.path / "g").exists()
+
+
+def wolf_files(pytester, *motions: str) -> None:
+    for motion in motions:
+        shutil.copy(ROOT / f"assets/motions/wolf_{motion}.mot", pytester.path / f"{motion}.mot")
+    shutil.copy(ROOT / "assets/skeletons/wolf.json", pytester.path / "wolf.json")
+
+
+def test_the_plugin_takes_every_option_of_check_about_one_motion():
+    from preview.checks.check import CheckRequest
+    from preview.checks.pytest_plugin import KEYWORDS, PICTURE_KEYS, REQUEST_KEYS
+    from preview.cli.parser import SUBCOMMANDS, build_parser
+
+    build_parser()
+    options = {a.dest for a in SUBCOMMANDS["check"]._actions if a.option_strings and a.dest != "help"}
+    # the session's: where the sets and reports go, --mot-update; and what only a command line does
+    session = {"golden", "report", "update", "accept_failing", "junit", "jobs", "shard", "quiet"}
+    assert options - session == set(KEYWORDS) - {"name"} | {"skeleton"}
+    fields = set(CheckRequest.__dataclass_fields__)
+    assert set(REQUEST_KEYS) <= fields and not set(PICTURE_KEYS) & fields
+
+
+@pytest.mark.slow
+def test_the_frames_start_end_and_speed_keywords_are_recorded_and_checked(pytester, monkeypatch):
+    wolf_files(pytester, "idle")
+    pytester.makepyfile(test_idle="""
+        import os
+
+        def test_idle(mot_golden):
+            mot_golden("idle.mot", skeleton="wolf.json", size="32x32", start=2, end=float(os.environ["END"]),
+                       speed=4, no_antialias=True)
+    """)
+    monkeypatch.setenv("END", "10")
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(passed=1)
+    meta = json.loads((pytester.path / "g" / "idle" / "golden.json").read_text())
+    assert [f["time"] for f in meta["frames"]] == [2, 6, 10] and meta["render"]["antialias"] == "none"
+    pytester.runpytest("--mot-golden-dir", "g").assert_outcomes(passed=1)
+    monkeypatch.setenv("END", "14")
+    result = pytester.runpytest("--mot-golden-dir", "g")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*made with other settings (frames)*--mot-update*"])
+
+
+@pytest.mark.slow
+def test_a_game_model_is_checked_by_its_keywords_as_check_draws_it(pytester):
+    shutil.copy(ROOT / "assets/game/creature.dat", pytester.path / "creature.dat")
+    pytester.makepyfile(test_creature="""
+        def test_creature(mot_golden):
+            mot_golden("creature.dat:0001.mot", model="creature.dat:0000.md", bones=True, frames=[0, 5],
+                       size="32x32", name="creature")
+    """)
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(passed=1)
+    meta = json.loads((pytester.path / "g" / "creature" / "golden.json").read_text())
+    assert meta["model"] == {"file": "creature.dat:0000.md", "entry": None, "bones": True}
+    assert meta["render"]["azimuth"] == 45.0                          # a model's three-quarter view, as check's
+    pytester.runpytest("--mot-golden-dir", "g").assert_outcomes(passed=1)

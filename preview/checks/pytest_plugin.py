@@ -19,8 +19,8 @@ Options (command line, or the ini file):
 - ``--mot-update``: write the golden sets instead of checking them (those tests pass).
 
 Ini paths are relative to the ini file's directory, command-line ones to the
-current directory; the motion, skeleton and index map paths a test gives
-are relative to the test file.
+current directory; the motion, skeleton, model and index map paths a test
+gives are relative to the test file.
 """
 
 from __future__ import annotations
@@ -31,14 +31,18 @@ import re
 import pytest
 
 _RUN = pytest.StashKey[dict]()
-#: The picture options, as ``mot-preview check`` names them.
-PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "backend")
+#: The picture options, as ``mot-preview check`` names them (``fps``: ``--fps``, RenderOptions.frame_rate).
+PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "no_antialias", "backend",
+                "fps")
 #: The keywords that are fields of CheckRequest of the same name (and options of ``mot-preview check``).
-REQUEST_KEYS = ("frames", "tolerance", "max_share", "min_ssim", "index_map")
-#: Every keyword ``mot_golden`` takes besides the motion and ``skeleton``.
-KEYWORDS = ("name", "frames", *PICTURE_KEYS, "tolerance", "max_share", "min_ssim", "index_map")
+REQUEST_KEYS = ("model", "bones", "entry", "index_map", "skin", "root", "up", "scale", "any_magic", "strict", "game",
+                "bvh_positions", "frames", "start", "end", "speed", "tolerance", "max_share", "min_ssim", "refit",
+                "golden_per_renderer")
+#: Every keyword ``mot_golden`` takes besides the motion and ``skeleton``: each option of ``mot-preview check``
+#: about one motion (the golden set, the report and --update are the session's, see the options above).
+KEYWORDS = ("name", *PICTURE_KEYS, *REQUEST_KEYS)
 #: Keywords that are paths, relative to the test file.
-PATH_KEYS = ("skeleton", "index_map")
+PATH_KEYS = ("skeleton", "model", "index_map")
 
 
 def _check_keywords(options: dict) -> None:
@@ -144,15 +148,17 @@ def _request(motion: str, golden: str, report: str, update: bool, options: dict)
 def mot_golden(request):
     """Check a motion against its golden set: ``mot_golden("walk.mot", skeleton="bones.json", …)``.
 
-    Keywords: ``name`` (the golden set's folder, default the motion's stem),
-    ``frames`` (motion frames, default every frame), the picture options
-    ``size`` ("WxH"), ``azimuth``, ``elevation``, ``distance``, ``zoom``,
-    ``follow``, ``no_ground``, ``backend``, and the limits ``tolerance``,
-    ``max_share``, ``min_ssim``, ``index_map``; any other is a TypeError that
-    names the keyword meant, a value out of range a ValueError. The picture
-    options and frames are what ``--mot-update`` writes; a check fails when
-    they no longer match the golden set's. Returns the verdict (``3/3 frames
-    within tolerance``); a failure's first line is the motion as given and the verdict.
+    Keywords, each an option of ``mot-preview check`` (``no_ground`` is ``--no-ground``): ``name``
+    (the golden set's folder, default the motion's stem); what is drawn: ``skeleton``, ``model``,
+    ``bones``, ``entry``, ``index_map``, ``skin``, ``root``, ``up``, ``scale``; how the motion is
+    read: ``any_magic``, ``strict``, ``game``, ``bvh_positions``; the picture: ``size`` ("WxH"),
+    ``azimuth``, ``elevation``, ``distance``, ``zoom``, ``follow``, ``no_ground``,
+    ``no_antialias``, ``backend``, ``fps``, and the motion frames: ``frames``, else ``start``,
+    ``end``, ``speed``; the limits ``tolerance``, ``max_share``, ``min_ssim``; ``refit``,
+    ``golden_per_renderer``. Any other is a TypeError that names the keyword meant, a value out of
+    range a ValueError. The picture and frames are what ``--mot-update`` writes; a check fails when
+    they no longer match the golden set's. Returns the verdict (``3/3 frames within tolerance``); a
+    failure's first line is the motion as given and the verdict.
     """
     from preview.checks.check import StaleGoldenError, check
     from preview.checks.report import motion_entry, write_single_report
@@ -163,7 +169,7 @@ def mot_golden(request):
     here = str(request.path.parent)
     used = set()
 
-    def check_motion(motion, *, skeleton, name=None, **options):
+    def check_motion(motion, *, skeleton=None, name=None, **options):
         from pathlib import Path
 
         _check_keywords(options)
