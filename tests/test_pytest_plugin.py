@@ -1,5 +1,5 @@
-"""The pytest plugin: the README's example test passes, fails after the motion changes, passes after --mot-update;
-every option of check is a keyword."""
+"""The pytest plugin: the README's example test is skipped under --mot-update, then passes, fails after the motion
+changes and passes again once updated; every option of check is a keyword."""
 
 from __future__ import annotations
 
@@ -63,7 +63,7 @@ def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pyte
     missing.assert_outcomes(failed=1)
     missing.stdout.fnmatch_lines(["*no golden set*--mot-update*"])
 
-    pytester.runpytest("--mot-update").assert_outcomes(passed=1)
+    pytester.runpytest("--mot-update").assert_outcomes(skipped=1)
     meta = json.loads((golden / "golden.json").read_text())
     assert [f["time"] for f in meta["frames"]] == [0, 10, 20] and meta["render"]["size"] == [96, 96]
     pytester.runpytest().assert_outcomes(passed=1)
@@ -82,7 +82,7 @@ def test_readme_example_passes_fails_after_a_change_and_passes_after_update(pyte
     assert (report / "index.html").is_file() and list(report.glob("frame_*_actual.png"))
     assert "FAIL" in (results / "index.html").read_text()
 
-    pytester.runpytest("--mot-update").assert_outcomes(passed=1)
+    pytester.runpytest("--mot-update").assert_outcomes(skipped=1)
     passed = pytester.runpytest()
     passed.assert_outcomes(passed=1)
     assert not (report / "index.html").exists()     # the earlier failure's page is gone
@@ -98,7 +98,7 @@ def test_a_test_asking_for_other_settings_than_its_golden_set_fails(pytester, mo
         def test_idle(mot_golden):
             mot_golden("idle.mot", skeleton="wolf.json", frames=[0], size=SIZE)
     """)
-    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(passed=1)
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(skipped=1)
     assert (pytester.path / "g" / "idle" / "golden.json").is_file()
     pytester.runpytest("--mot-golden-dir", "g").assert_outcomes(passed=1)
     monkeypatch.setenv("SIZE", "40x32")
@@ -126,6 +126,26 @@ def wolf_files(pytester, *motions: str) -> None:
     shutil.copy(ROOT / "assets/skeletons/wolf.json", pytester.path / "wolf.json")
 
 
+@pytest.mark.slow
+def test_mot_update_skips_the_tests_it_wrote_sets_for_naming_them(pytester):
+    wolf_files(pytester, "idle", "alert")
+    pytester.makepyfile(test_wolf="""
+        def test_both(mot_golden):
+            mot_golden("idle.mot", skeleton="wolf.json", frames=[0], size="32x32")
+            mot_golden("alert.mot", skeleton="wolf.json", frames=[0], size="32x32")
+
+        def test_wrong_after_writing(mot_golden):
+            mot_golden("idle.mot", skeleton="wolf.json", frames=[0], size="32x32", name="again")
+            assert False, "the test's own assertion"
+    """)
+    updated = pytester.runpytest("--mot-update", "--mot-golden-dir", "g", "-rs")
+    updated.assert_outcomes(skipped=1, failed=1)        # the failing test still fails
+    updated.stdout.fnmatch_lines(["SKIPPED [[]1[]] *: updated golden set */g/idle: 1 frames; "
+                                  "updated golden set */g/alert: 1 frames"])
+    assert {p.name for p in (pytester.path / "g").iterdir()} == {"idle", "alert", "again"}   # every set was written
+    pytester.runpytest("--mot-golden-dir", "g", "-k", "both").assert_outcomes(passed=1)
+
+
 def test_the_plugin_takes_every_option_of_check_about_one_motion():
     from preview.checks.check import CheckRequest
     from preview.checks.pytest_plugin import KEYWORDS, PICTURE_KEYS, REQUEST_KEYS
@@ -151,7 +171,7 @@ def test_the_frames_start_end_and_speed_keywords_are_recorded_and_checked(pytest
                        speed=4, no_antialias=True)
     """)
     monkeypatch.setenv("END", "10")
-    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(passed=1)
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(skipped=1)
     meta = json.loads((pytester.path / "g" / "idle" / "golden.json").read_text())
     assert [f["time"] for f in meta["frames"]] == [2, 6, 10] and meta["render"]["antialias"] == "none"
     pytester.runpytest("--mot-golden-dir", "g").assert_outcomes(passed=1)
@@ -169,7 +189,7 @@ def test_a_game_model_is_checked_by_its_keywords_as_check_draws_it(pytester):
             mot_golden("creature.dat:0001.mot", model="creature.dat:0000.md", bones=True, frames=[0, 5],
                        size="32x32", name="creature")
     """)
-    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(passed=1)
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(skipped=1)
     meta = json.loads((pytester.path / "g" / "creature" / "golden.json").read_text())
     assert meta["model"] == {"file": "creature.dat:0000.md", "entry": None, "bones": True}
     assert meta["render"]["azimuth"] == 45.0                          # a model's three-quarter view, as check's

@@ -16,7 +16,8 @@ Options (command line, or the ini file):
 - ``--mot-results-dir DIR`` / ini ``mot_results_dir`` (default ``mot-results``):
   each failing test's report in a folder named after the test, and
   ``index.html`` for the whole run;
-- ``--mot-update``: write the golden sets instead of checking them (those tests pass).
+- ``--mot-update``: write the golden sets instead of checking them; a test
+  that wrote one is skipped, the reason naming the set (as pytest-mpl does).
 
 Ini paths are relative to the ini file's directory, command-line ones to the
 current directory; the motion, skeleton, model and index map paths a test
@@ -31,6 +32,8 @@ import re
 import pytest
 
 _RUN = pytest.StashKey[dict]()
+#: What ``--mot-update`` wrote in a test: the lines saying so, the reason it is skipped with.
+_WROTE = pytest.StashKey[list]()
 #: The picture options, as ``mot-preview check`` names them (``fps``: ``--fps``, RenderOptions.frame_rate).
 PICTURE_KEYS = ("size", "azimuth", "elevation", "distance", "zoom", "follow", "no_ground", "no_antialias", "backend",
                 "fps")
@@ -197,6 +200,7 @@ def mot_golden(request):
             pytest.fail(problem, pytrace=False)
         if run["update"]:
             run["updated"].append(result.golden)
+            request.node.stash.setdefault(_WROTE, []).append(result.summary)
             return result.summary
         if result.passed:   # a passing test keeps no report; one from an earlier failing run would mislead
             for stale in ("index.html", "report.json"):
@@ -215,6 +219,18 @@ def mot_golden(request):
         return result.summary
 
     return check_motion
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_call(item):
+    """A test that wrote golden sets (``--mot-update``) is skipped once it has run, as pytest-mpl skips
+    the tests whose baseline images it generated: it checked nothing. A test that failed anyway fails."""
+    result = yield
+    wrote = item.stash.get(_WROTE, None)
+    if wrote:
+        del item.stash[_WROTE]
+        pytest.skip("; ".join(wrote))
+    return result
 
 
 def pytest_sessionfinish(session):
