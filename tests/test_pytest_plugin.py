@@ -1,5 +1,5 @@
 """The pytest plugin: the README's example test is skipped under --mot-update, then passes, fails after the motion
-changes and passes again once updated; every option of check is a keyword."""
+changes and passes again once updated; every option of check is a keyword; unused golden sets are named."""
 
 from __future__ import annotations
 
@@ -144,6 +144,36 @@ def test_mot_update_skips_the_tests_it_wrote_sets_for_naming_them(pytester):
                                   "updated golden set */g/alert: 1 frames"])
     assert {p.name for p in (pytester.path / "g").iterdir()} == {"idle", "alert", "again"}   # every set was written
     pytester.runpytest("--mot-golden-dir", "g", "-k", "both").assert_outcomes(passed=1)
+
+
+@pytest.mark.slow
+def test_golden_sets_no_test_used_are_named_after_a_whole_run(pytester, monkeypatch):
+    wolf_files(pytester, "idle", "alert")
+    pytester.makepyfile(test_wolf="""
+        import os
+
+        def test_idle(mot_golden):
+            mot_golden("idle.mot", skeleton="wolf.json", frames=[0], size="32x32")
+
+        def test_alert(mot_golden):
+            if not os.environ.get("ALERT_GONE"):
+                mot_golden("alert.mot", skeleton="wolf.json", frames=[0], size="32x32")
+    """)
+    pytester.runpytest("--mot-update", "--mot-golden-dir", "g").assert_outcomes(skipped=2)
+    (pytester.path / "g" / "notes").mkdir()                          # no golden.json: not a set
+    whole = pytester.runpytest("--mot-golden-dir", "g")
+    whole.assert_outcomes(passed=2)
+    assert "no test used" not in whole.stdout.str()
+
+    monkeypatch.setenv("ALERT_GONE", "1")
+    unused = pytester.runpytest("--mot-golden-dir", "g")
+    unused.assert_outcomes(passed=2)                                 # a warning, not a failure
+    assert unused.ret == 0
+    said = [line for line in unused.stdout.lines if "no test used" in line]
+    assert said == [f"mot-preview: warning: no test used the golden set {pytester.path / 'g' / 'alert'}"]
+    selected = pytester.runpytest("--mot-golden-dir", "g", "-k", "idle")      # a selection cannot tell
+    selected.assert_outcomes(passed=1)
+    assert "no test used" not in selected.stdout.str()
 
 
 def test_the_plugin_takes_every_option_of_check_about_one_motion():

@@ -19,6 +19,10 @@ Options (command line, or the ini file):
 - ``--mot-update``: write the golden sets instead of checking them; a test
   that wrote one is skipped, the reason naming the set (as pytest-mpl does).
 
+After a whole run (no test deselected, none left out by ``-x``), the golden
+sets in the golden directory that no test used are named in the terminal
+summary, one warning line each.
+
 Ini paths are relative to the ini file's directory, command-line ones to the
 current directory; the motion, skeleton, model and index map paths a test
 gives are relative to the test file.
@@ -82,7 +86,8 @@ def _directory(config, option: str, ini: str) -> str:
 def pytest_configure(config):
     config.stash[_RUN] = {"golden": _directory(config, "--mot-golden-dir", "mot_golden_dir"),
                           "results": _directory(config, "--mot-results-dir", "mot_results_dir"),
-                          "update": config.getoption("--mot-update"), "entries": [], "updated": []}
+                          "update": config.getoption("--mot-update"), "entries": [], "updated": [],
+                          "used": set(), "deselected": False, "complete": False}
 
 
 def _slug(nodeid: str) -> str:
@@ -187,6 +192,7 @@ def mot_golden(request):
             raise ValueError(f"mot_golden: {name!r} is checked twice in one test; give each check its own name=")
         used.add(name)
         golden = os.path.join(run["golden"], name)
+        run["used"].add(golden)
         report = os.path.join(run["results"], _slug(request.node.nodeid), name)
         checking = _request(motion, golden, report, run["update"], options)
         problem = None
@@ -233,9 +239,42 @@ def pytest_runtest_call(item):
     return result
 
 
-def pytest_sessionfinish(session):
+def pytest_deselected(items):
+    run = items[0].config.stash.get(_RUN, None) if items else None
+    if run is not None:
+        run["deselected"] = True
+
+
+def golden_sets(root: str) -> list[str]:
+    """The golden sets under ``root``: each directory that holds a golden.json (not looking inside a
+    set), in sorted order."""
+    from preview.checks.golden import GOLDEN_FILE
+
+    found = []
+    for folder, folders, files in os.walk(root):
+        if GOLDEN_FILE in files:
+            found.append(folder)
+            folders.clear()
+        folders.sort()
+    return found
+
+
+def unused_sets(root: str, used: set[str]) -> list[str]:
+    """The golden sets under ``root`` that are none of ``used`` nor inside one (a renderer's folder)."""
+    used = {os.path.realpath(u) for u in used}
+    return [folder for folder in golden_sets(root)
+            if not any(os.path.realpath(folder) == u or os.path.realpath(folder).startswith(u + os.sep)
+                       for u in used)]
+
+
+def pytest_sessionfinish(session, exitstatus):
     run = session.config.stash.get(_RUN, None)
-    if run and run["entries"]:
+    if not run:
+        return
+    # Only a whole run can say which golden sets no test uses.
+    run["complete"] = (not run["deselected"] and not session.shouldfail and not session.shouldstop
+                       and exitstatus in (pytest.ExitCode.OK, pytest.ExitCode.TESTS_FAILED))
+    if run["entries"]:
         from preview.checks.report import write_run_report
 
         write_run_report(run["results"], run["entries"], golden=run["golden"])
@@ -253,3 +292,6 @@ def pytest_terminal_summary(terminalreporter, config):
     if failed:
         terminalreporter.write_line(f"mot-preview: {failed} motion checks failed; report: "
                                     f"{os.path.join(run['results'], 'index.html')}")
+    if run["used"] and run["complete"]:
+        for folder in unused_sets(run["golden"], run["used"]):
+            terminalreporter.write_line(f"mot-preview: warning: no test used the golden set {folder}", yellow=True)
