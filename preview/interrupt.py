@@ -63,6 +63,7 @@ class _State:
     held = 0                      # how many committing() blocks the main thread is inside
     settled: str | None = None    # the output just committed (signals are only noted until resume())
     last: int | None = None       # the signal last raised as KeyboardInterrupt
+    epoch = 0                     # counts arm() calls: a block entered before the last one is stale
 
 
 _state = _State()
@@ -75,6 +76,7 @@ def arm() -> None:
     A signal noted before (during start-up) stays noted for :func:`deliver`.
     """
     _state.live, _state.raised, _state.held, _state.settled = False, 0.0, 0, None
+    _state.epoch += 1
     if threading.current_thread() is not threading.main_thread():
         return
     for signum in SIGNALS:
@@ -164,10 +166,13 @@ class _Committing:
 
     def __enter__(self):
         check()
+        self.epoch = _state.epoch
         _state.held += 1
         return self
 
     def __exit__(self, kind, value, traceback):
+        if self.epoch != _state.epoch:
+            return      # entered before the command was armed again (a generator closed late, by the GC)
         if _state.held == 1 and kind is None:
             _state.settled = str(self.target)      # before the hold ends: a signal now finds it written
         _state.held = max(0, _state.held - 1)
@@ -184,10 +189,13 @@ def holding() -> _Holding:
 
 class _Holding:
     def __enter__(self):
+        self.epoch = _state.epoch
         _state.held += 1
         return self
 
     def __exit__(self, kind, value, traceback):
+        if self.epoch != _state.epoch:
+            return      # as _Committing's
         _state.held = max(0, _state.held - 1)
         if not _state.held and _state.settled is None:
             resume()

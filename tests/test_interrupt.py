@@ -143,3 +143,20 @@ def test_without_an_interrupt_every_frame_is_written(armed_recording):
     writer = _Recorder()
     assert write_frames((np.zeros((4, 4, 3), np.uint8) for _ in range(5)), writer, background=False) == 5
     assert writer.committed and not writer.aborted
+
+
+def test_a_block_entered_before_the_command_was_armed_again_leaves_the_new_state_alone(armed):
+    """A generator suspended inside a commit and closed late (by the garbage collector, during the
+    next command in the same process) must not end that command's own commit block."""
+    def writes():
+        with interrupt.committing("old.gif"):
+            yield
+
+    stale = writes()
+    next(stale)                          # suspended inside its block
+    interrupt.arm()                      # the next command starts
+    with interrupt.committing("new.gif"):
+        stale.close()                    # GeneratorExit: the stale block ends in the middle of ours
+        assert interrupt._state.held == 1
+    assert interrupt._state.settled == "new.gif"
+    interrupt.finish()

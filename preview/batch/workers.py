@@ -8,7 +8,7 @@ pipes are used, no queues or locks (nor tqdm's lock): those are semaphores that
 multiprocessing's resource tracker reports as leaked, in several lines, when a
 worker is stopped.
 
-A job's outputs are staged (:func:`preview.batch.run_staged_job`), for the
+A job's outputs are staged (:func:`preview.batch.jobs.run_staged_job`), for the
 parent to put in place with the batch's others, and the worker removes them
 itself until the result carrying them is sent: the sending is held whole
 (:func:`preview.interrupt.holding`), and so is the parent's reading of it, so

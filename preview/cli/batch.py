@@ -17,26 +17,36 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+from dataclasses import replace
 
-from preview.batch.jobs import JobResult, job_arguments, run_job, run_staged_job
+from preview.batch.jobs import Job, JobResult, job_arguments, run_job, run_staged_job
 from preview.checks.verdict import ERROR, FAIL, OK
 from preview.cli.common import EXIT_MISMATCH, EXIT_OK, EXIT_USAGE, PROG, load_drawn, render_options, report_place
 from preview.cli.parser import refuse_picture_options
 from preview.errors import UsageError
 
 
-def batch_jobs(args: argparse.Namespace, work) -> list[argparse.Namespace]:
+def batch_jobs(args: argparse.Namespace, work, task=None) -> list[Job]:
     """:func:`preview.batch.jobs.job_arguments`, each job told what to do: ``work``, a module-level function
-    of one job's arguments returning its :class:`JobResult` (a worker process finds it by name)."""
-    jobs = job_arguments(args)
-    for job in jobs:
-        job.work = work
-    return jobs
+    of the job returning its :class:`JobResult` (a worker process finds it by name), from ``task(job)``
+    (a check's CheckRequest); a render's task is a copy of ``args`` for its motion and output."""
+    if args.command == "render":
+        from preview.output.registry import output_kind
+
+        kind = "sheet" if args.sheet is not None else output_kind("batch", args.format or "gif")
+        jobs = job_arguments(args.motions, output=args.output, kind=kind)
+        if task is None:
+            def task(job):
+                return argparse.Namespace(**{**vars(args), "motion": job.motion, "output": job.output,
+                                             "quiet": True, "format": None if kind == "sheet" else kind})
+    else:
+        jobs = job_arguments(args.motions, golden=args.golden, report=args.report)
+    return [replace(job, work=work, task=task(job)) for job in jobs]
 
 
-def run_batch(args: argparse.Namespace, work) -> int:
+def run_batch(args: argparse.Namespace, work, task=None) -> int:
     """Run ``render`` or ``check`` (``args.command``) for every motion of ``args.motions``, each by ``work``
-    (see :func:`batch_jobs`).
+    from ``task(job)`` (see :func:`batch_jobs`).
 
     Checks what all jobs share first (the skeleton, the picture options, the
     output directory), so that a mistake there is one error, not one per
@@ -50,7 +60,7 @@ def run_batch(args: argparse.Namespace, work) -> int:
     render_options(args)                                       # a bad --size fails once, here
     load_drawn(args)                                           # so does a bad skeleton or model
     made = args.command == "render" and not os.path.isdir(args.output)
-    jobs = batch_jobs(args, work)
+    jobs = batch_jobs(args, work, task)
     if getattr(args, "shard", None):
         from preview.batch.shard import shard_jobs
 
@@ -70,7 +80,8 @@ def _remove_if_empty(directory: str) -> None:
         pass   # not empty, or already gone
 
 
-def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
+def _run_jobs(args: argparse.Namespace, jobs: list[Job]) -> int:
+    import dataclasses
     import secrets
 
     from preview.files.atomic import Staged
@@ -79,8 +90,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
     # last is done: a batch stopped before then replaces none of them (see run_batch).
     staging = args.command == "render" or args.update
     tag = f"b{secrets.token_hex(4)}"
-    for job in jobs:
-        job.staging, job.temporaries = staging, tag
+    jobs = [dataclasses.replace(job, staging=staging, temporaries=tag) for job in jobs]
     staged = Staged()
     try:
         results = _results(args, jobs, staged)
@@ -94,7 +104,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
         staged.abort()
         raise
     finally:
-        _remove_leftovers(jobs, tag)
+        _remove_leftovers(jobs, tag, per_renderer=bool(getattr(args, "golden_per_renderer", False)))
     if args.command == "check" and not args.update:
         from preview.checks.report import write_batch_report
 
@@ -109,7 +119,7 @@ def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
     return EXIT_MISMATCH if counts[FAIL] else EXIT_OK
 
 
-def _results(args: argparse.Namespace, jobs: list[argparse.Namespace], staged) -> list[JobResult]:
+def _results(args: argparse.Namespace, jobs: list[Job], staged) -> list[JobResult]:
     """Every job's result, in order, its line printed as soon as it and those before it are in;
     what the jobs stage goes into ``staged`` (a :class:`preview.files.atomic.Staged`), interrupted or not."""
     results: list[JobResult] = []
@@ -135,17 +145,18 @@ def _results(args: argparse.Namespace, jobs: list[argparse.Namespace], staged) -
     return results
 
 
-def _remove_leftovers(jobs: list[argparse.Namespace], tag: str) -> None:
+def _remove_leftovers(jobs: list[Job], tag: str, *, per_renderer: bool = False) -> None:
     """What jobs tagged ``tag`` left beside their outputs and did not stage (a worker killed while
-    writing, or between staging its outputs and handing them back)."""
+    writing, or between staging its outputs and handing them back); ``per_renderer``: a check's golden
+    sets are folders per renderer (``--golden-per-renderer``)."""
     from preview.files.atomic import remove_tagged
 
     directories = set()
     for job in jobs:
-        target = (job.output if job.command == "render" else job.golden).rstrip(os.sep)
+        target = (job.output if job.output is not None else job.golden).rstrip(os.sep)
         for place in (os.path.abspath(target), os.path.realpath(target)):
             directories.add(os.path.dirname(place))
-            if job.command == "check" and job.golden_per_renderer:
+            if job.output is None and per_renderer:
                 directories.add(place)            # the renderer's folder is a set inside it
     for directory in directories:
         remove_tagged(directory, tag)
