@@ -20,9 +20,20 @@ pytest_plugins = "pytester"
 def loaded_once():
     """pytester's in-process runs unload the modules first imported inside them, and numpy, scikit-image and
     PyOpenGL cannot be imported twice in one process: import them out here. Hypothesis can, but its
-    plugin imports it at the end of every run, a second a time: import it out here too."""
+    plugin imports it at the end of every run, a second a time: import it out here too. So is every
+    module of preview: one imported inside a run and dropped after it would come back as a second copy
+    beside the modules that hold the first (a second files.atomic, whose staging the writers never see)."""
+    import importlib
+    import pkgutil
+
     import hypothesis.internal.observability  # noqa: F401
     import skimage.metrics  # noqa: F401
+
+    import preview
+
+    for module in pkgutil.walk_packages(preview.__path__, "preview."):
+        if not module.name.endswith("__main__"):
+            importlib.import_module(module.name)
 
     from preview.render.platform import load_pyrender
 
