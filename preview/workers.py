@@ -233,6 +233,9 @@ class Pool:
                     process = self.context.Process(target=worker_main, args=(child_end, dict(os.environ)),
                                                    daemon=True, name="mot-preview-worker")
                     process.start()
+                    # Known to the pool before the block ends: a signal held meanwhile is raised
+                    # then, and stop() must find this worker to stop it.
+                    self.workers[parent_end] = (process, None)
                 break
             except (OSError, EOFError) as exc:   # no temporary directory for its socket, a server gone
                 parent_end.close()
@@ -245,7 +248,6 @@ class Pool:
                      "starting each worker as a new Python instead")
                 self.context = multiprocessing.get_context("spawn")
         child_end.close()
-        self.workers[parent_end] = (process, None)
         return parent_end
 
     def run(self, jobs: list):

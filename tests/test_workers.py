@@ -185,3 +185,47 @@ def test_a_signal_as_a_worker_closes_its_pipe_at_the_end_is_only_noted():
         assert run(pool, [argparse.Namespace(motion="m", work=signal_when_closing)])
         processes = [process for process, _ in pool.workers.values()]
     assert [p.exitcode for p in processes] == [0]
+
+
+@pytest.mark.slow
+def test_a_signal_held_while_a_worker_starts_stops_that_worker_too(monkeypatch):
+    """A signal that comes while a worker starts is held until it has started (so that it starts
+    whole) and raised right after: the pool knows of that worker by then, and stops it (a worker
+    still starting ignores the first SIGTERM: it stops at the second, RESEND_S later)."""
+    import argparse
+    import contextlib
+    import multiprocessing
+
+    from preview import interrupt, workers
+    from support.workerprobe import whose_child
+
+    real = workers._server_environment
+
+    @contextlib.contextmanager
+    def environment(context):          # entered inside the block, around the worker's start
+        os.kill(os.getpid(), signal.SIGTERM)
+        with real(context):
+            yield
+
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()    # running already, as in any but the first pool of a process
+    monkeypatch.setattr(workers, "_server_environment", environment)
+    old = {s: signal.getsignal(s) for s in interrupt.SIGNALS}
+    backend = workers._server_backend or "osmesa"
+    try:
+        interrupt.arm()
+        interrupt.deliver()
+        with pytest.raises(KeyboardInterrupt):
+            with workers.Pool(1, backend) as pool:
+                run(pool, [argparse.Namespace(motion="m", work=whose_child)])
+        left = [p.name for p in multiprocessing.active_children() if p.name == "mot-preview-worker"]
+    finally:
+        interrupt.finish()
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for process in multiprocessing.active_children():
+            if process.name == "mot-preview-worker":
+                process.kill()
+                process.join()
+    assert left == []
