@@ -17,6 +17,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from preview.figure import BONE_WIDTH_OF_RADIUS, bone_template, bone_transforms, sphere_template  # noqa: E402
+from preview.render import compat  # noqa: E402
 from preview.render.base import _material, _Renderer  # noqa: E402
 from preview.render.platform import gl_failure  # noqa: E402
 from preview.render.view import _ground_gain, _to_linear  # noqa: E402
@@ -39,6 +40,11 @@ class NodeRenderer(_Renderer):
         except Exception as exc:  # noqa: BLE001
             raise gl_failure(self.options.backend, exc) from None
         self._gl_renderer = self._offscreen._renderer
+        # pyrender's OffscreenRenderer is not our GLContext, which mends the shader cache for ours:
+        # without the mend (PyOpenGL 3.1.x under OSMesa) every frame compiles and keeps a program per
+        # node, 120 of them, about 360 MB a frame at 480 x 480; a benchmark process grew to 23 GB.
+        compat.mend_shader_cache(self._pyrender)      # its context is current now
+        self._programs = None
 
     def _stop(self):
         self._offscreen.delete()
@@ -79,4 +85,12 @@ class NodeRenderer(_Renderer):
             self.scene.set_pose(node, pose)
         self._place_camera(frame)
         color, _depth = self._offscreen.render(self.scene)
+        # Compiled in the first frame (made by __init__), never again: a count that grows means the
+        # cache misses and memory grows by hundreds of MB a frame; stop before the machine does.
+        programs = compat.program_count(self._gl_renderer)
+        if self._programs is None:
+            self._programs = programs
+        elif programs != self._programs:
+            raise RuntimeError(f"NodeRenderer: pyrender compiled {programs - self._programs} more GL programs "
+                               "after the first frame (its shader cache misses; see compat.mend_shader_cache)")
         return np.ascontiguousarray(color)

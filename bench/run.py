@@ -2,6 +2,7 @@
 
     python bench/run.py            # per-frame parts at 600 frames, whole commands 3 times (15-20 minutes)
     python bench/run.py --quick    # per-frame parts at 120 frames, whole commands once (about 5 minutes)
+    python bench/run.py --whole-only MP4,WebP --repeats 7     # those whole commands only, alternated
 
 The workload is built with the project's own writer: a 60-bone skeleton and
 a motion whose curves use all four families. Printed, as medians over
@@ -64,6 +65,12 @@ from preview.sample import sample_channels  # noqa: E402
 from preview.skeleton import load_skeleton  # noqa: E402
 
 FAMILIES = ("quantized", "semi", "full", "single")
+#: The outputs of the whole commands, as --whole-only names them.
+KINDS = ("GIF", "PNG", "MP4", "WebP", "sheet")
+#: Default address-space limit, GB: every process here peaks under 2 GB of resident memory (the
+#: baseline holds its 600 frames, 0.4 GB, and stacks them); llvmpipe and ffmpeg map more than they
+#: touch. A run that grew to 23 GB (the baseline's shader cache missing) now stops at this.
+MEMORY_CAP_GB = 8.0
 
 
 def make_skeleton(bones: int = 60) -> dict:
@@ -115,6 +122,14 @@ def make_motion(skeleton: dict, frames: int, rng: np.random.Generator) -> Motion
     if skeleton["bones"]:
         curves.append(Curve.make(-1, "full", "position.x", [0, frames - 1], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]))
     return Motion(frames, True, curves)
+
+
+def cap_memory(gb: float) -> None:
+    """Limit this process's address space (inherited by the commands it runs) to ``gb`` GB."""
+    if gb > 0:
+        import resource
+        limit = int(gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
 
 
 def median(xs):
@@ -188,14 +203,19 @@ def main(argv=None) -> int:
     ap.add_argument("--size", type=int, default=480)
     ap.add_argument("--repeats", type=int, help="repeats of each whole command (default 3, 1 with --quick)")
     ap.add_argument("--whole-frames", type=int, default=600, help="motion length of the whole commands (600)")
+    ap.add_argument("--whole-only", metavar="KINDS", help="only the whole commands of these outputs, comma-separated "
+                    f"({', '.join(KINDS)}): no per-frame parts, no --model, no long runs")
+    ap.add_argument("--memory-cap", type=float, default=MEMORY_CAP_GB, metavar="GB",
+                    help=f"address-space limit of this process and every command it runs ({MEMORY_CAP_GB:g} GB; "
+                         "0: none), so that a leak fails a run instead of filling a shared machine")
     args = ap.parse_args(argv)
+    cap_memory(args.memory_cap)
+    only = None if args.whole_only is None else [k.strip() for k in args.whole_only.split(",")]
+    if only is not None and not set(only) <= set(KINDS):
+        ap.error(f"--whole-only: expected some of {', '.join(KINDS)}")
     frames = args.frames or (120 if args.quick else 600)
     repeats = args.repeats or (1 if args.quick else 3)
     size = (args.size, args.size)
-
-    from bench.node_renderer import NodeRenderer
-    from preview.render import FigureRenderer, RenderOptions
-    from preview.write import GifWriter, PngWriter
 
     work = Path(tempfile.mkdtemp(prefix="mot-preview-bench-"))
     skeleton_json = make_skeleton(args.bones)
@@ -210,6 +230,72 @@ def main(argv=None) -> int:
           f"{args.size}x{args.size}")
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
           f"Python {platform.python_version()}, numpy {np.__version__}")
+
+    if only is None:
+        per_frame_parts(mot_path, skel_path, work, frames, repeats, size)
+
+    # Whole commands in fresh processes, every output format, ours and the baseline alternated,
+    # on a motion of --whole-frames frames (the per-frame parts above may use a shorter one).
+    whole_frames = args.whole_frames
+    whole_path = mot_path
+    if whole_frames != frames:
+        whole_path = work / "whole.mot"
+        whole_path.write_bytes(write_mot(make_motion(skeleton_json, whole_frames, np.random.default_rng(1))))
+    env_note = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + env_note if env_note else "")
+    sheet = 9
+    outputs = [(label, name) for key, label, name in (
+        ("GIF", "GIF", "c.gif"), ("PNG", "PNG dir", "cpng/"), ("MP4", "MP4", "c.mp4"), ("WebP", "WebP", "c.webp"),
+        ("sheet", f"sheet {sheet}", "sheet.png")) if only is None or key in only]
+    whole, walls = {}, {}
+    load_before = load()
+    for kind, name in outputs:
+        out, is_sheet = f"{work}/{name}", kind.startswith("sheet")      # a Path would drop the trailing /
+        ours = ["-m", "preview", str(whole_path), "--skeleton", str(skel_path), "-o", out,
+                "--size", f"{args.size}x{args.size}", "-q"] + (["--sheet", str(sheet)] if is_sheet else [])
+        base = [str(ROOT / "bench" / "baseline.py"), str(whole_path), str(skel_path), f"{work}/b{name}",
+                str(args.size)] + ([str(sheet)] if is_sheet else [])
+        runs = {"baseline": [], "ours": []}
+        for _ in range(repeats):
+            for who, cmd in (("baseline", base), ("ours", ours)):
+                runs[who].append(run_command(cmd))
+        for who, rs in runs.items():
+            whole[who, kind] = (median([r[0] for r in rs]), max(r[1] for r in rs), median([r[2] for r in rs]))
+            walls[who, kind] = [r[0] for r in rs]
+    model_runs = None if only is not None else model_path(work, whole_frames, args.size, repeats)
+    print(f"\nwhole command, {whole_frames} frames, {args.size}x{args.size} (median of {repeats}; load average "
+          f"{load_before} before, {load()} after)")
+    print("                                          wall s   CPU s   ms/frame   peak RSS MB")
+    for (who, kind), (wall, rss, cpu) in whole.items():
+        print(f"  {who + ' ' + kind:38s} {wall:7.2f} {cpu:7.2f} {1000 * wall / whole_frames:9.2f} {rss:11.0f}"
+              f"   ({', '.join(f'{w:.2f}' for w in walls[who, kind])})")
+    print(f"ratio baseline / ours, whole command, {whole_frames} frames     wall             CPU")
+    for kind, _ in outputs:
+        (bw, _, bc), (ow, _, oc) = whole["baseline", kind], whole["ours", kind]
+        print(f"  {kind:12s} {bw:7.2f} / {ow:6.2f} s = {bw / ow:5.1f}x   {bc:7.2f} / {oc:6.2f} s = {bc / oc:5.1f}x")
+    if model_runs is not None:
+        stick, model = ({k: median([r[i] for r in model_runs[who]]) for i, k in ((0, "wall"), (2, "cpu"))}
+                        for who in ("stick", "model"))
+        print(f"  --model GIF (the bundled creature's walk, {whole_frames} frames): {model['wall']:.2f} s wall, "
+              f"{model['cpu']:.2f} s CPU; its stick figure {stick['wall']:.2f} s, {stick['cpu']:.2f} s: "
+              f"{model['wall'] / stick['wall']:.2f}x wall, {model['cpu'] / stick['cpu']:.2f}x CPU")
+        from skinned import compare as compare_skinned  # bench/skinned.py: the --model mesh on the same poses
+        motion = read_mot(mot_path)
+        compare_skinned(motion, load_skeleton(skel_path), args.size)
+        long_and_large(work, skel_path, skeleton_json, args, repeats)
+    import shutil
+    shutil.rmtree(work, ignore_errors=True)
+    return 0
+
+
+def per_frame_parts(mot_path: Path, skel_path: Path, work: Path, frames: int, repeats: int, size) -> None:
+    """Decode + sample + FK, then render, smoothing and encoding per frame, ours against the baseline.
+
+    Holds every frame of both renderers (0.7 MB each at 480 x 480) for the encoders: a function of
+    its own, so that they are let go before the whole commands run beside this process."""
+    from bench.node_renderer import NodeRenderer
+    from preview.render import FigureRenderer, RenderOptions
+    from preview.write import GifWriter, PngWriter
 
     # decode + sample + FK
     skeleton = load_skeleton(skel_path)
@@ -267,50 +353,6 @@ def main(argv=None) -> int:
     plain, smooth = median(smooth_cpu["none"]), median(smooth_cpu["fxaa"])
     print(f"\nsmooth edges, ours, CPU ms/frame: {plain:.2f} without, {smooth:.2f} with (default) = "
           f"{smooth / plain:.2f}x")
-
-    # Whole commands in fresh processes, every output format, ours and the baseline alternated,
-    # on a motion of --whole-frames frames (the per-frame parts above may use a shorter one).
-    whole_frames = args.whole_frames
-    whole_path = mot_path
-    if whole_frames != frames:
-        whole_path = work / "whole.mot"
-        whole_path.write_bytes(write_mot(make_motion(skeleton_json, whole_frames, np.random.default_rng(1))))
-    env_note = os.environ.get("PYTHONPATH")
-    os.environ["PYTHONPATH"] = str(ROOT) + (os.pathsep + env_note if env_note else "")
-    sheet = 9
-    outputs = (("GIF", "c.gif"), ("PNG dir", "cpng/"), ("MP4", "c.mp4"), ("WebP", "c.webp"),
-               (f"sheet {sheet}", "sheet.png"))
-    whole = {}
-    load_before = load()
-    for kind, name in outputs:
-        out, is_sheet = f"{work}/{name}", kind.startswith("sheet")      # a Path would drop the trailing /
-        ours = ["-m", "preview", str(whole_path), "--skeleton", str(skel_path), "-o", out,
-                "--size", f"{args.size}x{args.size}", "-q"] + (["--sheet", str(sheet)] if is_sheet else [])
-        base = [str(ROOT / "bench" / "baseline.py"), str(whole_path), str(skel_path), f"{work}/b{name}",
-                str(args.size)] + ([str(sheet)] if is_sheet else [])
-        runs = {"baseline": [], "ours": []}
-        for _ in range(repeats):
-            for who, cmd in (("baseline", base), ("ours", ours)):
-                runs[who].append(run_command(cmd))
-        for who, rs in runs.items():
-            whole[who, kind] = (median([r[0] for r in rs]), max(r[1] for r in rs), median([r[2] for r in rs]))
-    # The skinned --model path, whole command: the bundled creature's walk (41 frames) slowed to
-    # whole_frames output frames, as a GIF, against the stick figure of the same motion and
-    # skeleton in the same run (the baseline cannot draw a game model).
-    creature = ROOT / "assets/game/creature.dat"
-    slowed = ["--speed", f"{40 / (whole_frames - 0.5):.9f}", "--size", f"{args.size}x{args.size}", "-q"]
-    model_runs = {"stick": [], "model": []}
-    for _ in range(repeats):
-        model_runs["stick"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--skeleton",
-                                                f"{creature}:0000.md", "-o", f"{work}/stick.gif", *slowed]))
-        model_runs["model"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--model",
-                                                f"{creature}:0000.md", "-o", f"{work}/model.gif", *slowed]))
-    print(f"\nwhole command, {whole_frames} frames, {args.size}x{args.size} (median of {repeats}; load average "
-          f"{load_before} before, {load()} after)")
-    print("                                          wall s   CPU s   ms/frame   peak RSS MB")
-    for (who, kind), (wall, rss, cpu) in whole.items():
-        print(f"  {who + ' ' + kind:38s} {wall:7.2f} {cpu:7.2f} {1000 * wall / whole_frames:9.2f} {rss:11.0f}")
-
     ours_gif_frame = render_ms["ours"] + gif_ms
     base_gif_frame = render_ms["baseline"] + base_gif_ms
     print("\nratio baseline / ours, per frame")
@@ -319,21 +361,21 @@ def main(argv=None) -> int:
     print(f"  render + PNG encode          {render_ms['baseline'] + base_png_ms:.2f} / "
           f"{render_ms['ours'] + png_ms:.2f} ms = "
           f"{(render_ms['baseline'] + base_png_ms) / (render_ms['ours'] + png_ms):.1f}x")
-    print(f"ratio baseline / ours, whole command, {whole_frames} frames     wall             CPU")
-    for kind, _ in outputs:
-        (bw, _, bc), (ow, _, oc) = whole["baseline", kind], whole["ours", kind]
-        print(f"  {kind:12s} {bw:7.2f} / {ow:6.2f} s = {bw / ow:5.1f}x   {bc:7.2f} / {oc:6.2f} s = {bc / oc:5.1f}x")
-    stick, model = ({k: median([r[i] for r in model_runs[who]]) for i, k in ((0, "wall"), (2, "cpu"))}
-                    for who in ("stick", "model"))
-    print(f"  --model GIF (the bundled creature's walk, {whole_frames} frames): {model['wall']:.2f} s wall, "
-          f"{model['cpu']:.2f} s CPU; its stick figure {stick['wall']:.2f} s, {stick['cpu']:.2f} s: "
-          f"{model['wall'] / stick['wall']:.2f}x wall, {model['cpu'] / stick['cpu']:.2f}x CPU")
-    from skinned import compare as compare_skinned  # bench/skinned.py: the --model mesh on the same poses
-    compare_skinned(motion, skeleton, args.size)
-    long_and_large(work, skel_path, skeleton_json, args, repeats)
-    import shutil
-    shutil.rmtree(work, ignore_errors=True)
-    return 0
+
+
+def model_path(work: Path, whole_frames: int, size: int, repeats: int) -> dict:
+    """The skinned --model path, whole command: the bundled creature's walk (41 frames) slowed to
+    whole_frames output frames, as a GIF, against the stick figure of the same motion and
+    skeleton in the same run (the baseline cannot draw a game model)."""
+    creature = ROOT / "assets/game/creature.dat"
+    slowed = ["--speed", f"{40 / (whole_frames - 0.5):.9f}", "--size", f"{size}x{size}", "-q"]
+    model_runs = {"stick": [], "model": []}
+    for _ in range(repeats):
+        model_runs["stick"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--skeleton",
+                                                f"{creature}:0000.md", "-o", f"{work}/stick.gif", *slowed]))
+        model_runs["model"].append(run_command(["-m", "preview", f"{creature}:0001.mot", "--model",
+                                                f"{creature}:0000.md", "-o", f"{work}/model.gif", *slowed]))
+    return model_runs
 
 
 if __name__ == "__main__":

@@ -121,6 +121,25 @@ def test_pyrenders_own_pass_keeps_its_programs_over_hundreds_of_frames():
         assert r.program_count == programs
 
 
+def test_the_baseline_renderer_alone_keeps_its_programs():
+    """bench/node_renderer.py draws through pyrender's OffscreenRenderer, not our GL context: in a
+    process where nothing else has mended the shader cache (the benchmark's baseline script), it
+    must mend it itself, or every frame compiles a program per node (hundreds of MB a frame)."""
+    result = run_python("""
+        from bench.node_renderer import NodeRenderer
+        from preview.render import RenderOptions
+        from support.synthetic import walker
+        with NodeRenderer(*walker(6, 21), options=RenderOptions(size=(32, 32), shadow=False)) as r:
+            programs = r.program_count
+            for f in range(6):
+                r.render(f)
+            print(programs, r.program_count)
+    """)
+    assert result.returncode == 0, result.stderr
+    first, last = result.stdout.split()
+    assert first == last
+
+
 def test_the_shader_cache_is_mended_exactly_where_its_key_misses():
     import OpenGL.contextdata
 
