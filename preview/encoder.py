@@ -67,6 +67,11 @@ RING_BYTES = 64 * 2**20
 READY_WAIT_S = 60.0
 #: How long the parent waits for the child to finish cleaning up after an abort, seconds.
 ABORT_WAIT_S = 30.0
+#: glibc's malloc in the child (see :func:`keep_freed_memory`): blocks up to this size come from the
+#: heap, not from a mapping of their own (glibc's largest, 32 MiB on 64-bit) ...
+MMAP_THRESHOLD = 32 * 2**20
+#: ... and the heap gives memory back to the system only once this much at its top is free.
+TRIM_THRESHOLD = 128 * 2**20
 
 
 class EncoderUnavailable(Exception):
@@ -311,6 +316,30 @@ class EncodingProcess:
             pass
 
 
+def keep_freed_memory() -> bool:
+    """Have glibc's malloc keep the memory freed in this process for the next allocation instead of
+    handing it back to the system (``mallopt``: :data:`MMAP_THRESHOLD`, :data:`TRIM_THRESHOLD`).
+    True where that was set (glibc), False elsewhere. For the encoding child only: process-wide.
+
+    The child makes the same large arrays every frame (the frame copied out of the ring, the
+    smoothing's gathers, the writer's own). With glibc's defaults a block of a frame's size is
+    mapped and unmapped each time, or the heap grows and is trimmed again around it, and every
+    page is faulted in and zeroed by the kernel again: for 600 frames of 480 × 480 the child spent
+    0.6 of its 1.8 CPU s in the kernel (do_user_addr_fault, zap_vma_range); with the memory kept,
+    1.1-1.3 CPU s in all, 0.15 of it in the kernel. Its resident memory stays at its high-water
+    mark, a few frames.
+    """
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):        # no mallopt here (not glibc), or no C library to load
+        return False
+    mallopt.argtypes, mallopt.restype = (ctypes.c_int, ctypes.c_int), ctypes.c_int
+    m_trim_threshold, m_mmap_threshold = -1, -3         # malloc.h
+    return bool(mallopt(m_mmap_threshold, MMAP_THRESHOLD)) and bool(mallopt(m_trim_threshold, TRIM_THRESHOLD))
+
+
 def _serve(conn, shared_fd: int) -> None:
     """The child: open the writer, smooth and add each frame, commit; abort on end-of-file."""
     import mmap
@@ -412,5 +441,6 @@ if __name__ == "__main__":          # the child: python -m preview.encoder SOCKE
     from .swap import tag_temporaries
 
     tag_temporaries(sys.argv[3])
+    keep_freed_memory()
 
     _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))

@@ -295,3 +295,13 @@ def test_a_dying_encoding_process_leaves_nothing_behind(tmp_path, kind, name):
         process.commit()
     process.abort()
     assert os.listdir(tmp_path) == ["mine.txt"]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or os.confstr("CS_GNU_LIBC_VERSION") is None,
+                    reason="glibc's mallopt")
+def test_the_child_keeps_its_freed_memory_under_glibc():
+    """The child sets glibc's thresholds (a fresh interpreter here, as the child is): a failed call
+    would bring back a page fault for every page of every frame, and nothing else would fail."""
+    result = subprocess.run([sys.executable, "-c", "from preview.encoder import keep_freed_memory as k; print(k())"],
+                            cwd=ROOT, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert result.stdout.split() == ["True"], result.stderr
