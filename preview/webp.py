@@ -32,13 +32,17 @@ class WebpWriter(FfmpegWriter):
     so a reader may count fewer frames than were written, over the same time.
     ``method`` 0 is libwebp's fastest (its ``-compression_level``): for flat
     figures the file is 1% larger than at the default 4, for a fraction of
-    the time.
+    the time. ``quality`` is, for lossless frames, libwebp's effort too (how
+    far back it looks for repeated pixels), not a loss: at 0 the decoded
+    frames are the same bit for bit as at 50, the file 1.4% larger (9.38
+    against 9.25 MB for the benchmark's 600 frames of 480 × 480) and ffmpeg
+    took 1.49 against 1.61 CPU s (medians of 6 alternated whole commands).
     """
 
     kind, extension, suffix = "webp", ".webp", ".webp"
     loops = True
     #: libwebp's effort for lossless frames (``-quality``) and its method (``-compression_level``).
-    quality, method = 50, 0
+    quality, method = 0, 0
 
     def ffmpeg_options(self) -> dict:
         return {"codec": "libwebp_anim", "pix_fmt_out": "bgra",
