@@ -7,7 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from preview.posing.pose import Pose, euler_xyz_matrices, joint_positions, local_matrices, pose_channels, world_matrices
+from preview.posing.pose import (
+    Pose,
+    euler_xyz_matrices,
+    joint_positions,
+    local_matrices,
+    pose_channels,
+    world_matrices,
+)
 from preview.render.motion import drawn_figure
 from preview.skeletons.schema import parse_skeleton
 from preview.view.figure import Figure, as_figure

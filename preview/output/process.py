@@ -57,6 +57,8 @@ import tempfile
 
 import numpy as np
 
+from preview.output.child import keep_freed_memory, leave
+
 #: Least work (frames × pixels a frame) an output needs before it is encoded in a second
 #: process: starting one (a Python, numpy, Pillow) costs about 0.3 s of CPU, and smoothing and
 #: encoding a 480 × 480 frame about 2.5 ms, so it pays from about 120 such frames (4 s of
@@ -428,5 +430,7 @@ if __name__ == "__main__":          # the child: python -m preview.output.proces
     from preview.files.atomic import tag_temporaries
 
     tag_temporaries(sys.argv[3])
+    keep_freed_memory()
 
     _serve(Connection(int(sys.argv[1])), int(sys.argv[2]))
+    leave()
