@@ -70,12 +70,14 @@ def _remove_if_empty(directory: str) -> None:
 
 
 def _run_jobs(args: argparse.Namespace, jobs: list[argparse.Namespace]) -> int:
+    """Every job, then every output it staged put in place in one commit, then the total line;
+    returns the exit status."""
     import secrets
 
     from ..swap import Staged
 
     # The outputs (renders, golden sets) are staged by each job and put in place together once the
-    # last is done: a batch stopped before then replaces none of them (see run_batch).
+    # last is done: a batch stopped before then replaces none of them (see the module's note).
     staging = args.command == "render" or args.update
     tag = f"b{secrets.token_hex(4)}"
     for job in jobs:
@@ -144,7 +146,7 @@ def _remove_leftovers(jobs: list[argparse.Namespace], tag: str) -> None:
         target = (job.output if job.command == "render" else job.golden).rstrip(os.sep)
         for place in (os.path.abspath(target), os.path.realpath(target)):
             directories.add(os.path.dirname(place))
-            if job.command == "check" and job.golden_per_renderer:
+            if job.command == "check" and getattr(job, "golden_per_renderer", False):
                 directories.add(place)            # the renderer's folder is a set inside it
     for directory in directories:
         remove_tagged(directory, tag)
