@@ -236,6 +236,7 @@ class Pool:
                     # Known to the pool before the block ends: a signal held meanwhile is raised
                     # then, and stop() must find this worker to stop it.
                     self.workers[parent_end] = (process, None)
+                    child_end.close()
                 break
             except (OSError, EOFError) as exc:   # no temporary directory for its socket, a server gone
                 parent_end.close()
@@ -247,7 +248,6 @@ class Pool:
                 warn(f"cannot start a worker from the forkserver ({type(exc).__name__}: {exc}); "
                      "starting each worker as a new Python instead")
                 self.context = multiprocessing.get_context("spawn")
-        child_end.close()
         return parent_end
 
     def run(self, jobs: list):
