@@ -81,13 +81,15 @@ def _remove_if_empty(directory: str) -> None:
 
 
 def _run_jobs(args: argparse.Namespace, jobs: list[Job]) -> int:
+    """Every job, then every output it staged put in place in one commit, then the total line;
+    returns the exit status."""
     import dataclasses
     import secrets
 
     from preview.files.atomic import Staged
 
     # The outputs (renders, golden sets) are staged by each job and put in place together once the
-    # last is done: a batch stopped before then replaces none of them (see run_batch).
+    # last is done: a batch stopped before then replaces none of them (see the module's note).
     staging = args.command == "render" or args.update
     tag = f"b{secrets.token_hex(4)}"
     jobs = [dataclasses.replace(job, staging=staging, temporaries=tag) for job in jobs]
