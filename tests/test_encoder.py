@@ -307,3 +307,14 @@ def test_the_child_keeps_its_freed_memory_under_glibc():
     result = subprocess.run([sys.executable, "-c", code],
                             cwd=ROOT, capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
     assert result.stdout.split() == ["True"], result.stderr
+
+
+def test_the_child_starts_with_this_package_on_its_path(tmp_path):
+    from preview.output.child import child_environment
+
+    env = child_environment({"PATH": os.environ.get("PATH", ""), "PYTHONPATH": "/elsewhere"})
+    assert env["PYTHONPATH"].split(os.pathsep) == [str(ROOT), "/elsewhere"]
+    # Found through that path alone (no site-packages, so not through an installed copy).
+    found = subprocess.run([sys.executable, "-S", "-c", "import preview; print(preview.__file__)"], cwd=tmp_path,
+                           env=env, capture_output=True, text=True)
+    assert found.stdout.strip() == str(ROOT / "preview" / "__init__.py"), found.stderr

@@ -1,6 +1,7 @@
-"""What the encoding child sets for itself: its heap kept between frames, and an exit without teardown.
+"""What the encoding child is started with and sets for itself: its environment (the package on its
+path), its heap kept between frames, and an exit without teardown.
 
-    python -m preview.output.process ──keep_freed_memory──▶ glibc keeps freed blocks ──_serve──▶ leave()
+    child_environment() ──python -m preview.output.process──▶ keep_freed_memory ──_serve──▶ leave()
 """
 
 from __future__ import annotations
@@ -15,6 +16,18 @@ MMAP_THRESHOLD = 32 * 2**20
 
 #: ... and the heap gives memory back to the system only once this much at its top is free.
 TRIM_THRESHOLD = 128 * 2**20
+
+
+def child_environment(environ=None) -> dict:
+    """The environment the encoding child is started with: ``environ`` (default ``os.environ``) with
+    this package's directory first on ``PYTHONPATH``, so that the child imports it as the parent did,
+    installed or not (the directory above ``preview/``: since the move to ``preview/output/`` the
+    child was given ``preview/`` itself, where ``import preview`` finds nothing)."""
+    environ = os.environ if environ is None else environ
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))   # above preview/
+    env = dict(environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, (root, environ.get("PYTHONPATH"))))
+    return env
 
 
 def keep_freed_memory() -> bool:

@@ -57,7 +57,7 @@ import tempfile
 
 import numpy as np
 
-from preview.output.child import keep_freed_memory, leave
+from preview.output.child import child_environment, keep_freed_memory, leave
 
 #: Least work (frames × pixels a frame) an output needs before it is encoded in a second
 #: process: starting one (a Python, numpy, Pillow) costs about 0.3 s of CPU, and smoothing and
@@ -122,9 +122,7 @@ class EncodingProcess:
         # Its own Python, not multiprocessing's "spawn", which would run the caller's main
         # module again (a script without a __main__ guard would start over). Its own session
         # too: a Ctrl-C at the terminal reaches this process, which then aborts it.
-        package_root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-        env = dict(os.environ, PYTHONPATH=os.pathsep.join(filter(None, (package_root,
-                                                                         os.environ.get("PYTHONPATH")))))
+        env = child_environment()
         try:
             fds = (theirs.fileno(), *([self._shared.fileno()] if self._shared is not None else []))
             # Its stderr is kept aside: it has nothing to say while it works (warnings and errors come
