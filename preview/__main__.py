@@ -1,5 +1,6 @@
 """``python -m preview`` is the same as ``mot-preview``."""
 
+import os
 import sys
 
 # First, before the heavy imports: a signal during start-up is noted and raised once the
@@ -7,6 +8,14 @@ import sys
 from preview.interrupt import SIGNALS, arm
 
 arm()
+
+# Then, before numpy loads: OpenBLAS without worker threads, which would only spin beside the
+# drawing on a frame's few small matrix products (preview.output.child.SINGLE_THREADED_BLAS); what
+# the caller set is kept. The command's own setting, not the library's: nothing else imports this.
+from preview.output.child import SINGLE_THREADED_BLAS  # noqa: E402
+
+for _name, _value in SINGLE_THREADED_BLAS.items():
+    os.environ.setdefault(_name, _value)
 
 from preview.cli.main import main  # noqa: E402
 

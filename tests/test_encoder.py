@@ -309,11 +309,13 @@ def test_the_child_keeps_its_freed_memory_under_glibc():
     assert result.stdout.split() == ["True"], result.stderr
 
 
-def test_the_child_starts_with_this_package_on_its_path(tmp_path):
+def test_the_child_starts_with_single_threaded_blas_and_this_package_on_its_path(tmp_path):
     from preview.output.child import child_environment
 
     env = child_environment({"PATH": os.environ.get("PATH", ""), "PYTHONPATH": "/elsewhere"})
+    assert env["OPENBLAS_NUM_THREADS"] == "1"
     assert env["PYTHONPATH"].split(os.pathsep) == [str(ROOT), "/elsewhere"]
+    assert child_environment({"OPENBLAS_NUM_THREADS": "4"})["OPENBLAS_NUM_THREADS"] == "4"
     # Found through that path alone (no site-packages, so not through an installed copy).
     found = subprocess.run([sys.executable, "-S", "-c", "import preview; print(preview.__file__)"], cwd=tmp_path,
                            env=env, capture_output=True, text=True)

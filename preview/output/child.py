@@ -1,5 +1,5 @@
-"""What the encoding child is started with and sets for itself: its environment (the package on its
-path), its heap kept between frames, and an exit without teardown.
+"""What the encoding child is started with and sets for itself: its environment (single-threaded
+BLAS, the package on its path), its heap kept between frames, and an exit without teardown.
 
     child_environment() ──python -m preview.output.process──▶ keep_freed_memory ──_serve──▶ leave()
 """
@@ -18,14 +18,27 @@ MMAP_THRESHOLD = 32 * 2**20
 TRIM_THRESHOLD = 128 * 2**20
 
 
+#: Environment variables the command and its encoding child start with unless set already: OpenBLAS
+#: (numpy's and scipy's) with no threads of its own (see :func:`child_environment`).
+SINGLE_THREADED_BLAS = {"OPENBLAS_NUM_THREADS": "1"}
+
+
 def child_environment(environ=None) -> dict:
     """The environment the encoding child is started with: ``environ`` (default ``os.environ``) with
     this package's directory first on ``PYTHONPATH``, so that the child imports it as the parent did,
     installed or not (the directory above ``preview/``: since the move to ``preview/output/`` the
-    child was given ``preview/`` itself, where ``import preview`` finds nothing)."""
+    child was given ``preview/`` itself, where ``import preview`` finds nothing), and
+    :data:`SINGLE_THREADED_BLAS` where not set.
+
+    Why BLAS without threads: OpenBLAS starts a worker per core at numpy's import, and after each call
+    into it (the few small matrix products of a frame) its workers spin a while before they sleep. On
+    two cores shared by drawing, smoothing and encoding that spinning is CPU taken from them: 0.10 CPU s
+    in the child's worker and 0.21 s in the drawing process's two (numpy's and scipy's) over 600
+    frames, for matrices too small to gain anything from a second thread.
+    """
     environ = os.environ if environ is None else environ
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))   # above preview/
-    env = dict(environ)
+    env = {**SINGLE_THREADED_BLAS, **environ}
     env["PYTHONPATH"] = os.pathsep.join(filter(None, (root, environ.get("PYTHONPATH"))))
     return env
 
