@@ -12,6 +12,11 @@ import numpy as np
 import pytest
 
 from preview.output import ffmpeg
+
+try:
+    import fcntl
+except ImportError:                 # not POSIX
+    fcntl = None
 from preview.output.mp4 import Mp4Writer
 from preview.output.webp import WebpWriter
 
@@ -115,3 +120,17 @@ def test_an_interrupt_while_writing_kills_ffmpeg(tmp_path):
     with pytest.raises(KeyboardInterrupt):
         pipe.send(np.zeros((16, 16, 3), np.uint8))
     assert process.returncode == -9 and real.closed
+
+
+@pytest.mark.skipif(not hasattr(fcntl, "F_GETPIPE_SZ"), reason="pipe sizes are Linux's (F_SETPIPE_SZ)")
+def test_the_pipe_to_ffmpeg_holds_a_whole_frame_up_to_the_limit(tmp_path):
+    def pipe_size(size):
+        pipe, process = ffmpeg.encoder(str(tmp_path / "a.mp4"), size, codec="libx264")
+        try:
+            return fcntl.fcntl(process.stdin.fileno(), fcntl.F_GETPIPE_SZ)
+        finally:
+            process.kill()
+            pipe.close()
+
+    assert pipe_size((480, 480)) >= 480 * 480 * 3              # one write a frame, not eleven of 64 KiB
+    assert pipe_size((1920, 1080)) == ffmpeg.PIPE_BYTES        # no more than an unprivileged process may ask

@@ -156,7 +156,29 @@ def encoder(path, size, *, ffmpeg_timeout=None, **options):
     process = subprocess.Popen(command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                **group)
     process.mot_preview_log = FfmpegLog(process.stderr)
+    widen_pipe(process.stdin, 3 * size[0] * size[1])
     return FfmpegPipe(process, ffmpeg_timeout), process
+
+
+#: The most a pipe to ffmpeg is widened to (bytes): Linux's limit for a process without
+#: CAP_SYS_RESOURCE (``/proc/sys/fs/pipe-max-size``, 1 MiB by default).
+PIPE_BYTES = 2**20
+
+
+def widen_pipe(stream, frame_bytes: int) -> None:
+    """Make the pipe behind ``stream`` hold a whole frame (up to :data:`PIPE_BYTES`) where the
+    system allows (Linux's ``F_SETPIPE_SZ``); else leave it as it is. With the default 64 KiB a
+    480 × 480 frame goes over in eleven pieces, each a wake-up of ffmpeg's reading thread and a
+    wait of ours."""
+    try:
+        import fcntl
+    except ImportError:                         # not POSIX
+        return
+    setsize = getattr(fcntl, "F_SETPIPE_SZ", None)
+    if setsize is None:
+        return
+    with contextlib.suppress(OSError):
+        fcntl.fcntl(stream.fileno(), setsize, min(max(frame_bytes, 2**16), PIPE_BYTES))
 
 
 def failure(process, fallback: str) -> str:
