@@ -21,18 +21,26 @@ class Mp4Writer(FfmpegWriter):
     yuv420p stores colour at half resolution, so both sides must be even: a
     frame of odd width or height is padded by repeating its last column or
     row (:func:`even_size`; ``padded`` says whether it was). ``crf`` is
-    x264's constant rate factor (18: visually lossless for flat figures), and
-    ``preset`` its speed: ``veryfast`` costs half of the default ``medium``'s
-    CPU (0.86 against 1.53 s for 300 frames of the benchmark at 480 × 480),
-    and on rendered figures gives a file no larger (474 against 510 KB) at
-    0.6 dB less PSNR (37.8 against 38.4 dB). The file is "fast start" (index
-    first), so a browser plays it while loading.
+    x264's constant rate factor (18: visually lossless for flat figures).
+    ``preset`` and ``x264_params`` say how hard x264 works: ``superfast``'s
+    analysis (the cheapest motion search and subpixel refinement, no inter sub-partitions) with
+    ``veryfast``'s rate control put back (the macroblock tree over a 10-frame
+    lookahead, which spends the bits on what moves rather than on the still
+    floor). For the benchmark's 600 frames of 480 × 480, ffmpeg alone, medians
+    of 3: 1.26-1.63 CPU s against 1.86-2.24 for ``veryfast`` (1.53 s for 300
+    frames at ``medium``), PSNR against the drawn frames 37.85 against 37.81 dB
+    (4:2:0 colour itself caps it at 39.8), the file 1.18 against 0.93 MB.
+    ``ultrafast`` would cost about 0.4 s less and make a file 2.6-3.9 times
+    as large. The file is "fast start" (index first), so a browser plays it
+    while loading.
     """
 
     #: x264's preset (see above).
-    preset = "veryfast"
+    preset = "superfast"
     #: x264's constant rate factor (see above).
     crf = 18
+    #: x264's options over the preset's (see above).
+    x264_params = "mbtree=1:rc-lookahead=10"
 
     kind, extension, suffix = "mp4", ".mp4", ".mp4"
     padded = False
@@ -48,8 +56,8 @@ class Mp4Writer(FfmpegWriter):
 
     def ffmpeg_options(self) -> dict:
         return {"codec": "libx264", "pix_fmt_out": "yuv420p",
-                "output_params": ["-crf", str(self.crf), "-preset", self.preset, "-movflags", "+faststart",
-                                  "-f", "mp4"]}
+                "output_params": ["-crf", str(self.crf), "-preset", self.preset, "-x264-params", self.x264_params,
+                                  "-movflags", "+faststart", "-f", "mp4"]}
 
     def encoded_size(self, width: int, height: int) -> tuple[int, int]:
         self.padded = even_size(width, height) != (width, height)
