@@ -59,6 +59,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
+from precompile import compile_package  # noqa: E402  (bench/precompile.py)
+
 from preview.mot.motion import Curve, Motion  # noqa: E402
 from preview.mot.read import read_mot  # noqa: E402
 from preview.mot.write import write_mot  # noqa: E402
@@ -213,6 +215,7 @@ def main(argv=None) -> int:
                          "0: none), so that a leak fails a run instead of filling a shared machine")
     args = ap.parse_args(argv)
     cap_memory(args.memory_cap)
+    compile_package(ROOT)               # bench/precompile.py: time what an installed package does
     only = None if args.whole_only is None else [k.strip() for k in args.whole_only.split(",")]
     if only is not None and not set(only) <= set(KINDS):
         ap.error(f"--whole-only: expected some of {', '.join(KINDS)}")

@@ -41,6 +41,8 @@ import threading
 import time
 from collections import defaultdict
 
+from precompile import compile_package  # bench/precompile.py
+
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 DEMO = os.path.join(ROOT, "assets/motions/wolf_trot.mot")
 SKELETON = os.path.join(ROOT, "assets/skeletons/wolf.json")
@@ -159,6 +161,7 @@ def main() -> None:
     parser.add_argument("--size", default="480x480")
     parser.add_argument("--imports", type=int, default=3, metavar="N", help="import-time runs (0: none)")
     args = parser.parse_args()
+    compile_package(ROOT)               # bench/precompile.py: time what an installed package does
     work = tempfile.mkdtemp(prefix="mot-preview-watch-")
     print(f"load average before: {load()}")
     try:
