@@ -111,11 +111,12 @@ def test_the_python_api_page_runs_as_written(tmp_path):
     z_up_centimetres(two_skin_rig()).save(str(tmp_path / "rig.glb"))
     for name in ("creature.md", "creature.dat"):
         shutil.copy(ROOT / "assets/game" / name, tmp_path / name)
-    report = ("print(_json.dumps({'positions': list(positions.shape), 'frames': list(frames.shape),"
+    report = ("import os as _os\nprint(_json.dumps({'positions': list(positions.shape), 'frames': list(frames.shape),"
               " 'frames_dtype': str(frames.dtype), 'channels': list(channels.values.shape), 'rig': list(rig.names),"
               " 'encoded_map': encoded.index_map, 'encoded_frames': encoded.motion.frame_count,"
               " 'members': members[:2], 'model_bones': len(model.skeleton.names), 'skinned': list(skinned.shape),"
-              " 'reason': list(reason)}))")
+              " 'reason': list(reason), 'written': sorted(_os.path.relpath(p) for p in written),"
+              " 'verdicts': list(verdicts), 'nod_lines': nodded.lines}))")
     got = run_blocks(blocks, report, tmp_path)
 
     times = np.arange(FRAMES)     # 30 frames a second of a 30 fps motion: every motion frame once
@@ -127,5 +128,9 @@ def test_the_python_api_page_runs_as_written(tmp_path):
     assert got["members"] == [[0, "MD", "0000.md"], [1, "MOT", "0001.mot"]]
     assert got["model_bones"] == 21 and got["skinned"] == [320, 320, 3]
     assert got["reason"][:2] == ["<bytes>", "byte 16"]
+    assert got["written"] == [os.path.join("golden", "walk", name)
+                              for name in ("frame_0000.png", "frame_0001.png", "frame_0002.png", "golden.json")]
+    assert got["verdicts"] == ["ok", "3/3 frames within tolerance", "FAIL"]      # another motion fails the set
+    assert any("frame" in line for line in got["nod_lines"][1:-1]) and (tmp_path / "nod-report").is_dir()
     for name in ("walk.mp4", "walk.glb", "nod.mot"):
         assert (tmp_path / name).stat().st_size > 0, name
