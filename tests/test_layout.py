@@ -187,7 +187,7 @@ LAYERS = [
     {"preview.view"},                                                    # what is framed, and how
     {"preview.render"},                                                  # GL: pixels
     {"preview.output"},                                                  # pixels to files
-    {"preview.convert", "preview.checks", "preview.batch", "preview.watch"},          # the workflows
+    {"preview.convert", "preview.inputs", "preview.checks", "preview.batch", "preview.watch"},   # the workflows
     {"preview.cli"},                                                     # argv
     {"preview.__main__"},
 ]

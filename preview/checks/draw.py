@@ -2,6 +2,7 @@
 ──check_frames──▶ the pictures it compares and the drawn bones' joints.
 
     request.motion ──read_motion──▶ Motion          request.skeleton / .model ──load_drawn──▶ (Skeleton, Model)
+        (preview.inputs.load's, given the request's fields)
     Motion + request.frames / start / end / speed ──selected_times──▶ motion frames
     Motion + Skeleton or Model + frames + RenderOptions ──check_frames──▶ Drawn (pictures, view, joints)
 
@@ -12,13 +13,15 @@ prints. The words of the errors are those of the command line (``--frames``,
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
-from preview.errors import MotFormatError, SkeletonError, UsageError
+from preview.errors import UsageError
+from preview.inputs.load import load_drawn as load_input_drawn
+from preview.inputs.load import motion_times
+from preview.inputs.load import read_motion as read_input_motion
 from preview.log import warn as log_warn
 from preview.mot.motion import Motion
 
@@ -27,101 +30,25 @@ Progress = Callable[[Iterable, int, str], Iterable]
 
 
 def read_motion(request, warn: Callable[[str], None] = log_warn) -> Motion:
-    """The request's motion: a ``.mot``, ``ARCHIVE.dat:MEMBER`` read out of its archive, or a ``.bvh``
-    encoded in memory (full precision, as ``encode`` would write it, but not limited to the 254 curves a
-    file holds); read failures are one :class:`MotFormatError`, tolerated problems warnings."""
-    from preview.model.archive import is_member_spec, read_member
-    from preview.mot.read import read_mot
-
-    path = request.motion
-    if path.lower().endswith(".bvh"):
-        from preview.convert.bvh_motion import encode_bvh_file
-
-        return encode_bvh_file(path, index_map=request.index_map, family="full", warn=warn,
-                               positions=request.bvh_positions, written=False).motion
-    try:
-        source = read_member(path) if is_member_spec(path) else path
-        motion = read_mot(source, any_magic=request.any_magic, strict=request.strict, name=path, game=request.game)
-    except OSError as exc:
-        raise MotFormatError(f"cannot read: {exc.strerror or exc}", file=path) from None
-    for line in motion.warnings:
-        warn(f"{path}: {line}")
-    return motion
-
-
-def load_skeleton_of(path: str, request, *, entry, drawn: bool = False, warn: Callable[[str], None] = log_warn,
-                     index_map: str | None = None):
-    """The skeleton at ``path`` with the request's view of it: ``index_map``, ``entry`` (of an MD or SCR),
-    ``skin``, ``root``, ``up`` and ``scale``. ``drawn``: for a picture, so at least one bone must be drawn."""
-    from preview.skeletons.loader import is_game_model_name, load_skeleton
-
-    if entry is not None and not is_game_model_name(path):
-        warn(f"--entry {entry}: {path} is not a game model (.md, .mdb, .scr); --entry is ignored")
-    skeleton = load_skeleton(path, index_map=index_map, entry=entry, skin=request.skin, up=request.up,
-                             scale=request.scale, warn=warn, root=request.root)
-    if drawn and not skeleton.drawn.any():
-        raise SkeletonError('every bone has "draw": false; there is nothing to draw', path="$.bones", file=path)
-    return skeleton
+    """The request's motion (:func:`preview.inputs.load.read_motion` with its fields)."""
+    return read_input_motion(request.motion, any_magic=request.any_magic, strict=request.strict, game=request.game,
+                             index_map=request.index_map, bvh_positions=request.bvh_positions, warn=warn)
 
 
 def load_drawn(request, warn: Callable[[str], None] = log_warn):
-    """What the request draws: ``(skeleton, model)``.
-
-    Without a model: the skeleton (with the index map, skin, root, up and
-    scale) and no model. With one: the model read whole (``entry`` picks a
-    container's entry) and the skeleton that drives its bones instead of its
-    own, or None for its own (then the index map applies to the model's
-    skeleton).
-    """
-    if not request.model:
-        if request.bones:
-            raise UsageError("--bones draws the skeleton over a --model mesh; without --model the stick "
-                             "figure is all that is drawn")
-        return load_skeleton_of(request.skeleton, request, entry=request.entry, drawn=True, warn=warn,
-                                index_map=request.index_map), None
-    from dataclasses import replace
-
-    from preview.model.read import load_model
-    from preview.skeletons.loader import is_game_model_name
-
-    model = load_model(request.model, entry=request.entry)
-    for line in model.warnings:
-        warn(f"{request.model}: {line}")
-    if request.skeleton:
-        # The entry picks the model's entry; it picks the skeleton's only when that is a game model too.
-        entry = request.entry if is_game_model_name(request.skeleton) else None
-        return load_skeleton_of(request.skeleton, request, entry=entry, warn=warn,
-                                index_map=request.index_map), model
-    if request.index_map:
-        model = replace(model, skeleton=load_skeleton_of(request.model, request, entry=request.entry, warn=warn,
-                                                         index_map=request.index_map))
-    return None, model
+    """What the request draws: ``(skeleton, model)`` (:func:`preview.inputs.load.load_drawn` with its fields)."""
+    return load_input_drawn(skeleton=request.skeleton, model=request.model, bones=request.bones,
+                            entry=request.entry, index_map=request.index_map, skin=request.skin, up=request.up,
+                            scale=request.scale, root=request.root, warn=warn)
 
 
 def selected_times(motion: Motion, request, fps: float) -> list[float]:
     """The motion frames an update keeps: ``request.frames`` (each within the motion), else
-    ``start`` to ``end`` at ``fps`` frames a second, played at ``speed``; each checked for range,
-    and a start or end outside the motion's frames 0..N-1 is refused (a single pose is held: any
-    frame shows it)."""
+    ``start`` to ``end`` at ``fps`` frames a second, played at ``speed``
+    (:func:`preview.inputs.load.motion_times`)."""
     if request.frames:
         return frames_in_motion(list(request.frames), motion)
-    from preview.mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
-    from preview.posing.sample import frame_times
-
-    start, end, speed = request.start, request.end, request.speed
-    frames = (-MAX_FRAMES, MAX_FRAMES)
-    for option, value, (low, high) in (("--fps", fps, FPS_RANGE), ("--speed", speed, SPEED_RANGE),
-                                       ("--start", start, frames), ("--end", end, frames)):
-        if value is not None and not low <= value <= high:
-            raise UsageError(f"{option} {value:g}: expected {low:g} to {high:g}")
-    last = motion.frame_count - 1
-    for flag, value in (("--start", start), ("--end", end)):
-        if last > 0 and value is not None and math.isfinite(value) and not 0 <= value <= last:
-            raise UsageError(f"{flag} {value:g}: outside the motion, whose frames are 0..{last}")
-    try:
-        return frame_times(motion.frame_count, start=start, end=end, fps=fps, speed=speed)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return motion_times(motion, fps=fps, start=request.start, end=request.end, speed=request.speed)
 
 
 def frames_in_motion(times: list[float], motion: Motion) -> list[float]:

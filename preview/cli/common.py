@@ -12,12 +12,11 @@ import sys
 
 import numpy as np
 
-from preview.errors import MotFormatError, PreviewError, UsageError
+from preview.errors import PreviewError, UsageError
 from preview.files.oserror import describe, one_line
 from preview.log import logger
 from preview.log import warn as log_warn
 from preview.mot.motion import Motion
-from preview.mot.read import read_mot
 
 EXIT_OK, EXIT_MISMATCH, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -106,30 +105,17 @@ def warn(message: str) -> None:
 
 
 def load_motion(path: str, args) -> Motion:
-    """Read a .mot for a command, turning read failures into one-line errors.
+    """Read a motion for a command (:func:`preview.inputs.load.read_motion` with its options): a ``.mot``,
+    ``ARCHIVE.dat:MEMBER`` or a ``.bvh``; a whole archive only where the command takes one."""
+    from preview.inputs.load import read_motion
+    from preview.model.archive import is_archive_path
 
-    A ``.bvh`` is encoded in memory (full precision), as ``encode`` would write it, but not limited to
-    the 254 curves a file holds;
-    ``ARCHIVE.dat:MEMBER`` is read out of the archive."""
-    from preview.model.archive import is_archive_path, is_member_spec, read_member
-
-    if path.lower().endswith(".bvh"):
-        from preview.convert.bvh_motion import encode_bvh_file
-
-        return encode_bvh_file(path, index_map=getattr(args, "index_map", None), family="full", warn=warn,
-                               positions=getattr(args, "bvh_positions", None), written=False).motion
     if is_archive_path(path) and getattr(args, "command", None) not in ("render", "check"):
         raise UsageError(f"{path} is a .dat archive; name one motion in it, ARCHIVE.dat:MEMBER "
                          f"(see {PROG} list {path})")
-    try:
-        source = read_member(path) if is_member_spec(path) else path
-        motion = read_mot(source, any_magic=getattr(args, "any_magic", False),
-                          strict=getattr(args, "strict", False), name=path, game=getattr(args, "game", None))
-    except OSError as exc:
-        raise MotFormatError(f"cannot read: {exc.strerror or exc}", file=path) from None
-    for line in motion.warnings:
-        warn(f"{path}: {line}")
-    return motion
+    return read_motion(path, any_magic=getattr(args, "any_magic", False), strict=getattr(args, "strict", False),
+                       game=getattr(args, "game", None), index_map=getattr(args, "index_map", None),
+                       bvh_positions=getattr(args, "bvh_positions", None), warn=warn)
 
 
 _FROM_ARGS = object()
@@ -137,25 +123,14 @@ _FROM_ARGS = object()
 
 def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, entry=_FROM_ARGS,
                       drawn: bool = False):
-    """The skeleton a command was given (.json, .bvh, .glb, .gltf, .vrm, a game model or an archive member),
-    with --index-map, --entry (the entry of an MD or SCR; ``entry`` overrides it), --skin, --root, --up and
-    --scale.
+    """The skeleton a command was given (:func:`preview.inputs.load.load_rig`), with --index-map, --entry
+    (``entry`` overrides it), --skin, --root, --up and --scale. ``drawn``: for a picture, so at least one
+    bone must be drawn."""
+    from preview.inputs.load import load_rig
 
-    ``drawn``: for a picture, so at least one bone must be drawn.
-    """
-    from preview.errors import SkeletonError
-    from preview.skeletons.loader import is_game_model_name, load_skeleton
-
-    if entry is _FROM_ARGS:
-        entry = getattr(args, "entry", None)
-    if entry is not None and not is_game_model_name(path):
-        warn(f"--entry {entry}: {path} is not a game model (.md, .mdb, .scr); --entry is ignored")
-    skeleton = load_skeleton(path, index_map=index_map, entry=entry, skin=getattr(args, "skin", None),
-                             up=getattr(args, "up", None), scale=getattr(args, "scale", None), warn=warn,
-                             root=getattr(args, "root", None))
-    if drawn and not skeleton.drawn.any():
-        raise SkeletonError('every bone has "draw": false; there is nothing to draw', path="$.bones", file=path)
-    return skeleton
+    return load_rig(path, index_map=index_map, entry=getattr(args, "entry", None) if entry is _FROM_ARGS else entry,
+                    skin=getattr(args, "skin", None), up=getattr(args, "up", None), scale=getattr(args, "scale", None),
+                    root=getattr(args, "root", None), drawn=drawn, warn=warn)
 
 
 def parse_size(text) -> tuple[int, int]:
@@ -205,25 +180,11 @@ def render_options(args):
 
 
 def selected_times(motion: Motion, args):
-    """The motion frames the output shows, from --start/--end/--fps/--speed; each checked for range,
-    and a --start or --end outside the motion's frames 0..N-1 is refused (a single pose is held: any
-    frame shows it)."""
-    from preview.mot.layout import FPS_RANGE, MAX_FRAMES, SPEED_RANGE
-    from preview.posing.sample import frame_times
+    """The motion frames the output shows, from --start/--end/--fps/--speed
+    (:func:`preview.inputs.load.motion_times`)."""
+    from preview.inputs.load import motion_times
 
-    frames = (-MAX_FRAMES, MAX_FRAMES)
-    for option, value, (low, high) in (("--fps", args.fps, FPS_RANGE), ("--speed", args.speed, SPEED_RANGE),
-                                       ("--start", args.start, frames), ("--end", args.end, frames)):
-        if value is not None and not low <= value <= high:
-            raise UsageError(f"{option} {value:g}: expected {low:g} to {high:g}")
-    last = motion.frame_count - 1
-    for flag, value in (("--start", args.start), ("--end", args.end)):
-        if last > 0 and value is not None and math.isfinite(value) and not 0 <= value <= last:
-            raise UsageError(f"{flag} {value:g}: outside the motion, whose frames are 0..{last}")
-    try:
-        return frame_times(motion.frame_count, start=args.start, end=args.end, fps=args.fps, speed=args.speed)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
+    return motion_times(motion, fps=args.fps, start=args.start, end=args.end, speed=args.speed)
 
 
 def spread(n: int, k: int) -> list[int]:
@@ -283,36 +244,14 @@ def archive_model_default(args, *, as_skeleton: bool = False) -> str:
 
 
 def load_drawn(args):
-    """What a render or check draws: ``(skeleton, model)``.
+    """What a render or check draws: ``(skeleton, model)`` (:func:`preview.inputs.load.load_drawn` with
+    --skeleton, --model, --bones, --entry, --index-map, --skin, --up, --scale, --root and --ps2)."""
+    from preview.inputs.load import load_drawn as load_inputs
 
-    Without ``--model``: the ``--skeleton`` (with ``--index-map``, ``--skin``,
-    ``--up``, ``--scale``) and no model. With it: the model read whole
-    (``--entry`` picks a container's entry) and the ``--skeleton`` that drives
-    its bones instead of its own, or None for its own (then ``--index-map``
-    applies to the model's skeleton).
-    """
-    entry = getattr(args, "entry", None)
-    if not getattr(args, "model", None):
-        if getattr(args, "bones", False):
-            raise UsageError("--bones draws the skeleton over a --model mesh; without --model the stick "
-                             "figure is all that is drawn")
-        return load_skeleton_arg(args.skeleton, args.index_map, args, drawn=True), None
-    from dataclasses import replace
-
-    from preview.model.read import load_model
-
-    model = load_model(args.model, entry=entry, ps2=getattr(args, "ps2", False))
-    for line in model.warnings:
-        warn(f"{args.model}: {line}")
-    if args.skeleton:
-        from preview.skeletons.loader import is_game_model_name
-
-        # --entry picks the model's entry; it picks the skeleton's only when that is a game model too.
-        game = is_game_model_name(args.skeleton)
-        return load_skeleton_arg(args.skeleton, args.index_map, args, entry=entry if game else None), model
-    if args.index_map:
-        model = replace(model, skeleton=load_skeleton_arg(args.model, args.index_map, args))
-    return None, model
+    return load_inputs(skeleton=args.skeleton, model=getattr(args, "model", None), bones=getattr(args, "bones", False),
+                       entry=getattr(args, "entry", None), index_map=args.index_map, skin=getattr(args, "skin", None),
+                       up=getattr(args, "up", None), scale=getattr(args, "scale", None),
+                       root=getattr(args, "root", None), ps2=getattr(args, "ps2", False), warn=warn)
 
 
 def palette_sample(frame: np.ndarray, pixels: int = 2**18) -> np.ndarray:
