@@ -55,8 +55,11 @@ import time
 
 #: Seconds the parent waits for interrupted workers before it kills them.
 STOP_WAIT_S = 10.0
-#: How often the parent sends SIGTERM again to a worker that has not stopped yet (seconds).
-RESEND_S = 3.0
+#: How often the parent sends SIGTERM again to a worker that has not stopped yet (seconds): a worker
+#: still starting ignores the first (it is forked from the forkserver, which ignores them), so this is
+#: how long a batch stopped at its start may take to end. A worker that is stopping already ignores
+#: the repeats for preview.interrupt.REPEAT_S, so its clean-up is not cut short.
+RESEND_S = 0.5
 #: How often a worker's watchdog sends SIGTERM again after its parent went, until the job stops (seconds).
 WATCH_S = 0.5
 PR_SET_PDEATHSIG = 1
