@@ -118,19 +118,14 @@ def load_motion(path: str, args) -> Motion:
                        bvh_positions=getattr(args, "bvh_positions", None), warn=warn)
 
 
-_FROM_ARGS = object()
-
-
-def load_skeleton_arg(path: str, index_map: str | None = None, args=None, *, entry=_FROM_ARGS,
-                      drawn: bool = False):
-    """The skeleton a command was given (:func:`preview.inputs.load.load_rig`), with --index-map, --entry
-    (``entry`` overrides it), --skin, --root, --up and --scale. ``drawn``: for a picture, so at least one
-    bone must be drawn."""
+def load_skeleton_arg(path: str, index_map: str | None, args):
+    """The skeleton a command was given (:func:`preview.inputs.load.load_rig`), with --index-map, --entry,
+    --skin, --root, --up and --scale."""
     from preview.inputs.load import load_rig
 
-    return load_rig(path, index_map=index_map, entry=getattr(args, "entry", None) if entry is _FROM_ARGS else entry,
-                    skin=getattr(args, "skin", None), up=getattr(args, "up", None), scale=getattr(args, "scale", None),
-                    root=getattr(args, "root", None), drawn=drawn, warn=warn)
+    return load_rig(path, index_map=index_map, entry=getattr(args, "entry", None), skin=getattr(args, "skin", None),
+                    up=getattr(args, "up", None), scale=getattr(args, "scale", None), root=getattr(args, "root", None),
+                    warn=warn)
 
 
 def parse_size(text) -> tuple[int, int]:
