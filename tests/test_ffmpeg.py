@@ -134,3 +134,25 @@ def test_the_pipe_to_ffmpeg_holds_a_whole_frame_up_to_the_limit(tmp_path):
 
     assert pipe_size((480, 480)) >= 480 * 480 * 3              # one write a frame, not eleven of 64 KiB
     assert pipe_size((1920, 1080)) == ffmpeg.PIPE_BYTES        # no more than an unprivileged process may ask
+
+
+@pytest.mark.skipif(not hasattr(fcntl, "F_GETPIPE_SZ"), reason="pipe sizes are Linux's (F_SETPIPE_SZ)")
+def test_a_pipe_the_system_will_not_widen_is_left_as_it_is_and_still_carries_the_frames(tmp_path, monkeypatch):
+    real = fcntl.fcntl
+
+    def refuse(fd, command, *rest):
+        if command == fcntl.F_SETPIPE_SZ:
+            raise PermissionError(1, "Operation not permitted")      # over the user's pipe quota
+        return real(fd, command, *rest)
+
+    monkeypatch.setattr(fcntl, "fcntl", refuse)
+    target = tmp_path / "a.mp4"
+    pipe, process = ffmpeg.encoder(str(target), (48, 32), codec="libx264")
+    fresh, other = os.pipe()
+    default = real(fresh, fcntl.F_GETPIPE_SZ)
+    os.close(fresh), os.close(other)
+    assert real(process.stdin.fileno(), fcntl.F_GETPIPE_SZ) == default          # left as the system made it
+    for value in (0, 120, 240):
+        pipe.send(np.full((32, 48, 3), value, np.uint8))
+    pipe.close()
+    assert process.returncode == 0 and target.stat().st_size > 0
