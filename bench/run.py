@@ -20,7 +20,7 @@ repeated runs:
   says, for every output (GIF, PNG directory, MP4, WebP, a 9-frame contact
   sheet): wall time, CPU time and peak resident memory of ``mot-preview``
   against a script doing the straightforward thing (``bench/baseline.py``),
-  the two alternated, and their ratios — the numbers the README states;
+  the two alternated, and their ratios (docs/benchmark.md);
 - the ``--model`` path as a whole command: the bundled creature's walk slowed to
   600 frames, as a GIF, against the stick figure of the same motion (the
   baseline cannot draw a model);
@@ -28,13 +28,8 @@ repeated runs:
 - without ``--quick``, peak memory of ours for GIF, PNG and MP4 at 1800
   frames, to set beside the 600-frame rows (flat in frame count).
 
-Last measured (``--quick --repeats 3``, the project's 2-core machine with no
-other work on it; baseline / ours, 600 frames at 480x480, medians of 3):
-GIF 38.8 / 2.71 s wall = 14.3x (CPU 46.9 / 4.26 s = 11.0x), PNG directory
-34.4 / 2.44 s = 14.1x (CPU 10.8x), MP4 32.0 / 3.49 s = 9.2x (CPU 7.3x),
-WebP 33.5 / 3.58 s = 9.4x (CPU 7.6x), 9-frame sheet 1.58 / 1.01 s = 1.6x;
-the --model GIF 2.83 s against its stick figure's 2.93 s. See the README's
-"Benchmark" and docs/speed.md.
+What it measured, run by run, is in docs/benchmark.md ("Measured") and
+docs/speed.md ("Where that leaves a whole command"), not repeated here.
 
 Numbers only: nothing here asserts a time. The machine may be shared: every
 ratio is of two medians measured in the same run; CPU time moves less than

@@ -25,10 +25,8 @@ SINGLE_THREADED_BLAS = {"OPENBLAS_NUM_THREADS": "1"}
 
 def child_environment(environ=None) -> dict:
     """The environment the encoding child is started with: ``environ`` (default ``os.environ``) with
-    this package's directory first on ``PYTHONPATH``, so that the child imports it as the parent did,
-    installed or not (the directory above ``preview/``: since the move to ``preview/output/`` the
-    child was given ``preview/`` itself, where ``import preview`` finds nothing), and
-    :data:`SINGLE_THREADED_BLAS` where not set.
+    the directory above ``preview/`` first on ``PYTHONPATH``, so that the child imports this package
+    as the parent did, installed or not, and :data:`SINGLE_THREADED_BLAS` where not set.
 
     Why BLAS without threads: OpenBLAS starts a worker per core at numpy's import, and after each call
     into it (the few small matrix products of a frame) its workers spin a while before they sleep. On
